@@ -1,0 +1,131 @@
+"""The ``mjpatrol`` command: one entry point, subcommands, ``--help`` at every level.
+
+Each leaf command lives in its own module under :mod:`mjpatrol.commands` and exposes
+
+- ``HELP``: a one-line summary,
+- ``configure(parser)``: adds its arguments to an :class:`argparse.ArgumentParser`,
+- ``run(args) -> int``: does the work (heavy imports go inside, so ``--help`` stays fast).
+
+A command module that does not exist yet is simply not offered. Bad input raises
+:class:`mjpatrol.errors.UserError`; it is printed as one line with exit code 2, and
+``--verbose`` adds the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+import traceback
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import UserError
+
+# (group, name) -> module. group None is a top-level command.
+COMMANDS: dict[tuple[str | None, str], str] = {
+    (None, "demo"): "mjpatrol.commands.demo",
+    ("plan", "area"): "mjpatrol.commands.plan_area",
+    ("plan", "fence"): "mjpatrol.commands.plan_fence",
+    ("simulate", "area"): "mjpatrol.commands.simulate_area",
+    ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
+    ("experiment", "run"): "mjpatrol.commands.experiment_run",
+    ("experiment", "report"): "mjpatrol.commands.experiment_report",
+    ("bench", "plan"): "mjpatrol.commands.bench_plan",
+    ("bench", "simulate"): "mjpatrol.commands.bench_simulate",
+    ("bench", "fence"): "mjpatrol.commands.bench_fence",
+    ("bench", "runner"): "mjpatrol.commands.bench_runner",
+    ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
+    ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
+}
+
+GROUP_HELP = {
+    "plan": "plan a patrol (area: spanning-tree cycle and placement; fence: FOP segments)",
+    "simulate": "execute a patrol and measure visit frequencies",
+    "experiment": "run declarative parameter sweeps and report them",
+    "bench": "benchmarks: absolute times and ratios against bare baselines",
+}
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but usage errors are one line naming the problem and where help is."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _common() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--verbose", action="store_true", help="print tracebacks on errors")
+    return p
+
+
+def _available(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = _common()
+    root = OneLineParser(
+        prog="mjpatrol",
+        description="A MuJoCo physics testbed for multi-robot frequency-based patrolling.",
+        parents=[common],
+    )
+    root.add_argument("--version", action="version", version=f"mjpatrol {__version__}")
+    top = root.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    groups: dict[str, argparse._SubParsersAction] = {}
+    for (group, name), module_name in COMMANDS.items():
+        if not _available(module_name):
+            continue
+        module = importlib.import_module(module_name)
+        if group is None:
+            sub = top.add_parser(name, help=module.HELP, description=module.HELP,
+                                 parents=[common])
+        else:
+            if group not in groups:
+                gp = top.add_parser(group, help=GROUP_HELP[group],
+                                    description=GROUP_HELP[group], parents=[common])
+                groups[group] = gp.add_subparsers(dest="subcommand", metavar="SUBCOMMAND",
+                                                  parser_class=OneLineParser)
+                gp.set_defaults(_group_parser=gp)
+            sub = groups[group].add_parser(name, help=module.HELP, description=module.HELP,
+                                           parents=[common])
+        module.configure(sub)
+        sub.set_defaults(_run=module.run, _group_parser=None)
+    root.set_defaults(_root=root)
+    return root
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run = getattr(args, "_run", None)
+    if run is None:
+        (getattr(args, "_group_parser", None) or parser).print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except UserError as err:
+        if args.verbose:
+            traceback.print_exc()
+        print(f"mjpatrol: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mjpatrol: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:  # noqa: BLE001 - the last line of defence for the user
+        if args.verbose:
+            traceback.print_exc()
+        else:
+            print(f"mjpatrol: internal error: {type(err).__name__}: {err} "
+                  "(rerun with --verbose for the traceback, and please report it)",
+                  file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

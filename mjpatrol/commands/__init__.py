@@ -1,0 +1,1 @@
+"""One module per CLI leaf command; see :mod:`mjpatrol.cli` for the protocol."""

@@ -1,0 +1,1 @@
+"""Part II of the dissertation: fence (open polyline) patrol, FOP and its analytic models. Pure."""
