@@ -1,0 +1,22 @@
+"""``mjpatrol experiment report DIR``: figures, per-cell statistics and tests of a sweep."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "write a sweep's figures (PNG+SVG), Markdown summary with CIs and z/t-tests"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("dir", type=Path, help="the --out directory of `experiment run`")
+    parser.add_argument("--figures", type=Path, default=None, metavar="DIR",
+                        help="where to write the figures (default: DIR/figures)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjpatrol.runner.report import write_report
+
+    path = write_report(args.dir, args.figures)
+    print(f"summary: {path}")
+    return 0

@@ -1,0 +1,132 @@
+"""The spec's figures, drawn with matplotlib (Agg) and saved as PNG and SVG.
+
+- ``line``: cell mean of ``y`` against grid param ``x`` with confidence-interval bars, one
+  line per value of ``series``.
+- ``bar``: the same as grouped bars (``x`` categorical).
+- ``scatter``: metric ``x`` against metric ``y``, one point per run, coloured by
+  ``series``; ``diagonal`` draws y = x (model vs measurement).
+
+Grid params that a figure does not name get one panel per combination of their values.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .seeds import canonical_json
+from .spec import Spec
+from .stats import mean_std_ci
+
+
+def _panels(spec: Spec, cells: list[Any], used: set[str]) -> list[tuple[str, list[Any]]]:
+    rest = [k for k in spec.grid if k not in used]
+    groups: dict[str, tuple[str, list[Any]]] = {}
+    for cell in cells:
+        key = {k: cell.values[k] for k in rest}
+        label = ", ".join(f"{k}={v}" for k, v in key.items())
+        groups.setdefault(canonical_json(key), (label, []))[1].append(cell)
+    return list(groups.values())
+
+
+def _series(fig: dict[str, Any], spec: Spec) -> list[Any]:
+    return spec.grid[fig["series"]] if "series" in fig else [None]
+
+
+def _errbars(means: list[float], los: list[float], his: list[float]) -> np.ndarray:
+    m, lo, hi = (np.asarray(v, dtype=float) for v in (means, los, his))
+    return np.nan_to_num(np.vstack([m - lo, hi - m]), nan=0.0)
+
+
+def _draw(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any]) -> None:
+    kind, series = fig["kind"], _series(fig, spec)
+    conf = spec.confidence
+    if kind == "scatter":
+        for s in series:
+            sel = [c for c in cells if s is None or c.values[fig["series"]] == s]
+            pairs = [(r["metrics"].get(fig["x"]), r["metrics"].get(fig["y"]))
+                     for c in sel for r in c.ok()]
+            pairs = [(x, y) for x, y in pairs if x is not None and y is not None]
+            if pairs:
+                xs, ys = zip(*pairs)
+                ax.scatter(xs, ys, s=14, alpha=0.7,
+                           label=None if s is None else f"{fig['series']}={s}")
+        if fig.get("diagonal"):
+            lo, hi = ax.get_xlim()
+            lo2, hi2 = ax.get_ylim()
+            a, b = min(lo, lo2), max(hi, hi2)
+            ax.plot([a, b], [a, b], "k--", lw=0.8, label="y = x")
+        return
+    xs = spec.grid[fig["x"]]
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
+    width = 0.8 / len(series)
+    for j, s in enumerate(series):
+        means, los, his, pos = [], [], [], []
+        for i, xv in enumerate(xs):
+            sel = [c for c in cells if c.values[fig["x"]] == xv
+                   and (s is None or c.values[fig["series"]] == s)]
+            sample = [v for c in sel for v in c.sample(fig["y"])]
+            m, _, lo, hi = mean_std_ci(sample, conf)
+            means.append(m)
+            los.append(lo)
+            his.append(hi)
+            pos.append(xv if numeric and kind == "line" else i)
+        label = None if s is None else f"{fig['series']}={s}"
+        err = _errbars(means, los, his)
+        if kind == "line":
+            ax.errorbar(pos, means, yerr=err, marker="o", capsize=3, label=label)
+        else:
+            offs = np.asarray(pos, dtype=float) - 0.4 + width * (j + 0.5)
+            ax.bar(offs, means, width=width, yerr=err, capsize=3, label=label)
+    if not (numeric and kind == "line"):
+        ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+
+
+def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
+    """Draw every figure of the spec; return the written paths (PNG and SVG)."""
+    if not spec.figures:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for figspec in spec.figures:
+        used = {figspec["x"], figspec.get("series")} if figspec["kind"] != "scatter" else \
+            {figspec.get("series")}
+        panels = _panels(spec, cells, used)
+        ncols = min(3, len(panels))
+        nrows = math.ceil(len(panels) / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(5 * ncols, 3.8 * nrows),
+                                 squeeze=False)
+        for ax, (label, pcells) in zip(axes.flat, panels):
+            _draw(ax, figspec, spec, pcells)
+            ax.set_xlabel(figspec.get("xlabel", figspec["x"]))
+            ax.set_ylabel(figspec.get("ylabel", figspec["y"]))
+            if figspec.get("logx"):
+                ax.set_xscale("log")
+            if figspec.get("logy"):
+                ax.set_yscale("log")
+            if label:
+                ax.set_title(label, fontsize=9)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+            ax.grid(alpha=0.3)
+        for ax in list(axes.flat)[len(panels):]:
+            ax.set_visible(False)
+        title = figspec.get("title", f"{spec.name}: {figspec['y']}")
+        note = "" if figspec["kind"] == "scatter" else \
+            f" (bars: {spec.confidence:.0%} CI of the mean)"
+        fig.suptitle(title + note, fontsize=10)
+        fig.tight_layout()
+        for ext in ("png", "svg"):
+            path = fig_dir / f"{figspec['file']}.{ext}"
+            fig.savefig(path, dpi=110, metadata={"Date": None} if ext == "svg" else None)
+            written.append(path)
+        plt.close(fig)
+    return written

@@ -1,0 +1,340 @@
+"""Experiment specs: load a YAML or TOML file, validate it completely, enumerate its runs.
+
+A spec is data only. It names a registered scenario (:mod:`mjpatrol.runner.registry`),
+fixes some of its parameters, sweeps others over a grid, and says how many repetitions,
+which base seed, which metrics to keep, and which figures and statistical tests to draw.
+Everything is checked before any run starts; the first problem raises a one-line
+:class:`~mjpatrol.errors.UserError` naming the key. The format is in docs/experiments.md.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+from . import registry
+from .seeds import canonical_json, run_id, run_seed
+
+FIGURE_KINDS = ("line", "bar", "scatter")
+TEST_KINDS = ("z", "t")
+ALTERNATIVES = ("two-sided", "less", "greater")
+
+# key -> (accepted types, required). bool is excluded from int where it matters, below.
+_TOP = {
+    "name": (str, False), "description": (str, False), "scenario": (str, True),
+    "params": (dict, False), "grid": (dict, False), "repetitions": (int, False),
+    "base_seed": (int, True), "metrics": (list, False), "timeout_s": ((int, float), False),
+    "confidence": (float, False), "figures": (list, False), "tests": (list, False),
+}
+_FIGURE = {
+    "kind": (str, True), "x": (str, True), "y": (str, True), "series": (str, False),
+    "title": (str, False), "file": (str, False), "xlabel": (str, False),
+    "ylabel": (str, False), "logx": (bool, False), "logy": (bool, False),
+    "diagonal": (bool, False),
+}
+_TEST = {
+    "kind": (str, True), "metric": (str, True), "against": (str, False),
+    "value": ((int, float), False), "by": (str, False), "groups": (list, False),
+    "alternative": (str, False), "equal_var": (bool, False), "alpha": (float, False),
+    "name": (str, False),
+}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run: everything a worker needs, and nothing it could get from elsewhere."""
+
+    run_id: str
+    scenario: str
+    params: dict[str, Any]
+    rep: int
+    seed: int
+    timeout_s: float
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated spec. ``data`` is its normalised form (saved as spec.json by a sweep)."""
+
+    name: str
+    scenario: str
+    params: dict[str, Any]
+    grid: dict[str, list[Any]]
+    repetitions: int
+    base_seed: int
+    metrics: tuple[str, ...]
+    timeout_s: float
+    confidence: float
+    figures: tuple[dict[str, Any], ...]
+    tests: tuple[dict[str, Any], ...]
+    description: str
+    data: dict[str, Any]
+
+    def cells(self) -> list[dict[str, Any]]:
+        """Grid cells in spec order (the last grid key varies fastest)."""
+        keys = list(self.grid)
+        return [dict(zip(keys, values)) for values in itertools.product(*self.grid.values())]
+
+    def run_params(self, cell: Mapping[str, Any]) -> dict[str, Any]:
+        """Full parameters of a run: scenario defaults < fixed params < grid cell."""
+        defaults = registry.get(self.scenario).params
+        return {**defaults, **self.params, **cell}
+
+    def tasks(self) -> list[Task]:
+        """Every run of the sweep, cell-major then repetition."""
+        out = []
+        for cell in self.cells():
+            params = self.run_params(cell)
+            for rep in range(self.repetitions):
+                out.append(Task(run_id=run_id(self.scenario, params, rep, self.base_seed),
+                                scenario=self.scenario, params=params, rep=rep,
+                                seed=run_seed(self.base_seed, params, rep),
+                                timeout_s=self.timeout_s))
+        return out
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read a ``.toml``, ``.yaml``/``.yml`` or ``.json`` spec and validate it."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"no spec file {str(path)!r}", "give the path of a .toml or .yaml spec "
+                        "(see experiments/)")
+    text = path.read_text()
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".toml":
+            data = _toml().loads(text)
+        elif suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text)
+        elif suffix == ".json":
+            data = json.loads(text)
+        else:
+            raise UserError(f"{path}: unknown spec format {suffix!r}",
+                            "use a .toml or .yaml file")
+    except UserError:
+        raise
+    except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
+        raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
+                        "fix the syntax") from err
+    return spec_from_dict(data, source=str(path), default_name=path.stem)
+
+
+def _toml():
+    try:
+        import tomllib  # Python >= 3.11
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError as err:
+            raise UserError("reading TOML on Python 3.10 needs tomli",
+                            "pip install tomli, or write the spec in YAML") from err
+    return tomllib
+
+
+def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experiment") -> Spec:
+    """Validate a parsed spec. Raises UserError naming the first bad key."""
+    if not isinstance(data, dict):
+        raise UserError(f"{source}: a spec is a table of keys, got {type(data).__name__}",
+                        "see docs/experiments.md")
+    _check_keys(data, _TOP, source, "")
+    scen = registry.get(data["scenario"])
+    declared = scen.params
+
+    params = {k: _param_value(scen, k, v, source, f"params.{k}")
+              for k, v in data.get("params", {}).items()}
+    grid: dict[str, list[Any]] = {}
+    for k, values in data.get("grid", {}).items():
+        if k in params:
+            raise UserError(f"{source}: key 'grid.{k}' is also fixed in params",
+                            "keep it in one place")
+        if not isinstance(values, list) or not values:
+            raise UserError(f"{source}: key 'grid.{k}' must be a non-empty list of values",
+                            f"e.g. {k} = [{_example(declared.get(k))}]")
+        vals = [_param_value(scen, k, v, source, f"grid.{k}[{i}]") for i, v in enumerate(values)]
+        if len({canonical_json(v) for v in vals}) != len(vals):
+            raise UserError(f"{source}: key 'grid.{k}' repeats a value", "list each value once")
+        grid[k] = vals
+
+    repetitions = data.get("repetitions", 1)
+    if repetitions < 1:
+        raise UserError(f"{source}: key 'repetitions' must be at least 1", "e.g. repetitions = 10")
+    base_seed = data["base_seed"]
+    if base_seed < 0:
+        raise UserError(f"{source}: key 'base_seed' must be non-negative", "e.g. base_seed = 0")
+    timeout_s = float(data.get("timeout_s", 600.0))
+    if timeout_s <= 0:
+        raise UserError(f"{source}: key 'timeout_s' must be positive", "e.g. timeout_s = 60")
+    confidence = data.get("confidence", 0.95)
+    if not 0 < confidence < 1:
+        raise UserError(f"{source}: key 'confidence' must lie in (0, 1)", "e.g. 0.95")
+
+    metrics = data.get("metrics", list(scen.metrics))
+    for i, m in enumerate(metrics):
+        _check_metric(scen, m, source, f"metrics[{i}]")
+    metrics = tuple(metrics)
+    swept = set(grid)
+    figures = tuple(_figure(f, i, scen, metrics, swept, source)
+                    for i, f in enumerate(data.get("figures", [])))
+    tests = tuple(_test(t, i, scen, metrics, grid, source)
+                  for i, t in enumerate(data.get("tests", [])))
+    name = data.get("name", default_name)
+    norm = {"name": name, "description": data.get("description", ""),
+            "scenario": scen.name, "params": params, "grid": grid,
+            "repetitions": repetitions, "base_seed": base_seed, "metrics": list(metrics),
+            "timeout_s": timeout_s, "confidence": confidence,
+            "figures": [dict(f) for f in figures], "tests": [dict(t) for t in tests]}
+    return Spec(name=name, scenario=scen.name, params=params, grid=grid,
+                repetitions=repetitions, base_seed=base_seed, metrics=metrics,
+                timeout_s=timeout_s, confidence=confidence, figures=figures, tests=tests,
+                description=norm["description"], data=norm)
+
+
+def _type_name(types: type | tuple[type, ...]) -> str:
+    names = {str: "a string", int: "an integer", float: "a number", bool: "true or false",
+             list: "a list", dict: "a table"}
+    types = types if isinstance(types, tuple) else (types,)
+    return " or ".join(dict.fromkeys(names[t] for t in types))
+
+
+def _is(value: Any, types: type | tuple[type, ...]) -> bool:
+    types = types if isinstance(types, tuple) else (types,)
+    if isinstance(value, bool):
+        return bool in types
+    if isinstance(value, int) and float in types:
+        return True  # an integer is a fine number
+    return isinstance(value, types)
+
+
+def _check_keys(table: dict, schema: dict, source: str, prefix: str) -> None:
+    for key in table:
+        if key not in schema:
+            close = difflib.get_close_matches(str(key), schema, n=1)
+            hint = f"did you mean '{prefix}{close[0]}'?" if close else \
+                f"allowed keys: {', '.join(schema)}"
+            raise UserError(f"{source}: unknown key '{prefix}{key}'", hint)
+    for key, (types, required) in schema.items():
+        if key not in table:
+            if required:
+                raise UserError(f"{source}: missing key '{prefix}{key}'",
+                                f"add it ({_type_name(types)})")
+            continue
+        if not _is(table[key], types):
+            raise UserError(f"{source}: key '{prefix}{key}' must be {_type_name(types)}, "
+                            f"got {table[key]!r}", "fix its value")
+
+
+def _example(default: Any) -> str:
+    return "1, 2" if default is None else ", ".join([json.dumps(default)] * 2)
+
+
+def _param_value(scen: registry.Scenario, key: str, value: Any, source: str,
+                 where: str) -> Any:
+    if key not in scen.params:
+        close = difflib.get_close_matches(key, scen.params, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else \
+            f"its parameters: {', '.join(scen.params) or '(none)'}"
+        raise UserError(f"{source}: unknown key '{where}': scenario {scen.name!r} has no "
+                        f"parameter {key!r}", hint)
+    default = scen.params[key]
+    if default is None:
+        return value
+    want = type(default)
+    if want is float and _is(value, float):
+        return float(value)
+    if not _is(value, want) or (want is int and isinstance(value, bool)):
+        raise UserError(f"{source}: key '{where}' must be {_type_name(want)}, got {value!r}",
+                        f"the default is {default!r}")
+    return value
+
+
+def _check_metric(scen: registry.Scenario, metric: Any, source: str, where: str) -> None:
+    if metric not in scen.metrics:
+        close = difflib.get_close_matches(str(metric), scen.metrics, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else \
+            f"its metrics: {', '.join(scen.metrics)}"
+        raise UserError(f"{source}: key '{where}': scenario {scen.name!r} returns no metric "
+                        f"{metric!r}", hint)
+
+
+def _check_choice(value: str, choices: tuple[str, ...], source: str, where: str) -> None:
+    if value not in choices:
+        raise UserError(f"{source}: key '{where}' must be one of {', '.join(choices)}, "
+                        f"got {value!r}", "fix its value")
+
+
+def _check_kept(metric: str, kept: tuple[str, ...], source: str, where: str) -> None:
+    if metric not in kept:
+        raise UserError(f"{source}: key '{where}' uses metric {metric!r}, which 'metrics' "
+                        "does not keep", f"add {metric!r} to metrics")
+
+
+def _check_swept(param: str, swept: set[str], source: str, where: str) -> None:
+    if param not in swept:
+        raise UserError(f"{source}: key '{where}' names {param!r}, which the grid does not "
+                        "sweep", f"use one of: {', '.join(sorted(swept)) or '(no grid)'}")
+
+
+def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
+            swept: set[str], source: str) -> dict[str, Any]:
+    where = f"figures[{i}]"
+    if not isinstance(fig, dict):
+        raise UserError(f"{source}: key '{where}' must be a table", "see docs/experiments.md")
+    _check_keys(fig, _FIGURE, source, f"{where}.")
+    _check_choice(fig["kind"], FIGURE_KINDS, source, f"{where}.kind")
+    if fig["kind"] == "scatter":
+        _check_kept(fig["x"], kept, source, f"{where}.x")
+    else:
+        _check_swept(fig["x"], swept, source, f"{where}.x")
+    _check_kept(fig["y"], kept, source, f"{where}.y")
+    if "series" in fig:
+        _check_swept(fig["series"], swept, source, f"{where}.series")
+        if fig["series"] == fig["x"]:
+            raise UserError(f"{source}: key '{where}.series' equals x", "choose another param")
+    return {"file": f"fig{i}_{fig['kind']}_{fig['y']}", **fig}
+
+
+def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
+          grid: dict[str, list[Any]], source: str) -> dict[str, Any]:
+    where = f"tests[{i}]"
+    if not isinstance(test, dict):
+        raise UserError(f"{source}: key '{where}' must be a table", "see docs/experiments.md")
+    _check_keys(test, _TEST, source, f"{where}.")
+    _check_choice(test["kind"], TEST_KINDS, source, f"{where}.kind")
+    _check_kept(test["metric"], kept, source, f"{where}.metric")
+    _check_choice(test.get("alternative", "two-sided"), ALTERNATIVES, source,
+                  f"{where}.alternative")
+    modes = [k for k in ("against", "value", "by") if k in test]
+    if len(modes) != 1:
+        raise UserError(f"{source}: key '{where}' needs exactly one of 'against' (a metric), "
+                        "'value' (a number) or 'by' (a grid param with 'groups')",
+                        "see docs/experiments.md")
+    if "against" in test:
+        _check_kept(test["against"], kept, source, f"{where}.against")
+    if "by" in test:
+        _check_swept(test["by"], set(grid), source, f"{where}.by")
+        groups = test.get("groups")
+        if not isinstance(groups, list) or len(groups) != 2:
+            raise UserError(f"{source}: key '{where}.groups' must list the two values of "
+                            f"{test['by']!r} to compare", f"e.g. groups = {grid[test['by']][:2]}")
+        for g in groups:
+            if canonical_json(g) not in {canonical_json(v) for v in grid[test["by"]]}:
+                raise UserError(f"{source}: key '{where}.groups' has {g!r}, not a value of "
+                                f"grid.{test['by']}", f"use values from {grid[test['by']]}")
+    elif "groups" in test:
+        raise UserError(f"{source}: key '{where}.groups' needs 'by'", "add by = PARAM")
+    alpha = test.get("alpha", 0.05)
+    if not 0 < alpha < 1:
+        raise UserError(f"{source}: key '{where}.alpha' must lie in (0, 1)", "e.g. 0.05")
+    if test["kind"] == "z" and "equal_var" in test:
+        raise UserError(f"{source}: key '{where}.equal_var' applies to t-tests only",
+                        "remove it")
+    return {"alternative": "two-sided", "alpha": alpha,
+            "name": test.get("name", f"{test['kind']}-test {test['metric']}"), **test}

@@ -1,0 +1,191 @@
+"""Run a spec's sweep: skip what the store has, schedule the rest on a backend, store rows.
+
+Scheduling keeps runs with equal model parameters on the same slot where it can (each
+slot builds a model once and reuses it): an idle slot continues its own model group,
+else takes the largest group no other slot is working on, else shares the largest. The
+parent alone writes the store, one fsynced line per finished run, so a sweep killed at
+any moment resumes where it stopped, and a finished run is never run again.
+
+Per-run timeout: the worker interrupts the run at ``timeout_s`` (SIGALRM); a run stuck in
+C code past ``timeout_s + grace`` has its worker killed and restarted by the parent.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import registry
+from .backends import Backend, make_backend
+from .seeds import canonical_json
+from .spec import Spec, Task
+from .store import ResultStore, export_csv, make_row
+
+RESULTS = "results.jsonl"
+SPEC_COPY = "spec.json"
+CSV = "results.csv"
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    elapsed_s: float
+    out_dir: Path
+
+
+def hard_deadline(timeout_s: float) -> float:
+    """Seconds after which the parent kills a slot whose run ignores the SIGALRM."""
+    return timeout_s + max(2.0, 0.25 * timeout_s)
+
+
+class AffinityQueue:
+    """Pending tasks grouped by model key (spec order kept inside each group)."""
+
+    def __init__(self, tasks: list[Task]) -> None:
+        self.groups: OrderedDict[str, deque[Task]] = OrderedDict()
+        for t in tasks:
+            scen = registry.get(t.scenario)
+            key = canonical_json(scen.model_key(t.params))
+            self.groups.setdefault(key, deque()).append(t)
+        self.slot_key: dict[int, str] = {}
+
+    def __len__(self) -> int:
+        return sum(len(g) for g in self.groups.values())
+
+    def next_for(self, slot: int, busy_keys: set[str]) -> Task | None:
+        key = self.slot_key.get(slot)
+        if key is None or not self.groups.get(key):
+            live = [k for k, g in self.groups.items() if g]
+            if not live:
+                return None
+            free = [k for k in live if k not in busy_keys]
+            # Largest group first (ties: spec order); max() keeps the first maximum.
+            key = max(free or live, key=lambda k: len(self.groups[k]))
+            self.slot_key[slot] = key
+        return self.groups[key].popleft()
+
+
+def pending_tasks(spec: Spec, store: ResultStore, retry_failed: bool) -> tuple[list[Task], int]:
+    """Tasks still to run, and how many of the spec's runs are already finished."""
+    latest = store.latest()
+    todo, done = [], 0
+    for t in spec.tasks():
+        row = latest.get(t.run_id)
+        if row is not None and (row["status"] == "ok" or not retry_failed):
+            done += 1
+        else:
+            todo.append(t)
+    return todo, done
+
+
+def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
+              workers: int | None = None, ray_address: str | None = None,
+              retry_failed: bool = False, progress: bool = True,
+              backend_obj: Backend | None = None) -> SweepSummary:
+    """Run every run of ``spec`` that ``out_dir`` does not already hold."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2, sort_keys=True) + "\n")
+    store = ResultStore(out / RESULTS)
+    store.repair()
+    todo, done = pending_tasks(spec, store, retry_failed)
+    total = done + len(todo)
+    failed = 0
+    if todo:
+        owned = backend_obj is None
+        be = backend_obj or make_backend(backend, min(workers, len(todo)) if workers else
+                                         None, tuple(spec.metrics), ray_address)
+        bar = _progress(spec.name, total, done, progress)
+        try:
+            failed = _drive(be, todo, store, bar)
+        finally:
+            bar.close()
+            if owned:
+                be.close()
+    export_results(spec, out)
+    return SweepSummary(total=total, skipped=done, ran=len(todo), failed=failed,
+                        elapsed_s=time.perf_counter() - t0, out_dir=out)
+
+
+def _progress(name: str, total: int, done: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=done, desc=name, unit="run", file=sys.stderr,
+               disable=not enabled, dynamic_ncols=True, smoothing=0.1)
+    bar.set_postfix(failed=0)
+    return bar
+
+
+def _drive(be: Backend, todo: list[Task], store: ResultStore, bar: Any) -> int:
+    """The scheduling loop. Returns the number of failed runs."""
+    pending = AffinityQueue(todo)
+    by_id = {t.run_id: t for t in todo}
+    ready = [False] * be.n_slots
+    running: dict[int, tuple[Task, float]] = {}  # slot -> (task, started)
+    left, failed, start_failures = len(todo), 0, 0
+
+    def finish(task: Task, outcome: dict[str, Any]) -> None:
+        nonlocal left, failed
+        store.append(make_row(task, outcome))
+        left -= 1
+        if outcome["status"] != "ok":
+            failed += 1
+            bar.set_postfix(failed=failed, refresh=False)
+        bar.update(1)
+
+    def feed(slot: int) -> None:
+        busy = {pending.slot_key.get(s) for s in running}
+        task = pending.next_for(slot, busy)
+        if task is not None:
+            be.submit(slot, task)
+            running[slot] = (task, time.monotonic())
+
+    while left:
+        for slot, run_id, outcome in be.poll(timeout=0.25):
+            if run_id is None:  # the slot has started
+                ready[slot] = True
+                feed(slot)
+                continue
+            task_started = running.get(slot)
+            if task_started is None or task_started[0].run_id != run_id:
+                continue  # a late answer from a slot already restarted
+            del running[slot]
+            finish(by_id[run_id], outcome)
+            feed(slot)
+        for slot in range(be.n_slots):
+            if not ready[slot] and slot not in running and be.dead(slot):
+                start_failures += 1  # a worker that dies before it is ready
+                if start_failures > 2 * be.n_slots:
+                    raise RuntimeError(f"workers keep dying at start: {be.dead(slot)}")
+                be.restart(slot)
+        now = time.monotonic()
+        for slot, (task, started) in list(running.items()):
+            why = be.dead(slot)
+            if why is None and now - started <= hard_deadline(task.timeout_s):
+                continue
+            del running[slot]
+            status = "failed" if why else "timeout"
+            finish(task, {"status": status, "metrics": {}, "wall_s": now - started,
+                          "error": why or f"run exceeded timeout_s={task.timeout_s:g} and "
+                          "did not stop; its worker was killed"})
+            ready[slot] = False
+            be.restart(slot)
+    return failed
+
+
+def export_results(spec: Spec, out_dir: str | Path) -> Path:
+    """Write results.csv: the spec's runs in spec order, latest row of each."""
+    out = Path(out_dir)
+    latest = ResultStore(out / RESULTS).latest()
+    rows = [latest[t.run_id] for t in spec.tasks() if t.run_id in latest]
+    params = list(spec.grid) + [k for k in spec.params if k not in spec.grid]
+    return export_csv(rows, out / CSV, params, list(spec.metrics))

@@ -1,0 +1,7 @@
+"""Registered scenarios: importing this package registers every scenario a spec may name.
+
+Each module keeps its heavy imports (MuJoCo, planners) inside functions, so loading the
+registry stays fast and one broken dependency cannot hide the other scenarios.
+"""
+
+from . import toy  # noqa: F401  (registers toy.* and bench.*)
