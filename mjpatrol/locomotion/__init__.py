@@ -1,0 +1,1 @@
+"""Quadruped locomotion: leg kinematics, trot gait, odometry, head control (docs/quadruped.md)."""

@@ -1,0 +1,252 @@
+"""Trot gait for the AIBO-like quadruped: velocity commands -> leg joint targets.
+
+The physics gait (the default): the legs carry and propel the body through contacts.
+Pieces, each a pure function so tests can check them against their definitions:
+
+- :data:`TROT_OFFSETS`, the phase table: diagonal pairs (FL, RR) and (FR, RL) half a
+  cycle apart;
+- :func:`swing_height_profile` and :func:`swing_progress`: foot lift and forward
+  progress during swing, both with zero velocity at lift-off and touch-down;
+- :func:`stance_stride`: how far each foot moves (body frame) during stance so that the
+  body moves with twist (vx, vy, wz) when the foot sticks to the ground;
+- :func:`raibert_offset`: foot placement correcting velocity (Raibert 1986: land ahead of
+  the neutral point in proportion to the velocity error);
+- :func:`foot_targets`: the foot positions for given leg phases, turned into joint
+  targets by :func:`mjpatrol.locomotion.legs.leg_ik`.
+
+:class:`TrotController` closes heading on the IMU yaw (the command's integral is the
+reference), turns in place by a commanded angle, and corrects forward speed from the
+leg odometry and a calibration table (docs/quadruped.md gives every number).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .legs import HIP_POS, NOMINAL_FOOT, leg_ik
+
+# Phase offset of each leg (FL, FR, RL, RR) in the trot cycle.
+TROT_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def leg_phases(phase: float, offsets: np.ndarray = TROT_OFFSETS) -> np.ndarray:
+    """Phase of each leg in [0, 1): stance for phase < duty, swing after."""
+    return (phase + offsets) % 1.0
+
+
+def swing_height_profile(s: np.ndarray) -> np.ndarray:
+    """Fraction of the foot lift at swing progress s in [0, 1]: (1 - cos 2πs) / 2.
+
+    Zero height and zero vertical speed at lift-off (s=0) and touch-down (s=1), peak 1
+    at mid-swing.
+    """
+    return 0.5 * (1.0 - np.cos(2 * np.pi * np.asarray(s)))
+
+
+def swing_progress(s: np.ndarray) -> np.ndarray:
+    """Horizontal progress (0 -> 1) of the swinging foot: the cycloid s - sin(2πs)/2π."""
+    s = np.asarray(s)
+    return s - np.sin(2 * np.pi * s) / (2 * np.pi)
+
+
+def stance_stride(vx: float, vy: float, wz: float, t_stance: float,
+                  feet_xy: np.ndarray = NOMINAL_FOOT[:, :2]) -> np.ndarray:
+    """Foot displacement (4, 2) in the body frame over one stance, touch-down to lift-off.
+
+    A foot fixed on the ground moves in the body frame with velocity -(v + w × r), r its
+    position: for body twist (vx, vy, wz) that is (-(vx - wz ry), -(vy + wz rx)).
+    """
+    rx, ry = feet_xy[:, 0], feet_xy[:, 1]
+    return -np.stack([vx - wz * ry, vy + wz * rx], axis=1) * t_stance
+
+
+def raibert_offset(v_est: np.ndarray, v_des: np.ndarray, gain: float, limit: float) -> np.ndarray:
+    """Landing offset (2,) in the body frame: ``gain * (v_est - v_des)``, clipped per axis.
+
+    Landing ahead of the neutral point brakes, behind it accelerates (Raibert 1986).
+    """
+    return np.clip(gain * (np.asarray(v_est) - np.asarray(v_des)), -limit, limit)
+
+
+def foot_targets(phases: np.ndarray, duty: float, stride: np.ndarray, landing: np.ndarray,
+                 lift: float, nominal: np.ndarray = NOMINAL_FOOT) -> tuple[np.ndarray, np.ndarray]:
+    """Foot-centre targets (4, 3) in the body frame and the stance mask (4,).
+
+    Stance: from touch-down ``nominal - stride/2 + landing`` to lift-off
+    ``nominal + stride/2`` linearly (the landing offset fades out over the stance).
+    Swing: back from lift-off to the next touch-down along :func:`swing_progress`, lifted
+    by ``lift * swing_height_profile``.
+    """
+    phases = np.asarray(phases)
+    stance = phases < duty
+    touchdown = nominal[:, :2] - stride / 2
+    liftoff = nominal[:, :2] + stride / 2
+    s_st = np.clip(phases / duty, 0.0, 1.0)[:, None]
+    s_sw = np.clip((phases - duty) / (1.0 - duty), 0.0, 1.0)
+    xy_stance = touchdown + landing * (1 - s_st) + stride * s_st
+    xy_swing = liftoff + swing_progress(s_sw)[:, None] * (touchdown + landing - liftoff)
+    xy = np.where(stance[:, None], xy_stance, xy_swing)
+    z = nominal[:, 2] + np.where(stance, 0.0, lift * swing_height_profile(s_sw))
+    return np.column_stack([xy, z]), stance
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Trot parameters (docs/quadruped.md explains each choice)."""
+
+    frequency: float = 3.0  # Hz, full trot cycle
+    duty: float = 0.5  # stance fraction per leg
+    swing_height: float = 0.025  # m, foot lift
+    raibert_gain: float = 0.05  # s: landing offset per m/s of velocity error
+    raibert_limit: float = 0.02  # m
+    yaw_kp: float = 3.0  # 1/s: heading error -> extra turn rate
+    yaw_ki: float = 3.0  # 1/s²: integral of heading error (the trot has a yaw bias)
+    yaw_int_limit: float = 0.4  # rad/s
+    yaw_error_limit: float = 0.35  # rad: heading reference is kept this close to the IMU
+    turn_kp: float = 2.5  # 1/s: turn-in-place yaw error -> turn rate
+    turn_tolerance: float = math.radians(1.0)  # rad: a turn ends inside this band
+    max_speed: float = 0.3  # m/s
+    max_yaw_rate: float = 1.2  # rad/s
+    accel: float = 0.6  # m/s² ramp on the forward command
+    activity_rate: float = 3.0  # 1/s: gait fades in/out over ~1/rate s
+    # Part of the stance (fractions) where a foot is taken as planted by odometry: the
+    # foot is still settling just after touch-down and unloading just before lift-off.
+    planted_window: tuple[float, float] = (0.2, 0.9)
+    speed_ki: float = 0.5  # 1/s: integral speed correction from odometry
+    # Forward speed the body actually reaches per commanded speed (open loop), measured
+    # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
+    calibration: tuple[tuple[float, float], ...] = (
+        (0.0, 0.69), (0.05, 0.687), (0.1, 0.751), (0.15, 0.822), (0.2, 0.854), (0.25, 0.882),
+        (0.3, 0.9))
+
+
+@dataclass
+class GaitState:
+    phase: float = 0.0
+    activity: float = 0.0  # 0 standing .. 1 full gait
+    vx: float = 0.0  # ramped forward command (m/s)
+    yaw_ref: float | None = None
+    speed_bias: float = 0.0  # integral of (command - odometry speed)
+    yaw_int: float = 0.0  # integral heading correction (rad/s)
+    turn_target: float | None = None
+    stance: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
+    planted: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
+    twist: tuple[float, float] = (0.0, 0.0)  # body twist the legs were driven with
+    desired: tuple[float, float] = (0.0, 0.0)  # twist wanted (ramped, uncalibrated)
+
+
+class TrotController:
+    """Velocity-command trot with IMU heading hold and turn-in-place.
+
+    Call :meth:`command` (forward speed, turn rate) or :meth:`turn_by` (angle), then
+    :meth:`step` at the control rate with the IMU yaw and the odometry speed; it returns
+    leg joint targets (4, 3).
+    """
+
+    def __init__(self, params: GaitParams | None = None) -> None:
+        self.params = params or GaitParams()
+        self.state = GaitState()
+        self._cmd = (0.0, 0.0)
+
+    # --- commands -------------------------------------------------------------------
+    def command(self, vx: float, wz: float = 0.0) -> None:
+        """Walk at forward speed ``vx`` (m/s) turning at ``wz`` (rad/s); (0, 0) stands."""
+        p = self.params
+        self._cmd = (float(np.clip(vx, -p.max_speed, p.max_speed)),
+                     float(np.clip(wz, -p.max_yaw_rate, p.max_yaw_rate)))
+        self.state.turn_target = None
+
+    def turn_by(self, angle: float, yaw_now: float) -> None:
+        """Turn in place by ``angle`` (rad, + is left) from the IMU yaw ``yaw_now``."""
+        self._cmd = (0.0, 0.0)
+        self.state.turn_target = wrap_angle(yaw_now + angle)
+        self.state.yaw_ref = self.state.turn_target
+
+    @property
+    def turning(self) -> bool:
+        return self.state.turn_target is not None
+
+    @property
+    def idle(self) -> bool:
+        """No command pending and the legs are standing still."""
+        return self._cmd == (0.0, 0.0) and not self.turning and self.state.activity == 0.0
+
+    def calibrated_speed(self, vx: float) -> float:
+        """Speed to command so the open-loop body reaches ``vx`` (inverse of the table)."""
+        tab = np.array(self.params.calibration)
+        ratio = float(np.interp(abs(vx), tab[:, 0], tab[:, 1]))
+        return vx / max(ratio, 0.2)
+
+    # --- control step ---------------------------------------------------------------
+    def step(self, dt: float, yaw: float, v_odo: float = float("nan")) -> np.ndarray:
+        """Advance the gait by ``dt`` and return leg joint targets (4, 3).
+
+        ``yaw``: IMU heading (rad). ``v_odo``: forward speed estimated by odometry (m/s),
+        averaged over a gait cycle; NaN disables speed feedback and foot-placement correction.
+        """
+        p, s = self.params, self.state
+        if s.yaw_ref is None:
+            s.yaw_ref = yaw
+        vx_cmd, wz_cmd = self._cmd
+        if s.turn_target is not None:
+            err = wrap_angle(s.turn_target - yaw)
+            wz = float(np.clip(p.turn_kp * err, -p.max_yaw_rate, p.max_yaw_rate))
+            # keep a minimum rate so friction does not stall the last degrees
+            if abs(err) > p.turn_tolerance:
+                wz = math.copysign(max(abs(wz), 0.25), err)
+            else:
+                s.turn_target = None
+                wz = 0.0
+            moving = s.turn_target is not None
+        else:
+            s.yaw_ref = wrap_angle(s.yaw_ref + wz_cmd * dt)
+            err = wrap_angle(s.yaw_ref - yaw)
+            if abs(err) > p.yaw_error_limit:  # no wind-up after a push or a stall
+                s.yaw_ref = wrap_angle(yaw + math.copysign(p.yaw_error_limit, err))
+                err = math.copysign(p.yaw_error_limit, err)
+            moving = vx_cmd != 0.0 or wz_cmd != 0.0
+            if moving:
+                s.yaw_int = float(np.clip(s.yaw_int + p.yaw_ki * err * dt,
+                                          -p.yaw_int_limit, p.yaw_int_limit))
+            wz = wz_cmd + (p.yaw_kp * err + s.yaw_int if moving or s.activity > 0 else 0.0)
+            wz = float(np.clip(wz, -p.max_yaw_rate, p.max_yaw_rate))
+
+        # ramp the forward command; integrate the speed error seen by odometry
+        s.vx += float(np.clip(vx_cmd - s.vx, -p.accel * dt, p.accel * dt))
+        vx_ff = self.calibrated_speed(s.vx)
+        if np.isfinite(v_odo) and vx_cmd != 0.0 and s.activity > 0.99:
+            s.speed_bias += p.speed_ki * (s.vx - v_odo) * dt
+            s.speed_bias = float(np.clip(s.speed_bias, -0.1, 0.1))
+        elif vx_cmd == 0.0:
+            s.speed_bias = 0.0
+        vx = vx_ff + s.speed_bias
+
+        target = 1.0 if moving else 0.0
+        rate = p.activity_rate * dt
+        s.activity += float(np.clip(target - s.activity, -rate, rate))
+        if s.activity > 0.0:
+            s.phase = (s.phase + p.frequency * dt) % 1.0
+        a = s.activity
+        t_stance = p.duty / p.frequency
+        stride = stance_stride(a * vx, 0.0, a * wz, t_stance)
+        if np.isfinite(v_odo):
+            landing = raibert_offset(np.array([v_odo, 0.0]), np.array([a * s.vx, 0.0]),
+                                     p.raibert_gain, p.raibert_limit) * a
+        else:
+            landing = np.zeros(2)
+        feet, s.stance = foot_targets(leg_phases(s.phase), p.duty, stride, landing,
+                                      a * p.swing_height)
+        u = leg_phases(s.phase) / p.duty
+        lo, hi = p.planted_window
+        s.planted = (u >= lo) & (u <= hi) if a > 0 else np.ones(4, dtype=bool)
+        s.twist = (a * vx, a * wz)
+        s.desired = (a * s.vx, a * wz)
+        return leg_ik(feet - HIP_POS)

@@ -1,0 +1,124 @@
+"""Odometry of the quadruped: own motion from leg kinematics or the commanded gait.
+
+The AIBO knew its motion only from its walking engine: the commanded walk and the joint
+encoders; the ERS-7 has accelerometers but no gyro. So odometry here uses no IMU and no
+ground truth and drifts from the truth through foot slip.
+
+- ``source="kinematic"``: each control step the stance feet (gait phase) are taken as
+  fixed on the ground. Their positions in the body frame at the previous step (a_i) and now
+  (b_i) obey a_i = d + R(dθ) b_i for the body's planar motion (d, dθ); the least-squares
+  (2-D Kabsch) solution is dθ = atan2(Σ (b_i-b̄)×(a_i-ā), Σ (b_i-b̄)·(a_i-ā)),
+  d = ā - R(dθ) b̄.
+- ``source="command"``: integrate the twist the gait drove the legs with.
+
+Motion noise (Chapter 9.3.2): "a level of 20% Gaussian noise means that the standard
+deviation of target value X will be 20% of X". A target value is one commanded motion,
+so each command segment (:meth:`Odometry.new_segment`) draws factors
+1 + N(0, level/100) for its translation and its rotation, which scale every increment
+of that segment. Level 0 adds nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from .legs import foot_in_body
+
+
+def planar_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Body motion (d (2,), dθ) from ground-fixed feet seen at a (n, 2) then at b (n, 2).
+
+    Least squares of a_i = d + R(dθ) b_i (2-D Kabsch); needs n >= 2 for the rotation.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    am, bm = a.mean(axis=0), b.mean(axis=0)
+    if len(a) >= 2:
+        ac, bc = a - am, b - bm
+        cross = np.sum(bc[:, 0] * ac[:, 1] - bc[:, 1] * ac[:, 0])
+        dot = np.sum(bc * ac)
+        dth = math.atan2(cross, dot)
+    else:
+        dth = 0.0
+    c, s = math.cos(dth), math.sin(dth)
+    d = am - np.array([c * bm[0] - s * bm[1], s * bm[0] + c * bm[1]])
+    return d, dth
+
+
+class Odometry:
+    """Dead-reckoned planar pose (x, y, yaw) of one robot.
+
+    ``noise_level`` in percent (0, 20, 40). ``window`` is the span (s) of the speed
+    average handed to the gait (one trot cycle removes the stride ripple).
+    """
+
+    def __init__(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0,
+                 source: str = "kinematic", noise_level: float = 0.0,
+                 rng: np.random.Generator | None = None, window: float = 1 / 3,
+                 slip: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.3, 1.0))) -> None:
+        if source not in ("kinematic", "command"):
+            raise ValueError(f"unknown odometry source {source!r}")
+        self.pose = np.array([x, y, yaw], dtype=float)
+        self.source = source
+        self.noise_level = float(noise_level)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.window = window
+        # (speed, true / kinematic distance): the feet slip back a little in every stance
+        # that leg kinematics cannot see; measured by `mjpatrol bench quadruped --calibrate`.
+        self.slip_table = (np.array([v for v, _ in slip]), np.array([r for _, r in slip]))
+        self._feet: np.ndarray | None = None
+        self._stance: np.ndarray | None = None
+        self._hist: deque[tuple[float, float]] = deque()
+        self._hist_sum = [0.0, 0.0]
+        self._scale = (1.0, 1.0)
+
+    def new_segment(self) -> None:
+        """Start a new commanded motion: draw its noise factors (translation, rotation)."""
+        sd = self.noise_level / 100.0
+        if sd > 0:
+            self._scale = (1.0 + self.rng.normal(0, sd), 1.0 + self.rng.normal(0, sd))
+        else:
+            self._scale = (1.0, 1.0)
+
+    def update(self, dt: float, leg_angles: np.ndarray, stance: np.ndarray,
+               twist: tuple[float, float], yaw_rate: float | None = None) -> None:
+        """One control step: measured leg angles (4, 3), trusted-stance mask, driven twist.
+
+        ``stance`` marks the legs taken as planted (the gait's settled stance window);
+        with none planted the step falls back on the driven twist. ``yaw_rate`` (the
+        gyro, rad/s) replaces the kinematic rotation when given: two diagonal contacts
+        pivot and slip in yaw, so their rotation is far worse than a gyro's.
+        """
+        d, dth = np.array([twist[0] * dt, 0.0]), twist[1] * dt
+        if self.source == "kinematic":
+            feet = foot_in_body(leg_angles)[:, :2]
+            if self._feet is not None:
+                both = stance & self._stance
+                if both.sum() >= 2:
+                    d, dth = planar_motion(self._feet[both], feet[both])
+            self._feet, self._stance = feet, np.asarray(stance, bool).copy()
+            d = d * float(np.interp(abs(twist[0]), *self.slip_table))
+        if yaw_rate is not None:
+            dth = yaw_rate * dt
+        d = d * self._scale[0]
+        dth *= self._scale[1]
+        x, y, th = self.pose
+        c, s = math.cos(th), math.sin(th)
+        self.pose = np.array([x + c * d[0] - s * d[1], y + s * d[0] + c * d[1],
+                              (th + dth + math.pi) % (2 * math.pi) - math.pi])
+        self._hist.append((dt, float(d[0])))
+        self._hist_sum[0] += dt
+        self._hist_sum[1] += float(d[0])
+        while self._hist_sum[0] - self._hist[0][0] >= self.window:
+            odt, odx = self._hist.popleft()
+            self._hist_sum[0] -= odt
+            self._hist_sum[1] -= odx
+
+    @property
+    def forward_speed(self) -> float:
+        """Forward speed (m/s) averaged over the last ``window`` s; NaN until it fills."""
+        t, dx = self._hist_sum
+        return dx / t if t >= 0.99 * self.window else float("nan")
