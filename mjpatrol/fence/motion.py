@@ -1,0 +1,151 @@
+"""Robot motion model for fence patrol (Chapter 6, section 8.2).
+
+- speed ``v`` (m/s), capped per polyline edge by the fence's speed limits;
+- turning time ``t`` (s) at every change of direction (section 6.1);
+- motion error ``d(x)`` (s): extra travel time after moving a distance ``x`` since the last
+  halt; non-decreasing, ``d(0) = 0``, restarting from 0 at each halt or turn (section 6.2):
+  a move of length ``x`` from a halt takes ``tau(x) + d(x)``;
+- robot size ``w`` (m): Chapter 8 takes it off the distances travelled (see
+  :class:`~mjpatrol.fence.polyline.FenceLayout`).
+
+Error models are small frozen callables, vectorized over numpy arrays:
+:class:`NoError`, :class:`LinearError` (``k x``), :class:`PowerError` (``a x**b``),
+:class:`TableError` (piecewise-linear through measured ``(x, d)`` pairs, as Figure 8.3).
+:func:`parse_error` reads the CLI form ``none | linear:K | power:A,B | table:X:D,X:D,...``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+
+
+@dataclass(frozen=True)
+class NoError:
+    def __call__(self, x):
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+    def spec(self) -> str:
+        return "none"
+
+
+@dataclass(frozen=True)
+class LinearError:
+    """d(x) = k x (k in s/m): a constant slowdown, e.g. a weak battery."""
+
+    k: float
+
+    def __post_init__(self) -> None:
+        if self.k < 0:
+            raise UserError(f"linear error slope must be >= 0, got {self.k}")
+
+    def __call__(self, x):
+        return self.k * np.asarray(x, dtype=float)
+
+    def spec(self) -> str:
+        return f"linear:{self.k:g}"
+
+
+@dataclass(frozen=True)
+class PowerError:
+    """d(x) = a x^b (a >= 0, b > 0): concave for b < 1 (a start-up lag that saturates),
+    convex for b > 1 (errors that compound with distance)."""
+
+    a: float
+    b: float
+
+    def __post_init__(self) -> None:
+        if self.a < 0 or self.b <= 0:
+            raise UserError(f"power error needs a >= 0 and b > 0, got a={self.a}, b={self.b}")
+
+    def __call__(self, x):
+        x = np.maximum(np.asarray(x, dtype=float), 0.0)
+        return self.a * x ** self.b
+
+    def spec(self) -> str:
+        return f"power:{self.a:g},{self.b:g}"
+
+
+@dataclass(frozen=True)
+class TableError:
+    """Piecewise-linear through ``(x_k, d_k)``; x_0 = 0, d_0 = 0, d non-decreasing; beyond
+    the last point it continues with the last slope."""
+
+    xs: tuple[float, ...]
+    ds: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        xs, ds = np.asarray(self.xs, float), np.asarray(self.ds, float)
+        if xs.size < 2 or xs.shape != ds.shape:
+            raise UserError("an error table needs at least two (x, d) pairs")
+        if xs[0] != 0 or ds[0] != 0:
+            raise UserError("an error table must start at (0, 0): no extra time for no motion")
+        if np.any(np.diff(xs) <= 0) or np.any(np.diff(ds) < 0):
+            raise UserError("error table: x must increase and d must not decrease "
+                            "(section 6.2 assumes a non-decreasing d)")
+
+    def __call__(self, x):
+        x = np.maximum(np.asarray(x, dtype=float), 0.0)
+        xs, ds = np.asarray(self.xs), np.asarray(self.ds)
+        slope = (ds[-1] - ds[-2]) / (xs[-1] - xs[-2])
+        return np.where(x > xs[-1], ds[-1] + (x - xs[-1]) * slope, np.interp(x, xs, ds))
+
+    def spec(self) -> str:
+        return "table:" + ",".join(f"{a:g}:{b:g}" for a, b in zip(self.xs, self.ds))
+
+
+ErrorModel = NoError | LinearError | PowerError | TableError
+
+
+@dataclass(frozen=True)
+class MotionModel:
+    """Speed v (m/s), turning time t (s), error d, robot size w (m)."""
+
+    speed: float = 0.2
+    turn_time: float = 0.0
+    error: ErrorModel = field(default_factory=NoError)
+    robot_size: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.speed > 0:
+            raise UserError(f"speed must be positive, got {self.speed}", "give --speed > 0")
+        if self.turn_time < 0:
+            raise UserError(f"turning time must be >= 0, got {self.turn_time}")
+        if self.robot_size < 0:
+            raise UserError(f"robot size must be >= 0, got {self.robot_size}")
+
+    def d(self, x):
+        return self.error(x)
+
+
+def parse_error(spec: str | None) -> ErrorModel:
+    """``none``, ``linear:K``, ``power:A,B``, ``table:X:D,X:D,...`` or ``table:FILE``
+    (a file of ``x d`` lines)."""
+    if spec is None or spec.strip().lower() in ("", "none", "0"):
+        return NoError()
+    kind, _, arg = spec.partition(":")
+    kind = kind.strip().lower()
+    try:
+        if kind == "linear":
+            return LinearError(float(arg))
+        if kind == "power":
+            a, b = (float(v) for v in arg.split(","))
+            return PowerError(a, b)
+        if kind == "table":
+            if Path(arg).is_file():
+                rows = [ln.replace(",", " ").split() for ln in Path(arg).read_text().splitlines()
+                        if ln.strip() and not ln.lstrip().startswith("#")]
+                pairs = [(float(a), float(b)) for a, b, *_ in rows]
+            else:
+                pairs = [tuple(float(v) for v in p.split(":")) for p in arg.split(",")]
+            xs, ds = zip(*pairs)
+            return TableError(tuple(xs), tuple(ds))
+    except (ValueError, TypeError) as err:
+        raise UserError(f"cannot read motion error {spec!r}: {err}",
+                        "use none | linear:K | power:A,B | table:X:D,X:D,...") from err
+    raise UserError(f"unknown motion error model {kind!r}",
+                    "use none | linear:K | power:A,B | table:X:D,X:D,...")

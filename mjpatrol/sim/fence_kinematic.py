@@ -1,0 +1,298 @@
+"""Kinematic fence executor: drives FOP / non-synchronized state machines event by event.
+
+No time stepping: every event time is exact. A Move from a halt at ``x0`` reaches
+fence coordinate ``y`` at ``t0 + |tau(y) - tau(x0)| + d(|y - x0|)`` (section 6.2: the
+error restarts at each halt or turn); a Turn takes the turning time; bus messages arrive
+after the bus latency. The loop always processes the earliest pending happening:
+completions (by robot id), then checkpoint crossings, then message deliveries.
+
+Visits (what the :class:`~mjpatrol.visits.VisitLog` records) at sample points:
+
+- a Move from ``x0`` to ``x1`` visits each sample point in ``(x0, x1]`` when the robot's
+  centre reaches it;
+- a stay at ``q`` during which the robot *reverses* (arrive, turn, leave the other way)
+  also counts the departure: the robot is there again, facing the other way. A robot of
+  size ``w`` covers the points between ``q`` and ``q + w/2`` on the side it arrived
+  towards (its body reaches them, its centre does not): they are visited at the arrival
+  and at the departure. This is the p -> 0 / p -> 1 limit of the series of
+  :mod:`mjpatrol.fence.model`.
+
+Response time (Theorems 13-15): :meth:`FenceRun.response_times` samples the run's
+trajectories and returns, per point, the worst over time of the earliest arrival of any
+robot (turning first if it faces away, with the motion error of a fresh move).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..fence.bus import EXTERNAL, Bus, Message
+from ..fence.fop import FenceRobot, Hold, Move, Turn, Wait
+from ..fence.motion import MotionModel
+from ..fence.polyline import FenceLayout
+from ..visits import VisitLog
+
+_EPS = 1e-12
+
+
+@dataclass
+class _State:
+    x: float
+    heading: int
+    action: object = None
+    t0: float = 0.0
+    x0: float = 0.0
+    t_done: float = float("inf")
+    checkpoints: list = field(default_factory=list)   # [(time, x)] pending, sorted
+    arrival: tuple | None = None                       # (t, q, heading) of the last stop
+    turned: bool = False
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One piece of a robot's trajectory: from (t0, x0) to (t1, x1); x0 == x1 for stays."""
+
+    t0: float
+    t1: float
+    x0: float
+    x1: float
+    kind: str          # "move" | "turn" | "hold" | "wait"
+
+
+@dataclass
+class FenceRun:
+    """What a fence run produced: the visit log and every robot's trajectory."""
+
+    log: VisitLog
+    pieces: list[list[Piece]]
+    layout: FenceLayout
+    motion: MotionModel
+    turns: list[list[float]]              # per robot: times each Turn started
+    messages: int = 0
+
+    def position(self, robot: int, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position, heading) of ``robot`` at times ``t`` (sorted or not)."""
+        t = np.asarray(t, dtype=float)
+        ps = self.pieces[robot]
+        t0 = np.array([p.t0 for p in ps])
+        k = np.clip(np.searchsorted(t0, t, side="right") - 1, 0, len(ps) - 1)
+        pos = np.empty_like(t)
+        head = np.empty(t.shape, dtype=int)
+        tm, d = self.layout.time, self.motion.d
+        headings = _headings(ps)
+        for idx in np.unique(k):
+            sel = k == idx
+            p = ps[idx]
+            head[sel] = headings[idx]
+            if p.kind != "move" or p.x1 == p.x0:
+                pos[sel] = p.x1 if p.kind == "move" else p.x0
+                continue
+            # invert t(delta) = |dtau| + d(delta) on a grid (exact for d = 0)
+            delta = np.linspace(0.0, abs(p.x1 - p.x0), 257)
+            y = p.x0 + np.sign(p.x1 - p.x0) * delta
+            tt = p.t0 + np.abs(tm.tau(y) - tm.tau(p.x0)) + d(delta)
+            pos[sel] = np.interp(t[sel], tt, y)
+        return pos, head
+
+    def response_times(self, points: np.ndarray, t0: float, t1: float,
+                       n_samples: int = 2000) -> np.ndarray:
+        """Worst case over sampled times in [t0, t1] (plus every trajectory breakpoint)
+        of the earliest arrival time of any robot at each point."""
+        points = np.asarray(points, dtype=float)
+        br = [p.t0 for ps in self.pieces for p in ps if t0 <= p.t0 <= t1]
+        ts = np.unique(np.r_[np.linspace(t0, t1, n_samples), br])
+        tm, m = self.layout.time, self.motion
+        worst = np.zeros(points.size)
+        for chunk in np.array_split(ts, max(1, ts.size // 256)):
+            best = np.full((chunk.size, points.size), np.inf)
+            for j in range(len(self.pieces)):
+                pos, head = self.position(j, chunk)
+                dx = points[None, :] - pos[:, None]
+                arr = np.abs(tm.tau(points)[None, :] - tm.tau(pos)[:, None]) + m.d(np.abs(dx))
+                away = (np.sign(dx) * head[:, None] < 0)
+                arr = arr + np.where(away, m.turn_time, 0.0)
+                np.minimum(best, arr, out=best)
+            np.maximum(worst, best.max(axis=0), out=worst)
+        return worst
+
+
+def _headings(ps: list[Piece]) -> list[int]:
+    out, h = [], 1
+    for p in ps:
+        if p.kind == "move" and p.x1 != p.x0:
+            h = 1 if p.x1 > p.x0 else -1
+        out.append(h)
+    return out
+
+
+def run_fence(robots: Sequence[FenceRobot], layout: FenceLayout, motion: MotionModel,
+              points: np.ndarray, horizon: float, bus: Bus | None = None,
+              injections: Sequence[tuple[float, Message]] = (),
+              max_events: int = 50_000_000) -> FenceRun:
+    """Run the team until ``horizon`` seconds; record visits of ``points`` (fence
+    coordinates, any order, dense allowed). ``injections`` are (time, message) pairs
+    broadcast to every robot at that time (events from outside, Chapter 7)."""
+    if motion.robot_size != layout.robot_size:
+        raise ValueError("layout and motion model disagree on the robot size")
+    pts = np.asarray(points, dtype=float).ravel()
+    order = np.argsort(pts, kind="stable")
+    spts = pts[order]
+    tm, d, w2 = layout.time, motion.d, layout.robot_size / 2
+    tau_pts = tm.tau(spts)
+    bus = bus if bus is not None else Bus(len(robots))
+    inj = sorted(injections, key=lambda e: e[0])
+    vp: list[np.ndarray] = []
+    vt: list[np.ndarray] = []
+    vr: list[np.ndarray] = []
+    st = [_State(float(m.initial_position), int(m.initial_heading)) for m in robots]
+    pieces: list[list[Piece]] = [[] for _ in robots]
+    turns: list[list[float]] = [[] for _ in robots]
+
+    def emit(j: int, idx: np.ndarray, times: np.ndarray) -> None:
+        if idx.size:
+            vp.append(idx)
+            vt.append(np.asarray(times, dtype=float))
+            vr.append(np.full(idx.size, j))
+
+    def crossing_time(s: _State, y):
+        return s.t0 + np.abs(tm.tau(y) - tm.tau(s.x0)) + d(np.abs(np.asarray(y) - s.x0))
+
+    def emit_move(j: int, s: _State, x_end: float) -> None:
+        """Visits of the sample points in (x0, x_end] along the move."""
+        lo, hi = sorted((s.x0, x_end))
+        if s.x0 <= x_end:
+            a, b = np.searchsorted(spts, lo, "right"), np.searchsorted(spts, hi, "right")
+        else:
+            a, b = np.searchsorted(spts, lo, "left"), np.searchsorted(spts, hi, "left")
+        idx = np.arange(a, b)
+        if idx.size:
+            emit(j, idx, s.t0 + np.abs(tau_pts[idx] - tm.tau(s.x0))
+                 + d(np.abs(spts[idx] - s.x0)))
+
+    def footprint(q: float, h: int) -> np.ndarray:
+        lo, hi = (q, q + w2) if h > 0 else (q - w2, q)
+        return np.arange(np.searchsorted(spts, lo - 1e-12, "left"),
+                         np.searchsorted(spts, hi + 1e-12, "right"))
+
+    def close_piece(j: int, t: float) -> None:
+        s = st[j]
+        a = s.action
+        kind = {Move: "move", Turn: "turn", Hold: "hold", Wait: "wait"}[type(a)]
+        x1 = s.x if kind != "move" else s.x
+        if t > s.t0 or kind == "move":
+            pieces[j].append(Piece(s.t0, t, s.x0, x1, kind))
+
+    def begin(j: int, a, t: float) -> None:
+        s = st[j]
+        s.action, s.t0, s.x0, s.checkpoints = a, t, s.x, []
+        if isinstance(a, Move):
+            y = float(a.target)
+            step = y - s.x
+            if step * s.heading < -_EPS:
+                raise RuntimeError(f"robot {j} asked to move to {y} behind it "
+                                   f"(at {s.x}, heading {s.heading}); turn first")
+            if s.turned and s.arrival is not None and abs(s.arrival[1] - s.x) <= _EPS:
+                ta, q, h = s.arrival          # a reversal stay: arrival and departure
+                fp = footprint(q, h)
+                emit(j, fp[np.abs(spts[fp] - q) > _EPS], np.full(fp.size, ta)[
+                    np.abs(spts[fp] - q) > _EPS])
+                emit(j, fp, np.full(fp.size, t))
+            s.turned = False
+            s.t_done = t + float(tm.travel_time(s.x, y)) + float(d(abs(step)))
+            cps = [(float(crossing_time(s, c)), float(c)) for c in a.checkpoints
+                   if (c - s.x) * np.sign(step) > 0 and (y - c) * np.sign(step) >= 0]
+            s.checkpoints = sorted(cps)
+        elif isinstance(a, Turn):
+            s.t_done = t + motion.turn_time
+            turns[j].append(t)
+        elif isinstance(a, Hold):
+            s.t_done = max(t, float(a.until))
+        elif isinstance(a, Wait):
+            s.t_done = float("inf")
+        else:
+            raise TypeError(f"robot {j} returned {a!r}, not an action")
+
+    def finish(j: int, t: float) -> object:
+        """Complete robot j's current action at time t; return the machine's next one."""
+        s = st[j]
+        a = s.action
+        if isinstance(a, Move):
+            emit_move(j, s, float(a.target))
+            if abs(a.target - s.x) > _EPS:
+                s.heading = 1 if a.target > s.x else -1
+            s.x = float(a.target)
+            s.arrival, s.turned = (t, s.x, s.heading), False
+        elif isinstance(a, Turn):
+            s.heading = -s.heading
+            s.turned = True
+        close_piece(j, t)
+        return robots[j].on_done(t, s.x)
+
+    def preempt(j: int, t: float, new) -> None:
+        s = st[j]
+        a = s.action
+        if isinstance(a, Move) and t < s.t_done:
+            # where is the robot now? invert the monotone time function of the move
+            delta = np.linspace(0.0, abs(a.target - s.x0), 4097)
+            y = s.x0 + np.sign(a.target - s.x0) * delta
+            x_now = float(np.interp(t, crossing_time(s, y), y))
+            emit_move(j, s, x_now)
+            if abs(x_now - s.x0) > _EPS:
+                s.heading = 1 if x_now > s.x0 else -1
+            s.x = x_now
+            s.arrival, s.turned = (t, s.x, s.heading), False
+        elif isinstance(a, Turn) and t < s.t_done:
+            raise RuntimeError(f"robot {j}: a Turn cannot be interrupted")
+        close_piece(j, t)
+        begin(j, new, t)
+
+    for j, m in enumerate(robots):
+        begin(j, m.start(0.0), 0.0)
+    n_events = 0
+    ii = 0
+    while True:
+        n_events += 1
+        if n_events > max_events:
+            raise RuntimeError("fence run exceeded max_events: a machine is looping")
+        tc, jc = min((s.t_done, j) for j, s in enumerate(st))
+        tk, jk = min(((s.checkpoints[0][0], j) for j, s in enumerate(st) if s.checkpoints),
+                     default=(float("inf"), -1))
+        tb = bus.next_time()
+        ti = inj[ii][0] if ii < len(inj) else float("inf")
+        t = min(tc, tk, tb, ti)
+        if t > horizon:
+            break
+        if tc == t:
+            begin(jc, finish(jc, t), t)
+        elif tk == t:
+            _, x = st[jk].checkpoints.pop(0)
+            robots[jk].on_checkpoint(t, x)
+        elif ti == t:
+            msg = inj[ii][1]
+            ii += 1
+            bus.post(Message(EXTERNAL, msg.kind, msg.phase, msg.x, t, msg.payload))
+        else:
+            tb, rid, msg = bus.pop()
+            new = robots[rid].on_message(tb, msg)
+            if new is not None:
+                preempt(rid, tb, new)
+    # close the open pieces at the horizon
+    for j, s in enumerate(st):
+        if isinstance(s.action, Move):
+            preempt(j, horizon, Wait()) if horizon < s.t_done else None
+        close_piece(j, horizon)
+    if vp:
+        idx = np.concatenate(vp)
+        tt = np.concatenate(vt)
+        rr = np.concatenate(vr)
+        keep = tt <= horizon
+        idx, tt, rr = idx[keep], tt[keep], rr[keep]
+    else:
+        idx = tt = rr = np.zeros(0)
+    log = VisitLog.from_visits(pts.size, order[idx.astype(np.int64)], tt, rr, 0.0, horizon,
+                               positions=pts[:, None],
+                               meta={"engine": "kinematic", "r": layout.r})
+    return FenceRun(log, pieces, layout, motion, turns, messages=bus.sent)
