@@ -56,11 +56,14 @@ class Cycle:
         cells: ``(L, 2)`` int fine [row, col] in traversal order.
         edge_cost: ``(L,)`` float, time to move from ``cells[i]`` to ``cells[(i+1) % L]``.
         direction: "cw" or "ccw" (the world of Generate_Cycle it was traced in).
+        tree: ``(M, 4)`` int coarse spanning-tree edges [R1, C1, R2, C2] the cycle goes
+            around (None when unknown).
     """
 
     cells: np.ndarray
     edge_cost: np.ndarray
     direction: str
+    tree: np.ndarray | None = None
 
     @property
     def cost(self) -> float:
@@ -87,6 +90,12 @@ class RobotPlacement:
         cycle_time: time along the cycle of that position (``Cycle.offsets[cycle_index]``).
         arrival_time: time to travel ``path`` (shortest, directed costs).
         path: ``(n, 2)`` fine cells from ``start`` to ``cells[cycle_index]`` inclusive.
+        phase_time: the exact equidistant time along the cycle this robot stands for
+            (phase + j * cycle_cost / k). The goal cell is the first cycle cell at or after
+            it, so ``cycle_time`` can be a little later (None: equal to ``cycle_time``).
+        start_wait: ``cycle_time - phase_time`` (mod cycle cost), >= 0: at the common patrol
+            start T0 the robot stands at its goal cell and waits ``start_wait`` seconds
+            before following the cycle; then all robots are exactly cycle_cost / k apart.
     """
 
     robot: int
@@ -95,6 +104,8 @@ class RobotPlacement:
     cycle_time: float
     arrival_time: float
     path: np.ndarray
+    phase_time: float | None = None
+    start_wait: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,324 @@
+"""Initialization (dissertation Algorithm 2) for Min_Path_Match (Section 3.3).
+
+Given the cycle HC (cost len(HC)), k robot start cells and the directed fine grid, place the
+robots at k positions exactly ``P = len(HC) / k`` apart in time along HC, minimizing the
+largest robot-to-position travel time (ties: the smallest total), over every rotation.
+
+**Positions and BW.** A position is a time tau in [0, len(HC)) along the cycle; its *goal
+cell* is the first cycle cell reached at or after tau (``Cycle.offsets``). The robot walks
+to the goal cell (shortest directed path, Dijkstra) and, at the common patrol start, waits
+``start_wait = cycle_time - tau`` there before following the cycle: then the k robots are
+exactly P apart, whatever the costs. The dissertation splits HC into units of BW (its HC')
+and tries the phases 0, BW, 2BW, ... < P; as the phase moves, goal cells change only when
+a position passes a cell, i.e. at the phases ``offset(cell) mod P``. So by default
+(``bw=None``) we try exactly those phases: this is the finest BW possible and exact over
+*all* real phases, for real-valued costs too. For integer costs and BW = 1 the
+dissertation's phase set contains them (with uniform costs and k | L they coincide, and
+every position is a cell). ``bw`` > 0 reproduces the dissertation's phase grid.
+
+**Assignment.** Each phase is an exact bottleneck assignment: a threshold search over the
+sorted distinct weights with Hopcroft–Karp (:func:`scipy.sparse.csgraph.maximum_bipartite_matching`)
+deciding whether the edges <= t hold a perfect matching, then the smallest total among
+those edges (:func:`scipy.sparse.csgraph.min_weight_full_bipartite_matching`). Phases are
+visited in increasing order of a lower bound (the largest over positions of the nearest
+robot's distance) and pruned by a single matching test against the best bottleneck so far,
+so the result is exact. The dissertation's PMPM (Algorithm 3, Hungarian on rank-exponential
+weights) is correct but its weights k^rank overflow floats beyond tiny k; it lives in the
+tests as a reference with exact Python integers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+from .terrain import move_mask
+from .types import STEPS, Cycle, RobotPlacement
+
+# --------------------------------------------------------------------------- shortest paths
+
+
+def grid_graph(free: np.ndarray, costs: np.ndarray):
+    """The directed fine grid as a CSR matrix over linear ids ``r * W + c``: an edge x -> y
+    between 4-neighbouring free cells weighs ``costs[d, x]`` (d the direction of the move)."""
+    from scipy.sparse import csr_matrix
+
+    h, w = free.shape
+    ok = move_mask(free)
+    src, dst, wt = [], [], []
+    ids = np.arange(h * w).reshape(h, w)
+    for d, (dr, dc) in enumerate(STEPS):
+        x = ids[ok[d]]
+        src.append(x)
+        dst.append(x + dr * w + dc)
+        wt.append(costs[d][ok[d]])
+    return csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))),
+                      shape=(h * w, h * w))
+
+
+def shortest_paths(graph, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dijkstra from each source: ``(dist, pred)``, each ``(len(sources), n)``."""
+    from scipy.sparse.csgraph import dijkstra
+
+    dist, pred = dijkstra(graph, directed=True, indices=np.asarray(sources, dtype=np.int64),
+                          return_predecessors=True)
+    return np.atleast_2d(dist), np.atleast_2d(pred)
+
+
+def path_to(pred_row: np.ndarray, source: int, target: int, width: int) -> np.ndarray:
+    """Fine cells ``(n, 2)`` of the shortest path source -> target from a predecessor row."""
+    out = [target]
+    while out[-1] != source:
+        p = int(pred_row[out[-1]])
+        if p < 0:
+            raise ValueError("target not reachable")
+        out.append(p)
+    ids = np.array(out[::-1], dtype=np.int64)
+    return np.stack(np.divmod(ids, width), axis=1)
+
+
+# --------------------------------------------------------------------------- bottleneck matching
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """A perfect matching of rows (robots) to columns (positions).
+
+    Attributes:
+        cols: ``(k,)`` column assigned to each row.
+        bottleneck: the largest matched weight (minimal over all perfect matchings).
+        total: the sum of matched weights (minimal among matchings with that bottleneck).
+    """
+
+    cols: np.ndarray
+    bottleneck: float
+    total: float
+
+
+def _perfect(rows: np.ndarray, cols: np.ndarray, k: int) -> bool:
+    """Hopcroft–Karp: does the bipartite graph with these edges match all k rows?"""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import maximum_bipartite_matching
+
+    if rows.size < k:
+        return False
+    graph = csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(k, k))
+    return bool((maximum_bipartite_matching(graph, perm_type="column") >= 0).all())
+
+
+def perfect_below(weights: np.ndarray, threshold: float) -> bool:
+    """Is there a perfect matching using only weights <= threshold?"""
+    rows, cols = np.nonzero(weights <= threshold)
+    return _perfect(rows, cols, weights.shape[0])
+
+
+def min_total_below(weights: np.ndarray, threshold: float) -> np.ndarray:
+    """Columns of the minimum-sum perfect matching that uses only weights <= threshold."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
+    k = weights.shape[0]
+    rows, cols = np.nonzero(weights <= threshold)
+    vals = weights[rows, cols]
+    shifted = vals - vals.min() + 1.0  # explicit, > 0: sparse zeros would mean "no edge"
+    graph = csr_matrix((shifted, (rows, cols)), shape=(k, k))
+    r, c = min_weight_full_bipartite_matching(graph)
+    out = np.empty(k, dtype=np.int64)
+    out[r] = c
+    return out
+
+
+def bottleneck_value(weights: np.ndarray) -> float:
+    """The min-max weight of a perfect matching (threshold search + Hopcroft–Karp)."""
+    from scipy.optimize import linear_sum_assignment
+
+    W = np.asarray(weights, dtype=float)
+    k = W.shape[0]
+    lb = max(W.min(axis=1).max(), W.min(axis=0).max())  # every row and column needs an edge
+    rows, cols = np.nonzero(W <= lb)
+    if _perfect(rows, cols, k):
+        return float(lb)
+    r, c = linear_sum_assignment(W)  # any perfect matching bounds the bottleneck above
+    ub = float(W[r, c].max())
+    rows, cols = np.nonzero(W <= ub)
+    vals = W[rows, cols]
+    order = np.argsort(vals, kind="stable")
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    cand = np.unique(vals[vals > lb])  # ascending; cand[-1] == ub is feasible
+    lo, hi = 0, cand.size - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        m = int(np.searchsorted(vals, cand[mid], side="right"))
+        if _perfect(rows[:m], cols[:m], k):
+            hi = mid
+        else:
+            lo = mid + 1
+    return float(cand[hi])
+
+
+def bottleneck_assignment(weights: np.ndarray) -> Assignment:
+    """Exact bottleneck (min-max) assignment of a square matrix, ties by the smallest total.
+
+    Complexity: O(log n_values) Hopcroft–Karp runs (O(E sqrt(k)) each) plus one min-sum
+    matching on the edges under the bottleneck.
+    """
+    W = np.asarray(weights, dtype=float)
+    if W.ndim != 2 or W.shape[0] != W.shape[1] or W.shape[0] == 0:
+        raise ValueError(f"need a non-empty square matrix, got shape {W.shape}")
+    if not np.isfinite(W).all():
+        raise ValueError("weights must be finite")
+    b = bottleneck_value(W)
+    cols = min_total_below(W, b)
+    rows = np.arange(W.shape[0])
+    return Assignment(cols=cols, bottleneck=float(W[rows, cols].max()),
+                      total=float(W[rows, cols].sum()))
+
+
+# --------------------------------------------------------------------------- positions
+
+
+def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | None = None
+                     ) -> np.ndarray:
+    """Phases (in [0, P), P = length / k) to try. ``bw=None``: every ``offset mod P`` (exact
+    over all real phases); else the dissertation's grid 0, bw, 2 bw, ..."""
+    period = length / k
+    tol = 1e-9 * max(length, 1.0)
+    if bw is not None:
+        if not bw > 0:
+            raise UserError(f"BW {bw} is not > 0", "give a positive time unit")
+        return np.arange(0.0, period - tol, bw) if period > tol else np.zeros(1)
+    phase = np.mod(np.asarray(offsets, dtype=float), period)
+    phase[phase > period - tol] = 0.0
+    phase = np.sort(phase)
+    keep = np.concatenate([[True], np.diff(phase) > tol])
+    return phase[keep]
+
+
+def goal_cells(offsets: np.ndarray, length: float, k: int, phases: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each phase and slot j: position tau = phase + j P, its goal cell (first cycle
+    index with offset >= tau, wrapping to 0) and the wait ``offset(goal) - tau`` (mod length).
+    Returns ``(tau, goal, wait)``, each ``(n_phases, k)``."""
+    offsets = np.asarray(offsets, dtype=float)
+    n = offsets.size
+    tol = 1e-9 * max(length, 1.0)
+    tau = phases[:, None] + np.arange(k)[None, :] * (length / k)
+    goal = np.searchsorted(offsets, tau - tol, side="left")
+    wrap = goal >= n
+    goal[wrap] = 0
+    wait = offsets[goal] - tau + np.where(wrap, length, 0.0)
+    return tau, goal, np.maximum(wait, 0.0)
+
+
+@dataclass(frozen=True)
+class Initialization:
+    """The chosen rotation and matching (see :func:`initialization`)."""
+
+    placements: tuple[RobotPlacement, ...]
+    phase: float
+    bottleneck: float
+    total: float
+    n_phases: int
+    n_evaluated: int
+    bw: float | None
+
+
+def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
+                   bw: float | None = None) -> tuple[int, np.ndarray, Assignment, np.ndarray,
+                                                      np.ndarray, int, int]:
+    """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
+
+    Returns ``(phase_index, phases, assignment, goals, waits_and_tau, n_phases, n_evaluated)``
+    where the optimum is lexicographic (bottleneck, total, phase index).
+    """
+    phases = phase_candidates(offsets, length, k, bw)
+    tau, goals, wait = goal_cells(offsets, length, k, phases)
+    nearest = dist.min(axis=0)  # per cycle cell: the closest robot's distance
+    lower = nearest[goals].max(axis=1)  # no rotation beats its farthest-from-everyone slot
+    best: tuple[float, float, int] = (np.inf, np.inf, -1)
+    best_assign: Assignment | None = None
+    evaluated = 0
+    for p in np.argsort(lower, kind="stable"):
+        if lower[p] > best[0]:
+            break  # sorted: every later phase is worse
+        Wp = dist[:, goals[p]]
+        lb = max(Wp.min(axis=1).max(), Wp.min(axis=0).max())
+        if lb > best[0] or (best_assign is not None and not perfect_below(Wp, best[0])):
+            continue
+        evaluated += 1
+        a = bottleneck_assignment(Wp)
+        key = (a.bottleneck, a.total, int(p))
+        if key < best:
+            best, best_assign = key, a
+    assert best_assign is not None
+    return best[2], phases, best_assign, goals, np.stack([tau, wait]), phases.size, evaluated
+
+
+def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
+                   starts: np.ndarray, bw: float | None = None, graph=None) -> Initialization:
+    """Initialization (Algorithm 2): equidistant positions and the robots' paths to them.
+
+    Args:
+        free: ``(H, W)`` free fine cells (robots move on all of them, not only the cycle).
+        costs: ``(4, H, W)`` directional move times.
+        cycle: the patrol cycle.
+        starts: ``(k, 2)`` fine [row, col] start cells, robot ids in this order.
+        bw: None (exact phases, see the module docstring) or the dissertation's BW.
+        graph: the directed grid from :func:`grid_graph` (built if None).
+    """
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    k = starts.shape[0]
+    h, w = free.shape
+    L = len(cycle)
+    if k <= 0:
+        raise UserError(f"{k} robots", "give --robots K with K >= 1")
+    if k > L:
+        raise UserError(f"{k} robots for a cycle of only {L} positions",
+                        f"use at most {L} robots or a smaller --tool-size")
+    for i, (r, c) in enumerate(starts):
+        if not (0 <= r < h and 0 <= c < w):
+            raise UserError(f"start of robot {i} ({r}, {c}) is outside the {h}x{w} fine grid",
+                            "give start cells as row,col inside the map")
+        if not free[r, c]:
+            raise UserError(f"start of robot {i} ({r}, {c}) is on an obstacle",
+                            "give start cells on free cells")
+    graph = grid_graph(free, costs) if graph is None else graph
+    src = starts[:, 0] * w + starts[:, 1]
+    dist_all, pred = shortest_paths(graph, src)
+    cyc_ids = cycle.cells[:, 0] * w + cycle.cells[:, 1]
+    dist = dist_all[:, cyc_ids]
+    stuck = ~np.isfinite(dist).all(axis=1)
+    if stuck.any():
+        i = int(np.flatnonzero(stuck)[0])
+        raise UserError(f"robot {i} at {tuple(starts[i])} cannot reach the patrolled area",
+                        "start every robot in the free space connected to the patrolled blocks")
+    offsets = cycle.offsets[:L]
+    length = cycle.cost
+    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw)
+    tau, wait = tw
+    placements = []
+    for robot in range(k):
+        slot = int(a.cols[robot])
+        g = int(goals[p, slot])
+        placements.append(RobotPlacement(
+            robot=robot, start=(int(starts[robot, 0]), int(starts[robot, 1])), cycle_index=g,
+            cycle_time=float(offsets[g]), arrival_time=float(dist[robot, g]),
+            path=path_to(pred[robot], int(src[robot]), int(cyc_ids[g]), w),
+            phase_time=float(tau[p, slot]), start_wait=float(wait[p, slot])))
+    return Initialization(placements=tuple(placements), phase=float(phases[p]),
+                          bottleneck=a.bottleneck, total=a.total, n_phases=n_ph,
+                          n_evaluated=n_ev, bw=bw)
+
+
+def random_starts(free: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
+    """``k`` distinct free fine cells drawn uniformly with ``numpy.random.default_rng(seed)``."""
+    cells = np.argwhere(free)
+    if k > cells.shape[0]:
+        raise UserError(f"{k} robots but only {cells.shape[0]} free cells",
+                        "use fewer robots or a smaller --tool-size")
+    if k <= 0:
+        raise UserError(f"{k} robots", "give --robots K with K >= 1")
+    rng = np.random.default_rng(seed)
+    return cells[np.sort(rng.choice(cells.shape[0], size=k, replace=False))]
