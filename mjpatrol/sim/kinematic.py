@@ -1,0 +1,150 @@
+"""Continuous-time kinematic executor: timelines in, :class:`~mjpatrol.visits.VisitLog` out.
+
+Robots move cell to cell; crossing a fine edge takes its directional cost (seconds), and
+nothing else takes time. Phases of an area patrol (Section 3.3-3.4):
+
+1. every robot walks its placement path (Initialization), arriving at ``arrival_time``;
+2. at T0 = the bottleneck (the last arrival) all start together: robot j stands
+   ``start_wait`` at its goal cell, then follows the cycle, so that they are exactly
+   cycle_cost / k apart in time (Theorem 5);
+3. deaths and events re-plan the robots' futures (:mod:`mjpatrol.sim.controller`).
+
+A *visit* is the time a robot enters a cell; points of the log are the cycle cells in
+raster order (``positions`` holds their fine [row, col]; :func:`cycle_points`).
+Occupancy and the collision rule are in :mod:`mjpatrol.sim.schedule`; :func:`execute`
+checks them on every run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..area.types import AreaPlan, Cycle
+from ..errors import SimulationError
+from ..visits import VisitLog
+from .schedule import (
+    Collision,
+    Timeline,
+    along_cycle,
+    along_path,
+    collisions_sorted,
+    group_by_cell,
+    occupancy,
+    path_costs,
+)
+
+
+def flat_of_cycle(cycle: Cycle, width: int) -> np.ndarray:
+    """Flat index ``r * W + c`` of every cycle cell, in cycle order."""
+    return cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+
+
+def patrol_start(plan: AreaPlan) -> float:
+    """T0: when the last robot reaches its goal cell and the patrol starts (bottleneck)."""
+    return plan.bottleneck
+
+
+def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
+    """Placement paths, the common start at T0, then the cycle until ``t_end``.
+
+    Robot j enters its goal (cycle index i_j) at ``arrival_time``, stands until
+    T0 + ``start_wait`` and then follows the cycle; its unrolled coordinate at time t >= T0
+    is ``phase_time_j + (t - T0)``, so consecutive robots are cycle_cost / k apart.
+    """
+    h, w = plan.area.shape
+    flat = flat_of_cycle(plan.cycle, w)
+    t0 = patrol_start(plan)
+    out = []
+    for rp in plan.robots:
+        cells = np.asarray(rp.path, dtype=np.int64).reshape(-1, 2)
+        if len(cells) == 0:
+            cells = plan.cycle.cells[[rp.cycle_index]]
+        tl = along_path(rp.robot, cells, path_costs(plan.costs, cells), w, 0.0,
+                        end_step=rp.cycle_index)
+        go = t0 + float(rp.start_wait)
+        cyc = along_cycle(plan.cycle, flat, rp.robot, rp.cycle_index, float(tl.arrive[-1]),
+                          t_end, waits={rp.cycle_index: go - float(tl.arrive[-1])})
+        out.append(tl.then(cyc))
+    return out
+
+
+def cycle_points(cycle: Cycle, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the VisitLog: the cycle cells in raster (flat) order.
+
+    Returns ``(lookup, positions)``: ``lookup[flat]`` is the point id of a fine cell (-1
+    off the cycle), ``positions[p]`` its [row, col]. Raster order lets one sort by flat
+    cell serve both the collision check and the log.
+    """
+    flat = np.sort(flat_of_cycle(cycle, shape[1]))
+    lookup = np.full(shape[0] * shape[1], -1, dtype=np.int64)
+    lookup[flat] = np.arange(flat.size)
+    return lookup, np.stack(np.divmod(flat, shape[1]), axis=1)
+
+
+def _log_from_sorted(cell, start, robot, lookup, positions, t_start, t_end, meta):
+    p = lookup[cell]
+    keep = (p >= 0) & (start >= t_start) & (start <= t_end)
+    p, t, r = p[keep], start[keep], robot[keep]
+    n = positions.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(p, minlength=n), out=offsets[1:])
+    return VisitLog(n, t, r, offsets, float(t_start), float(t_end), positions,
+                    dict(meta or {}))
+
+
+def visit_log(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int],
+              t_start: float, t_end: float, meta: dict | None = None) -> VisitLog:
+    """The VisitLog of the cycle cells on [t_start, t_end]: entries by living robots."""
+    cell, start, _, robot = occupancy(timelines, t_end)
+    order = group_by_cell(cell, start)
+    lookup, pos = cycle_points(cycle, shape)
+    return _log_from_sorted(cell[order], start[order], robot[order], lookup, pos, t_start,
+                            t_end, meta)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """What the kinematic executor measured: the visits and any physical violation."""
+
+    log: VisitLog
+    timelines: list[Timeline]
+    collisions: list[Collision] = field(default_factory=list)
+
+
+def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_end: float,
+            t_start: float = 0.0, on_collision: str = "raise",
+            meta: dict | None = None) -> Execution:
+    """Run timelines: check that no two robots share a cell, and log the visits.
+
+    ``on_collision``: "raise" (:class:`SimulationError` naming the first one) or "record"
+    (returned in :attr:`Execution.collisions`; e.g. placement paths, which Initialization
+    does not make collision-free).
+    """
+    cell, start, end, robot = occupancy(timelines, t_end)
+    order = group_by_cell(cell, start)       # one sort serves both
+    cell, start, end, robot = cell[order], start[order], end[order], robot[order]
+    collisions = collisions_sorted(cell, start, end, robot, shape[1])
+    if collisions and on_collision == "raise":
+        c = collisions[0]
+        raise SimulationError(f"robots {c.robots[0]} and {c.robots[1]} are both in cell "
+                              f"{c.cell} at t={c.time:.6g}")
+    lookup, pos = cycle_points(cycle, shape)
+    log = _log_from_sorted(cell, start, robot, lookup, pos, t_start, t_end, meta)
+    return Execution(log, timelines, collisions)
+
+
+def check_spacing(plan: AreaPlan) -> None:
+    """Raise if robots spaced cycle_cost / k apart would share a cell.
+
+    The follower enters cell m while the leader, cycle_cost / k ahead in time, must already
+    have entered the next cell: cycle_cost / k >= the largest edge cost.
+    """
+    if plan.k and plan.period < float(np.max(plan.cycle.edge_cost)) - 1e-12:
+        from ..errors import UserError
+        raise UserError(
+            f"{plan.k} robots are too many for this cycle: they would be "
+            f"{plan.period:.3g} s apart but crossing one edge takes up to "
+            f"{float(np.max(plan.cycle.edge_cost)):.3g} s",
+            "use fewer robots")
