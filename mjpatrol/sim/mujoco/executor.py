@@ -1,0 +1,284 @@
+"""MuJoCo executors: the same plans as the kinematic executors in, a VisitLog out.
+
+- :func:`run_fence` drives the per-robot fence machines of :mod:`mjpatrol.fence.fop`
+  (FOP, Algorithm 9; non-synchronized patrol) with RV-400-like robots along the mock
+  fence of Chapter 8, following the executor contract in the fop module docstring.
+- :func:`run_area_plan` (in :mod:`mjpatrol.sim.mujoco.area_executor`) follows an
+  :class:`~mjpatrol.area.types.AreaPlan`'s timelines on an area scene.
+
+A *visit* is detected on the ground truth, never on what the robots believe: a sample
+point is visited when a robot's footprint (a disc of radius ``BODY_RADIUS``) starts to
+cover it. Robot death: the robot stops for good (an obstacle that others' chassis and
+sonars meet) and visits nothing more. Events reach FOP machines as bus messages; a
+machine handles one by holding (stopped at the event) for the handling time.
+MuJoCo warnings or a non-finite state raise :class:`~mjpatrol.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import UserError
+from ...visits import VisitLog
+from .fence_drive import HOLD, FenceDriver
+from .robots.rv400 import BODY_RADIUS
+from .scenes.fence import FenceSpec, build_fence_scene
+from .world import PhysicsParams, World, footprint_entries
+
+#: A move that gains less than this (m) in STALL_TIME seconds is reported as halted.
+STALL_DISTANCE = 0.01
+STALL_TIME = 3.0
+
+
+@dataclass
+class FenceRun:
+    """Everything a physics fence run measured.
+
+    Attributes:
+        log: the visits of the sample points (ground truth footprint entries).
+        times, poses: ground-truth trajectory, (T,) and (T, N, 3), one row per tick.
+        follow_y: y of the following line; lateral error = poses[..., 1] - follow_y.
+        turns: (robot, start, end) of every turn in place.
+        moves: (robot, t_start, s_start_est, t_arrive, s_target) of every finished move.
+        halts: (robot, t, s_est) of every move stopped short (preempted or blocked).
+        wall_time: seconds of wall clock the run took; physics_steps: mj_step calls.
+    """
+
+    log: VisitLog
+    times: np.ndarray
+    poses: np.ndarray
+    follow_y: float
+    turns: np.ndarray
+    moves: np.ndarray
+    halts: list = field(default_factory=list)
+    wall_time: float = 0.0
+    physics_steps: int = 0
+
+    @property
+    def lateral_error(self) -> np.ndarray:
+        return self.poses[..., 1] - self.follow_y
+
+    @property
+    def turn_durations(self) -> np.ndarray:
+        return self.turns[:, 2] - self.turns[:, 1] if len(self.turns) else np.zeros(0)
+
+
+def fence_spec_for(layout, **overrides) -> FenceSpec:
+    """The mock fence of a straight :class:`~mjpatrol.fence.polyline.FenceLayout`."""
+    v = np.asarray(layout.polyline.vertices)
+    d = np.diff(v, axis=0)
+    straight = np.allclose(np.cross(d[:1], d), 0.0) and np.all(d @ d[0] > 0)
+    if not straight:
+        raise UserError("the MuJoCo mock fence is a straight row of boxes, but this fence "
+                        "bends", "use a straight fence (--length) with --engine mujoco")
+    return FenceSpec(length=float(layout.length), **overrides)
+
+
+def run_fence(machines, layout, bus, duration: float, *, points: np.ndarray | None = None,
+              deaths: dict[int, float] | None = None, events=(), seed: int = 0,
+              params: PhysicsParams | None = None, spec: FenceSpec | None = None,
+              video: str | None = None, camera: str = "top", progress: bool = False,
+              t_start: float = 0.0) -> VisitLog:
+    """Run fence machines in physics for ``duration`` seconds; the VisitLog of ``points``.
+
+    Same arguments as the kinematic fence executor: the machines (``make_robots``), their
+    layout (the fence, the cruise speed, robot size) and their bus. See
+    :func:`simulate_fence` for the rest; this returns only the log.
+    """
+    return simulate_fence(machines, layout, bus, duration, points=points, deaths=deaths,
+                          events=events, seed=seed, params=params, spec=spec, video=video,
+                          camera=camera, progress=progress, t_start=t_start).log
+
+
+def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray | None = None,
+                   deaths: dict[int, float] | None = None, events=(), seed: int = 0,
+                   params: PhysicsParams | None = None, spec: FenceSpec | None = None,
+                   video: str | None = None, camera: str = "top", progress: bool = False,
+                   t_start: float = 0.0, fps: int = 15, speedup: float = 4.0) -> FenceRun:
+    """Drive FOP (or non-synchronized) machines with physical robots along the fence.
+
+    Args:
+        machines: one :class:`~mjpatrol.fence.fop.FenceRobot` per robot, ids 0..r-1.
+        layout: their :class:`~mjpatrol.fence.polyline.FenceLayout` (straight fence);
+            the robots cruise at ``layout.speed``.
+        bus: the :class:`~mjpatrol.fence.bus.Bus` the machines' ports post to.
+        duration: simulated seconds.
+        points: fence coordinates of the sample points (default every 5 cm).
+        deaths: ``{robot: time}``: the robot stops for good at that time.
+        events: bus messages (``kind="event"``, sender EXTERNAL) to post before the run.
+        seed: seeds the sonar noise and the odometry errors.
+        params: controller and sensor parameters.
+        spec: the mock fence (default: boxes along the layout's fence).
+        video: write a video of the run to this path (.mp4).
+        camera: "top" (the whole fence) or "follow" (robot 0).
+        progress: show a progress bar on stderr.
+        t_start: start of the observed window of the log (e.g. to drop a warm-up).
+        fps, speedup: video frame rate and time-lapse factor.
+    """
+    params = params or PhysicsParams()
+    spec = spec or fence_spec_for(layout)
+    if duration <= 0:
+        raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
+    machines = list(machines)
+    ids = sorted(m.robot_id for m in machines)
+    if ids != list(range(len(machines))):
+        raise UserError(f"robot ids must be 0..{len(machines) - 1}, got {ids}")
+    machines.sort(key=lambda m: m.robot_id)
+    n = len(machines)
+    deaths = dict(deaths or {})
+    for k in deaths:
+        if not 0 <= k < n:
+            raise UserError(f"cannot kill robot {k}: there are {n} robots",
+                            f"give robot ids in 0..{n - 1}")
+    for ev in events:
+        bus.post(ev)
+    points = (np.linspace(0.0, spec.length, int(round(spec.length / 0.05)) + 1)
+              if points is None else np.asarray(points, dtype=float).ravel())
+    rng = np.random.default_rng(seed)
+    starts = [(m.initial_position, m.initial_heading) for m in machines]
+    scene = build_fence_scene(spec, starts)
+    world = World(scene.compiled, params.control_dt,
+                  capacity=int(duration / params.control_dt) + 8)
+    driver = FenceDriver(world, spec, params, rng)
+    driver.speed = float(layout.speed)
+
+    checkpoints: list[list[float]] = [[] for _ in range(n)]
+    action = [None] * n
+    hold_until = np.full(n, np.inf)
+    alive = np.ones(n, dtype=bool)
+    stall = [(0.0, 0.0)] * n
+    halts: list = []
+
+    def apply(i: int, a, t: float) -> None:
+        """Start action ``a`` for robot i at time t."""
+        from ...fence.fop import Hold, Move, Turn, Wait
+
+        action[i] = a
+        checkpoints[i] = []
+        hold_until[i] = np.inf
+        if isinstance(a, Move):
+            checkpoints[i] = sorted(a.checkpoints, key=lambda c: driver.direction[i] * c)
+            stall[i] = (t, float(driver.s_est[i]))
+            if not driver.move_to(i, a.target):
+                done.append(i)  # already there
+        elif isinstance(a, Turn):
+            driver.turn(i)
+        elif isinstance(a, Hold):
+            driver.hold(i)
+            hold_until[i] = a.until
+        elif isinstance(a, Wait):
+            driver.halt(i)
+        else:  # pragma: no cover - a machine bug
+            raise TypeError(f"unknown action {a!r}")
+
+    done: list[int] = []
+    t0 = world.time
+    for i, m in enumerate(machines):
+        apply(i, m.start(t0), t0)
+
+    renderer = recorder = None
+    if video:
+        from .render import SceneRenderer, VideoRecorder
+
+        renderer = SceneRenderer(world.model, 640, 360, "nice")
+        cam = (renderer.top_camera((spec.length / 2, spec.follow_y / 2 + 0.1),
+                                   (spec.length + 0.8, 1.6)) if camera == "top"
+               else renderer.follow_camera(scene.compiled.robots[0].body))
+        recorder = VideoRecorder(renderer, cam, fps=fps, speedup=speedup)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration), desc="physics (fence)", unit="sim s", leave=False)
+    wall0 = _time.perf_counter()
+    from .fence_drive import TURN
+
+    while world.time < duration - 1e-9:
+        t = world.time
+        # deaths: stop for good, out of the team's conversation
+        for k, td in deaths.items():
+            if alive[k] and t >= td:
+                alive[k] = False
+                driver.hold(k)
+        # bus deliveries due by now
+        while bus.next_time() <= t + 1e-9:
+            tm, rid, msg = bus.pop()
+            if not alive[rid]:
+                continue
+            a = machines[rid].on_message(t, msg)
+            if a is not None:
+                if driver.mode[rid] not in (TURN,):
+                    driver.halt(rid)
+                apply(rid, a, t)
+        # holds that expire
+        for i in np.flatnonzero(alive & (hold_until <= t)):
+            hold_until[i] = np.inf
+            driver.mode[i] = 0
+            apply(int(i), machines[i].on_done(t, float(driver.s_est[i])), t)
+        # actions completed without physics (already at a target)
+        while done:
+            i = done.pop(0)
+            if alive[i]:
+                apply(i, machines[i].on_done(t, float(driver.s_est[i])), t)
+
+        arrived, turned = driver.tick()
+        t = world.time
+        s_est = driver.s_est
+        for i in range(n):
+            if not alive[i] or not checkpoints[i]:
+                continue
+            while checkpoints[i] and driver.direction[i] * (s_est[i] - checkpoints[i][0]) >= 0:
+                machines[i].on_checkpoint(t, checkpoints[i].pop(0))
+        for i in arrived + turned:
+            if alive[i]:
+                apply(i, machines[i].on_done(t, float(s_est[i])), t)
+        # a move that makes no progress (blocked by a dead robot) is reported halted
+        for i in np.flatnonzero(alive & (driver.mode == 2)):
+            ts, ss = stall[i]
+            if abs(s_est[i] - ss) >= STALL_DISTANCE:
+                stall[i] = (t, float(s_est[i]))
+            elif t - ts > STALL_TIME:
+                halts.append((int(i), t, float(s_est[i])))
+                driver.halt(int(i))
+                apply(int(i), machines[i].on_halted(t, float(s_est[i])), t)
+        for k in np.flatnonzero(~alive):
+            driver.mode[k] = HOLD
+        if recorder is not None:
+            recorder.maybe_capture(world.data)
+        if bar is not None and int(t) > bar.n:
+            bar.update(int(t) - bar.n)
+    wall = _time.perf_counter() - wall0
+    if bar is not None:
+        bar.close()
+    if recorder is not None:
+        recorder.write(video)
+        renderer.close()
+
+    times, poses = world.trajectory
+    log = fence_visits(times, poses, points, spec.follow_y, deaths, t_start, world.time,
+                       meta={"engine": "mujoco", "seed": seed, "robots": n,
+                             "control_dt": world.dt, "timestep": world.model.opt.timestep,
+                             "real_time_factor": world.time / max(wall, 1e-9)})
+    turns = np.array(driver.log.turns, dtype=float).reshape(-1, 3)
+    moves = np.array(driver.log.moves, dtype=float).reshape(-1, 5)
+    return FenceRun(log, times.copy(), poses.copy(), spec.follow_y, turns, moves, halts,
+                    wall, world.ticks * world.n_sub)
+
+
+def fence_visits(times: np.ndarray, poses: np.ndarray, points: np.ndarray, follow_y: float,
+                 deaths: dict[int, float], t_start: float, t_end: float,
+                 meta: dict | None = None) -> VisitLog:
+    """Footprint entries of sample points on the following line, from a trajectory."""
+    dx = poses[:, :, None, 0] - points[None, None, :]
+    dy = (poses[:, :, 1] - follow_y)[:, :, None]
+    dist = np.sqrt(dx * dx + dy * dy)
+    p, r, t = footprint_entries(times, dist, BODY_RADIUS)
+    death = np.array([deaths.get(i, np.inf) for i in range(poses.shape[1])])
+    keep = (t < death[r]) & (t >= t_start) & (t <= t_end)
+    pos = np.asarray(points, dtype=float)[:, None]
+    return VisitLog.from_visits(len(points), p[keep], t[keep], r[keep], t_start, t_end,
+                                positions=pos, meta=meta)

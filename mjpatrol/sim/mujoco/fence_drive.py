@@ -1,0 +1,152 @@
+"""Driving N robots along the mock fence: the motion primitives FOP needs in physics.
+
+Each robot is in one mode: IDLE (stopped, waiting for a command), TURN (turning in place
+to face its next target), MOVE (wall-following along the following line to a fence
+coordinate), STOP (braking after reaching it) or HOLD (stopped on purpose: an event, or a
+dead robot). :meth:`FenceDriver.move_to` starts a move (turning first when the target is
+behind the robot); :meth:`FenceDriver.tick` runs one control tick and returns the robots
+that came to rest at their targets. All control is computed for all robots at once from
+their *estimated* poses (odometry, corrected across the fence by the sonars).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .control import (
+    FenceLocalizer,
+    Odometry,
+    approach_speed,
+    heading_rate,
+    line_pursuit,
+    wheel_speeds,
+    wrap_angle,
+)
+from .scenes.fence import FenceSpec
+from .world import PhysicsParams, World
+
+IDLE, TURN, MOVE, STOP, HOLD = range(5)
+#: Wheel speed (rad/s) below which a braking robot counts as at rest (~2 mm/s).
+REST_SPEED = 0.06
+
+
+@dataclass
+class DriveLog:
+    """What the drive layer measured: turns (robot, start, end) and arrivals."""
+
+    turns: list[tuple[int, float, float]] = field(default_factory=list)
+    arrivals: list[tuple[int, float, float]] = field(default_factory=list)  # (i, t, s_true)
+    moves: list[tuple[int, float, float, float, float]] = field(default_factory=list)
+    # moves: (robot, t_start, s_start_est, t_arrive, s_target)
+
+
+class FenceDriver:
+    """Motion primitives along the fence for all robots of a :class:`World`."""
+
+    def __init__(self, world: World, spec: FenceSpec, params: PhysicsParams,
+                 rng: np.random.Generator) -> None:
+        self.w = world
+        self.spec = spec
+        self.p = params
+        self.rng = rng
+        n = world.n
+        truth = world.poses().copy()
+        self.localizer = FenceLocalizer(
+            Odometry(truth, world.wheel_angles(), params.odometry, rng), spec.face_y)
+        self.est = truth.copy()
+        self.mode = np.full(n, IDLE)
+        self.target = truth[:, 0].copy()
+        self.direction = np.where(np.cos(truth[:, 2]) >= 0, 1.0, -1.0)
+        self.turn_start = np.zeros(n)
+        self.move_start = np.zeros((n, 2))  # (t, s_est)
+        self.log = DriveLog()
+        self.speed = params.speed
+
+    # -- commands -------------------------------------------------------------------
+    def move_to(self, i: int, s: float) -> bool:
+        """Drive robot i, without turning, to fence coordinate s ahead of it.
+
+        Returns False (and does nothing) when s is not ahead beyond the arrival
+        tolerance: the robot is already there.
+        """
+        s = float(np.clip(s, 0.0, self.spec.length))
+        self.target[i] = s
+        self.move_start[i] = (self.w.time, self.est[i, 0])
+        if self.direction[i] * (s - self.est[i, 0]) <= self.p.arrive_tol:
+            self.mode[i] = IDLE
+            return False
+        self.mode[i] = MOVE
+        return True
+
+    def turn(self, i: int) -> None:
+        """Reverse robot i's heading in place (Algorithm 9, "turn in place")."""
+        self.direction[i] = -self.direction[i]
+        self.mode[i] = TURN
+        self.turn_start[i] = self.w.time
+
+    def halt(self, i: int) -> None:
+        """Stop robot i where it is (a preempted move); it stays until the next command."""
+        self.mode[i] = STOP if self.mode[i] in (MOVE, STOP) else IDLE
+
+    def hold(self, i: int) -> None:
+        """Stop robot i where it is (events, death)."""
+        self.mode[i] = HOLD
+
+    @property
+    def true_s(self) -> np.ndarray:
+        """Ground-truth fence coordinates (for logs only; control never reads them)."""
+        return self.w.poses()[:, 0]
+
+    @property
+    def s_est(self) -> np.ndarray:
+        """Fence coordinates the robots believe they are at."""
+        return self.est[:, 0]
+
+    # -- one control tick ------------------------------------------------------------
+    def tick(self) -> tuple[list[int], list[int]]:
+        """Advance one control tick.
+
+        Returns (arrived, turned): robots whose move ended at rest at its target, and
+        robots whose turn in place is complete.
+        """
+        p, w = self.p, self.w
+        if p.localization == "truth":
+            self.localizer.odo.update(w.wheel_angles())
+            est = w.poses().copy()
+        else:
+            sonar = w.sonar(self.rng, p.sonar_noise) if p.localization == "sonar" else None
+            est = self.localizer.update(w.wheel_angles(), sonar).copy()
+        self.est = est
+        mode = self.mode
+        # Moves that reached their target brake to rest.
+        remaining = self.direction * (self.target - est[:, 0])
+        mode[(mode == MOVE) & (remaining <= p.arrive_tol)] = STOP
+        # Turns facing the new direction are done; the robot waits for its next command.
+        heading = np.where(self.direction > 0, 0.0, np.pi)
+        err = wrap_angle(heading - est[:, 2])
+        turned = np.flatnonzero((mode == TURN) & (np.abs(err) <= p.turn_tol))
+        mode[turned] = IDLE
+        for i in turned:
+            self.log.turns.append((int(i), float(self.turn_start[i]), w.time))
+        v = np.where(mode == MOVE, approach_speed(remaining, self.speed, p.decel, p.v_min),
+                     0.0)
+        kappa = line_pursuit(est, self.spec.follow_y, self.direction, p.lookahead)
+        omega = np.where(mode == MOVE, v * kappa, 0.0)
+        rate = heading_rate(est[:, 2], heading, p.turn_gain, p.turn_rate)
+        # A floor on the turn rate keeps the end of the turn from crawling.
+        rate = np.sign(rate) * np.maximum(np.abs(rate), 0.08)
+        omega = np.where(mode == TURN, rate, omega)
+        w.set_wheels(wheel_speeds(v, omega))
+        w.step()
+        rest = np.all(np.abs(w.wheel_speed()) < REST_SPEED, axis=1)
+        done = np.flatnonzero((mode == STOP) & rest)
+        s_true = self.true_s
+        for i in done:
+            mode[i] = IDLE
+            self.log.arrivals.append((int(i), w.time, float(s_true[i])))
+            t0, s0 = self.move_start[i]
+            self.log.moves.append((int(i), float(t0), float(s0), w.time,
+                                   float(self.target[i])))
+        return [int(i) for i in done], [int(i) for i in turned]

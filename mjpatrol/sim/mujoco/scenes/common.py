@@ -1,0 +1,103 @@
+"""What every scene shares: an arena (floor, light, physics options), robot attachment,
+and compilation to raw ``mujoco.MjModel`` / ``MjData`` with bound robot handles.
+
+A scene is an ``mjcf.RootElement`` (dm_control) holding only the environment; robots
+(:class:`mjpatrol.sim.mujoco.robots.rv400.RV400`) are attached with name prefixes
+``rv400_0``, ``rv400_1``, ... each on a freejoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..robots.rv400 import MARKER_COLORS, RV400, FleetIndex, RV400Handles
+
+#: Physics step (s). implicitfast + wheel armature keep the light wheels stable at 4 ms
+#: (tests/test_rv400.py checks that no warning fires); docs/wheeled-robot.md.
+TIMESTEP = 0.004
+
+#: Contact bits (see rv400.xml): 1 = ground, 2 = bodies (walls, fence, chassis).
+GROUND_BITS = 1
+BODY_BITS = 2
+
+
+def make_arena(name: str, floor_size: tuple[float, float], center: tuple[float, float],
+               grid: float = 0.5, timestep: float = TIMESTEP):
+    """An empty scene: a floor plane of ``floor_size`` (half extents) centred at ``center``
+    with grid lines every ``grid`` metres, a directional light, implicitfast physics."""
+    from dm_control import mjcf
+
+    root = mjcf.RootElement(model=name)
+    root.compiler.angle = "radian"
+    root.option.timestep = timestep
+    root.option.integrator = "implicitfast"
+    # No contact pairs between static geoms need checking; the few dynamic ones are cheap.
+    root.size.memory = "8M"
+    vis = root.visual
+    vis.headlight.ambient = (0.3, 0.3, 0.3)
+    vis.headlight.diffuse = (0.35, 0.35, 0.35)
+    vis.headlight.specular = (0.0, 0.0, 0.0)
+    getattr(vis, "global").offwidth = 1280
+    getattr(vis, "global").offheight = 720
+    vis.quality.shadowsize = 2048
+    tex = root.asset.add("texture", name="grid", type="2d", builtin="checker", mark="edge",
+                         rgb1=(0.78, 0.78, 0.76), rgb2=(0.74, 0.74, 0.72),
+                         markrgb=(0.35, 0.35, 0.35), width=256, height=256)
+    # With texuniform, texrepeat is repeats per metre... of half the plane's texture: one
+    # checker pair (two squares, edge marks around each) spans 2 / texrepeat metres.
+    mat = root.asset.add("material", name="floor", texture=tex, texuniform=True,
+                         texrepeat=(1.0 / grid, 1.0 / grid), reflectance=0.0)
+    root.worldbody.add("geom", name="floor", type="plane", material=mat,
+                       size=(floor_size[0], floor_size[1], 0.05),
+                       pos=(center[0], center[1], 0.0),
+                       contype=GROUND_BITS | BODY_BITS, conaffinity=GROUND_BITS)
+    root.worldbody.add("light", name="sun", directional=True, castshadow=True,
+                       pos=(center[0], center[1], 5.0), dir=(0.15, 0.1, -1.0),
+                       diffuse=(0.55, 0.55, 0.55))
+    return root
+
+
+def add_box(root, name: str, center: tuple[float, float, float],
+            half: tuple[float, float, float], rgba, yaw: float = 0.0):
+    """A static obstacle box that robots' chassis collide with and sonars see."""
+    q = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+    return root.worldbody.add("geom", name=name, type="box", pos=center, size=half, quat=q,
+                              rgba=rgba, contype=BODY_BITS, conaffinity=BODY_BITS, group=0)
+
+
+def attach_robot(root, robot: RV400, x: float, y: float, yaw: float, z: float = 0.0):
+    """Attach ``robot`` on a freejoint at pose (x, y, yaw)."""
+    frame = root.attach(robot.mjcf_model)
+    frame.pos = (x, y, z)
+    frame.quat = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+    frame.add("freejoint")
+    return frame
+
+
+def make_robots(n: int, prefix: str = "rv400") -> list[RV400]:
+    return [RV400(f"{prefix}_{i}", MARKER_COLORS[i % len(MARKER_COLORS)]) for i in range(n)]
+
+
+@dataclass
+class Compiled:
+    """A compiled scene: raw model and data, robot handles and their stacked indices."""
+
+    model: object  # mujoco.MjModel
+    data: object  # mujoco.MjData
+    robots: tuple[RV400Handles, ...]
+    fleet: FleetIndex
+    xml: str
+
+
+def compile_scene(root, robots: list[RV400]) -> Compiled:
+    """Compile an mjcf scene to raw mujoco objects; robots keep their attach poses."""
+    import mujoco
+
+    xml = root.to_xml_string()
+    model = mujoco.MjModel.from_xml_string(xml, assets=root.get_assets())
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    handles = tuple(r.bind(model) for r in robots)
+    return Compiled(model, data, handles, FleetIndex.of(handles), xml)
