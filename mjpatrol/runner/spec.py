@@ -324,6 +324,9 @@ def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
         if not isinstance(groups, list) or len(groups) != 2:
             raise UserError(f"{source}: key '{where}.groups' must list the two values of "
                             f"{test['by']!r} to compare", f"e.g. groups = {grid[test['by']][:2]}")
+        groups = [_param_value(scen, test["by"], g, source, f"{where}.groups[{j}]")
+                  for j, g in enumerate(groups)]
+        test = {**test, "groups": groups}
         for g in groups:
             if canonical_json(g) not in {canonical_json(v) for v in grid[test["by"]]}:
                 raise UserError(f"{source}: key '{where}.groups' has {g!r}, not a value of "

@@ -76,7 +76,13 @@ def spin(work: int) -> int:
     return acc
 
 
-@scenario("bench.spin", params={"i": 0, "work": 300_000}, metrics=("acc",))
-def spin_run(params: dict[str, Any], seed: int) -> dict[str, int]:
-    """``work`` iterations of a modular hash: CPU-bound work for the speed-up benchmark."""
-    return {"acc": spin(params["work"])}
+@scenario("bench.spin", params={"i": 0, "work": 300_000}, metrics=("acc", "cpu_s", "wall_s"))
+def spin_run(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """``work`` iterations of a modular hash: CPU-bound work for the speed-up benchmark.
+
+    Also returns the CPU time and wall time it took: cpu_s / wall_s < 1 means the process
+    waited for a core (other load on the machine).
+    """
+    c0, w0 = time.process_time(), time.perf_counter()
+    acc = spin(params["work"])
+    return {"acc": acc, "cpu_s": time.process_time() - c0, "wall_s": time.perf_counter() - w0}
