@@ -66,7 +66,7 @@
       <geom name="torso_visual" class="visual" type="ellipsoid" size="0.105 0.055 0.04"/>
       <geom name="rear_patch" class="visual" type="box" size="0.002 0.035 0.022"
             pos="-0.104 0 0.008" material="patch"/>
-      <geom name="tail" class="visual" size="0.006" fromto="-0.1 0 0.025 -0.13 0 0.045"
+      <geom name="tail" class="visual" size="0.006" fromto="-0.1 0 0.038 -0.125 0 0.062"
             material="dark"/>
       <site name="imu" pos="0 0 0"/>
 

@@ -1,0 +1,186 @@
+"""`mjpatrol bench quadruped`: walking, turning, falls, odometry and speed of the AIBO model.
+
+Every row is measured on the ground truth of the physics gait (or ``--mode assisted``),
+with the issue's target and PASS/MISS beside it. Speed rows are ratios against bare
+``mujoco.mj_step`` on the same model in the same run, absolute times beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+HELP = "quadruped: walking speed error, turn accuracy, falls, odometry, real-time factor"
+
+SPEEDS = (0.10, 0.15, 0.20, 0.25)
+TURNS_DEG = (15.0, 30.0, 90.0, 180.0)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--walk-seconds", type=float, default=20.0,
+                        help="measured seconds per straight walk (default 20)")
+    parser.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS),
+                        help="commanded speeds in m/s (default 0.10 0.15 0.20 0.25)")
+    parser.add_argument("--random-minutes", type=float, default=10.0,
+                        help="minutes of random commands for the fall count (default 10)")
+    parser.add_argument("--speed-seconds", type=float, default=10.0,
+                        help="simulated seconds per real-time-factor row (default 10)")
+    parser.add_argument("--mode", choices=("physics", "assisted"), default="physics",
+                        help="locomotion mode (physics is the realistic default)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true",
+                        help="short version: 5 s walks, 1 min random, 3 s speed rows")
+    parser.add_argument("--renders", default="renders",
+                        help="folder for aibo_head_camera.png and aibo_walk.mp4 ('' to skip)")
+    parser.add_argument("--calibrate", action="store_true",
+                        help="only measure the open-loop speed and odometry slip tables")
+
+
+def _row(name: str, value: str, target: str, ok: bool | None) -> str:
+    verdict = "" if ok is None else ("PASS" if ok else "MISS")
+    return f"{name:<34} {value:<44} {target:<16} {verdict}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjpatrol.errors import UserError
+
+    if args.walk_seconds <= 0 or args.random_minutes < 0 or args.speed_seconds <= 0:
+        raise UserError("durations must be positive", "pass e.g. --walk-seconds 20")
+    if any(not 0.0 < v <= 0.3 for v in args.speeds):
+        raise UserError("speeds must lie in (0, 0.3] m/s", "pass e.g. --speeds 0.1 0.25")
+    if args.quick:
+        args.walk_seconds, args.random_minutes, args.speed_seconds = 5.0, 1.0, 3.0
+
+    from tqdm import tqdm
+
+    from mjpatrol.sim.mujoco.robots import aibo_trials as trials
+    from mjpatrol.sim.mujoco.robots.aibo_control import LocomotionConfig
+
+    config = LocomotionConfig(mode=args.mode)
+    if args.calibrate:
+        return _calibrate(args)
+
+    print(f"mjpatrol bench quadruped  (mode={args.mode}, seed={args.seed})")
+    print(_row("row", "measured", "target", None))
+    # --- straight walking -----------------------------------------------------------
+    for v in args.speeds:
+        r = trials.straight_walk(v, args.walk_seconds, config=config, seed=args.seed)
+        print(_row(f"walk {v:.2f} m/s, {r.seconds:.0f} s",
+                   f"{r.speed:.3f} m/s err {100 * r.speed_error:4.1f}% "
+                   f"head {math.degrees(r.heading_drift):+5.1f}° lat {r.lateral:+.3f} m",
+                   "err <= 15%", r.speed_error <= 0.15))
+        print(_row("  odometry / tilt",
+                   f"odo err {r.odometry_error:.3f} m "
+                   f"({100 * r.odometry_error / max(r.speed * r.seconds, 1e-9):.1f}%)"
+                   f" tilt {math.degrees(r.max_tilt):.1f}°", "", None))
+    # --- turning in place ----------------------------------------------------------
+    rig = trials.make_rig(config, args.seed)
+    for a in TURNS_DEG:
+        r = trials.turn_in_place(math.radians(a), rig=rig)
+        print(_row(f"turn {a:.0f}°", f"{math.degrees(r.turned):7.2f}° err "
+                   f"{math.degrees(r.error):.2f}° in {r.seconds:.1f} s, drift {r.drift:.3f} m",
+                   "err <= 5°", math.degrees(r.error) <= 5.0))
+    # --- odometry noise levels (Chapter 9.3.2) ------------------------------------------
+    for level in (0.0, 20.0, 40.0):
+        errs = []
+        for s in range(3):
+            cfg = LocomotionConfig(mode=args.mode, noise_level=level, speed_feedback=False)
+            r = trials.straight_walk(0.2, min(args.walk_seconds, 10.0), config=cfg,
+                                     seed=args.seed + s)
+            errs.append(r.odometry_error / max(r.speed * r.seconds, 1e-9))
+        print(_row(f"odometry noise {level:.0f}%",
+                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance (3 walks)",
+                   "grows with level", None))
+    # --- falls under random commands --------------------------------------------------
+    if args.random_minutes > 0:
+        secs = 60.0 * args.random_minutes
+        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False) as bar:
+            def advance(s: float) -> None:
+                bar.update(min(s, bar.total - bar.n))
+
+            r = trials.random_commands(secs, seed=args.seed, config=config, progress=advance)
+        print(_row(f"random commands {args.random_minutes:g} min",
+                   f"{r.falls} falls, max tilt {math.degrees(r.max_tilt):.1f}°, "
+                   f"{r.commands} commands", "0 falls", r.falls == 0))
+    # --- real-time factor -------------------------------------------------------------
+    bare, loop, cam = _speed(args.speed_seconds, config, args.seed)
+    print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x", "", None))
+    print(_row("rtf gait, no rendering", f"{loop:.1f}x ({loop / bare:.2f} of bare)",
+               ">= 5x", loop >= 5.0))
+    print(_row("rtf gait + head cam 160x120 10 Hz", f"{cam:.1f}x ({cam / bare:.2f} of bare)",
+               ">= 2x", cam >= 2.0))
+    if args.renders:
+        from pathlib import Path
+
+        from mjpatrol.sim.mujoco.robots.aibo_media import render_head_camera, render_walk
+
+        out = Path(args.renders)
+        out.mkdir(parents=True, exist_ok=True)
+        print(f"wrote {render_head_camera(out / 'aibo_head_camera.png')}")
+        print(f"wrote {render_walk(out / 'aibo_walk.mp4', config=config)}")
+    return 0
+
+
+def _speed(seconds: float, config, seed: int) -> tuple[float, float, float]:
+    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera."""
+    import mujoco
+
+    from mjpatrol.sim.mujoco.robots import aibo_trials as trials
+    from mjpatrol.sim.mujoco.robots.aibo_camera import HeadCamera
+    from mjpatrol.sim.mujoco.robots.aibo_control import run
+
+    rig = trials.make_rig(config, seed)
+    m, d = rig.physics.model.ptr, rig.physics.data.ptr
+    n = int(seconds / m.opt.timestep)
+    t = time.perf_counter()
+    mujoco.mj_step(m, d, nstep=n)
+    bare = seconds / (time.perf_counter() - t)
+
+    rig = trials.make_rig(config, seed)
+    rig.driver.command(0.2, 0.3)
+    t = time.perf_counter()
+    run(rig.physics, [rig.driver], seconds)
+    loop = seconds / (time.perf_counter() - t)
+
+    rig = trials.make_rig(config, seed)
+    rig.driver.command(0.2, 0.3)
+    frames = [0]
+    with HeadCamera(rig.physics, 160, 120, quality="sensor") as camera:
+        next_frame = [0.0]
+
+        def shoot(now: float) -> None:
+            if now >= next_frame[0]:
+                camera.render(rig.handles, copy=False)
+                frames[0] += 1
+                next_frame[0] += 0.1
+
+        t = time.perf_counter()
+        run(rig.physics, [rig.driver], seconds, shoot)
+        cam = seconds / (time.perf_counter() - t)
+    return bare, loop, cam
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    """Open-loop tables: true/commanded speed (gait feed-forward) and true/odometry (slip)."""
+    from mjpatrol.sim.mujoco.robots import aibo_trials as trials
+    from mjpatrol.sim.mujoco.robots.aibo_control import LocomotionConfig
+
+    speeds = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
+    ff, slip = [], []
+    for v in speeds:
+        cfg = LocomotionConfig(speed_feedback=False,
+                               gait=_uncalibrated(), odometry_slip=((0.0, 1.0), (1.0, 1.0)))
+        r = trials.straight_walk(v, args.walk_seconds, config=cfg, seed=args.seed)
+        ff.append((v, round(r.speed / v, 3)))
+        slip.append((v, round(r.speed / max(r.odometry_speed, 1e-9), 3)))
+        print(f"v={v:.2f}: true {r.speed:.3f} m/s, odometry {r.odometry_speed:.3f} m/s")
+    print("GaitParams.calibration =", tuple(ff))
+    print("LocomotionConfig.odometry_slip =", tuple(slip))
+    return 0
+
+
+def _uncalibrated():
+    from mjpatrol.locomotion.gait import GaitParams
+
+    return GaitParams(calibration=((0.0, 1.0), (1.0, 1.0)))

@@ -1,0 +1,81 @@
+"""The AIBO head camera as a sensor: RGB frames from each robot's `head_camera`.
+
+The ERS-7 camera sees about 56.9° × 45.2° at 208×160. MuJoCo's ``fovy`` is the VERTICAL
+field of view, so aibo.xml sets ``fovy=45.2`` and the image aspect gives the horizontal:
+2·atan(tan(22.6°)·208/160) = 56.8°. At the 160×120 sensor size the aspect is 4:3 and the
+horizontal field is 58.0° (:func:`horizontal_fov`).
+
+One :class:`HeadCamera` holds one ``mujoco.Renderer`` (a GL context and buffers) and
+renders any robot's head camera with it: create it once per model and reuse it.
+``quality="sensor"`` turns shadows, reflections, the skybox and anti-aliasing off (with
+Mesa's CPU rasterizer that is ~10× faster, docs/quadruped.md); ``"video"`` keeps them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mjpatrol.errors import UserError  # noqa: E402
+
+from .aibo import AiboHandles  # noqa: E402
+
+NATIVE_SIZE = (208, 160)  # ERS-7 camera, width × height
+SENSOR_SIZE = (160, 120)
+FOVY_DEG = 45.2
+
+
+def horizontal_fov(fovy: float, width: int, height: int) -> float:
+    """Horizontal field of view (rad) of a pinhole camera with vertical field ``fovy``."""
+    return 2.0 * math.atan(math.tan(fovy / 2.0) * width / height)
+
+
+class HeadCamera:
+    """Renders head-camera RGB images (H, W, 3) uint8 for robots in one physics."""
+
+    def __init__(self, physics, width: int = SENSOR_SIZE[0], height: int = SENSOR_SIZE[1],
+                 quality: str = "sensor") -> None:
+        if quality not in ("sensor", "video"):
+            raise UserError(f"unknown camera quality {quality!r}", "use 'sensor' or 'video'")
+        self.physics = physics
+        model = physics.model.ptr
+        offsamples = model.vis.quality.offsamples
+        if quality == "sensor":
+            model.vis.quality.offsamples = 0  # no multisampling: read at context creation
+        try:
+            self.renderer = mujoco.Renderer(model, height, width)
+        except ValueError as err:  # too large for the offscreen buffer
+            fix = "render smaller or raise <visual><global offwidth/offheight>"
+            raise UserError(str(err).splitlines()[0], fix) from err
+        finally:
+            model.vis.quality.offsamples = offsamples
+        self.option = mujoco.MjvOption()
+        self.option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0  # no IR rays in the image
+        self.quality = quality
+        self._out = np.empty((height, width, 3), dtype=np.uint8)
+        if quality == "sensor":
+            flags = self.renderer.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+
+    def render(self, robot: AiboHandles, copy: bool = True) -> np.ndarray:
+        """The robot's head-camera image, RGB (convert with cv2.COLOR_RGB2HSV)."""
+        self.renderer.update_scene(self.physics.data.ptr, camera=robot.camera,
+                                   scene_option=self.option)
+        img = self.renderer.render(out=self._out)
+        return img.copy() if copy else img
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def __enter__(self) -> HeadCamera:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
