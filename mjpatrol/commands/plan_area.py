@@ -1,0 +1,117 @@
+"""``mjpatrol plan area``: Spanning-Tree Patrolling plan (cycle + robot placement) for a map."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+HELP = "plan an area patrol: cheapest spanning-tree cycle and optimal equidistant placement"
+
+
+def parse_cell(text: str) -> tuple[int, int]:
+    from ..errors import UserError
+
+    try:
+        r, c = (int(v) for v in text.split(","))
+    except ValueError as err:
+        raise UserError(f"start cell {text!r} is not row,col", "write e.g. --starts 3,4 10,2") \
+            from err
+    return r, c
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("map", metavar="MAP",
+                        help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
+                        " or a bundled map name, e.g. DIAG_labs")
+    parser.add_argument("--tool-size", "-D", type=float, required=True, metavar="D",
+                        help="tool size D in metres: fine cells are DxD, coarse blocks 2Dx2D")
+    parser.add_argument("--robots", "-k", type=int, metavar="K",
+                        help="number of robots (default: the number of --starts)")
+    parser.add_argument("--starts", nargs="+", metavar="R,C",
+                        help="fine start cells row,col (default: K seeded random free cells "
+                        "connected to the patrolled area)")
+    parser.add_argument("--seed", type=int, default=0, help="seed for default starts")
+    costs = parser.add_mutually_exclusive_group()
+    costs.add_argument("--costs", metavar="FILE",
+                       help=".npz with arrays N, E, S, W: seconds to move from each fine cell")
+    costs.add_argument("--heightmap", metavar="FILE",
+                       help=".npy heights (m) per fine cell (or .npz with 'height'); "
+                       "time = D/speed * max(exp(alpha*slope), 1/2)")
+    parser.add_argument("--speed", type=float, default=1.0,
+                        help="flat speed in m/s for --heightmap (default 1)")
+    parser.add_argument("--slope-alpha", type=float, default=2.0,
+                        help="uphill slow-down exponent for --heightmap (default 2)")
+    parser.add_argument("--bw", type=float, default=None,
+                        help="Initialization's BW time unit (default: exact over all phases)")
+    parser.add_argument("--cell-size", type=float, default=None,
+                        help="ASCII maps: metres per character (default: D)")
+    parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
+                        help="write the plan as JSON (docs/plan-schema.md) to PATH or stdout")
+    parser.add_argument("--plot", metavar="PATH", help="save a picture of the plan (PNG)")
+
+
+def load_inputs(args: argparse.Namespace):
+    """Map and costs from the command line."""
+    from pathlib import Path
+
+    from ..area import grid, terrain
+
+    if args.cell_size is not None and Path(args.map).suffix.lower() not in (".yaml", ".yml",
+                                                                              ".json"):
+        amap = grid.load_ascii(args.map, args.tool_size, cell_size=args.cell_size)
+    else:
+        amap = grid.load_map(args.map, args.tool_size)
+    costs = None
+    if args.costs:
+        costs = terrain.load_costs_npz(args.costs, amap.free)
+    elif args.heightmap:
+        costs = terrain.load_heightmap(args.heightmap, amap.free, amap.tool_size,
+                                       speed=args.speed, alpha=args.slope_alpha)
+    return amap, costs
+
+
+def summary(plan) -> str:
+    info = plan.info
+    lines = [
+        f"map {plan.area.name}: {plan.area.shape[0]}x{plan.area.shape[1]} fine cells of "
+        f"{plan.area.tool_size:g} m; {plan.covered.sum()} patrolled, {plan.uncovered.sum()} "
+        f"free but not patrolled ({info['uncovered_in_partial_blocks']} in partly blocked "
+        f"blocks, {info['uncovered_in_other_components']} in {info['components'] - 1} other "
+        "components)",
+        f"cycle: {len(plan.cycle)} cells, {plan.cycle.direction}, cost {plan.cycle.cost:.6g} s "
+        f"(cw {info['world_costs'].get('cw', float('nan')):.6g}, "
+        f"ccw {info['world_costs'].get('ccw', float('nan')):.6g})",
+        f"robots: {plan.k}, period {plan.period:.6g} s, bottleneck (last arrival) "
+        f"{plan.bottleneck:.6g} s, total arrival {info['total_arrival']:.6g} s",
+    ]
+    for r in plan.robots:
+        goal = tuple(int(v) for v in plan.cycle.cells[r.cycle_index])
+        lines.append(f"  robot {r.robot}: start {r.start} -> cycle[{r.cycle_index}] {goal} "
+                     f"arrives {r.arrival_time:.6g} s, waits {r.start_wait:.3g} s")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..area.plan import plan_area, to_json
+
+    amap, costs = load_inputs(args)
+    starts = [parse_cell(s) for s in args.starts] if args.starts else None
+    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                     bw=args.bw)
+    if args.json:
+        text = json.dumps(to_json(plan))
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            with open(args.json, "w") as fh:
+                fh.write(text + "\n")
+    if args.json != "-":
+        print(summary(plan))
+    if args.plot:
+        from ..plots.area import plot_plan
+
+        plot_plan(plan, args.plot)
+        if args.json != "-":
+            print(f"plot: {args.plot}")
+    return 0

@@ -1,0 +1,1 @@
+"""Plots (matplotlib, Agg backend): pictures of plans and measurements, saved where asked."""
