@@ -296,3 +296,25 @@ def run_fence(robots: Sequence[FenceRobot], layout: FenceLayout, motion: MotionM
                                positions=pts[:, None],
                                meta={"engine": "kinematic", "r": layout.r})
     return FenceRun(log, pieces, layout, motion, turns, messages=bus.sent)
+
+
+def periodic_window(log: VisitLog, start: float, period: float, cycles: int,
+                    tol: float = 1e-7) -> VisitLog:
+    """Each point's visits from its first visit at or after ``start`` through exactly
+    ``cycles`` periods later (inclusive), so its intervals cover whole periods: the
+    measured counterpart of the cyclic model series. ``t_start``/``t_end`` bracket them."""
+    pid, tt, rr = [], [], []
+    for q in range(log.n_points):
+        t = log.times(q)
+        t = t[t >= start - tol]
+        if t.size:
+            # whole periods: everything before t0 + n P, then the one visit closing them
+            keep = t < t[0] + cycles * period - tol
+            keep[int(keep.sum()):int(keep.sum()) + 1] = True
+            sel = slice(log.offsets[q] + (log.times(q).size - t.size), None)
+            pid.append(np.full(int(keep.sum()), q))
+            tt.append(t[keep])
+            rr.append(log.robot[sel][: t.size][keep])
+    cat = (lambda a: np.concatenate(a)) if pid else (lambda a: np.zeros(0))
+    return VisitLog.from_visits(log.n_points, cat(pid), cat(tt), cat(rr), start,
+                                start + (cycles + 1) * period, log.positions, log.meta)
