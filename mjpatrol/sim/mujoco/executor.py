@@ -45,6 +45,8 @@ class FenceRun:
         moves: (robot, t_start, s_start_est, t_arrive, s_target) of every finished move.
         halts: (robot, t, s_est) of every move stopped short (preempted or blocked).
         wall_time: seconds of wall clock the run took; physics_steps: mj_step calls.
+        controls: (ticks, N, 2) wheel commands of every tick (to replay the run bare).
+        starts: the robots' initial (s, heading) on the fence.
     """
 
     log: VisitLog
@@ -56,6 +58,8 @@ class FenceRun:
     halts: list = field(default_factory=list)
     wall_time: float = 0.0
     physics_steps: int = 0
+    controls: np.ndarray | None = None
+    starts: list | None = None
 
     @property
     def lateral_error(self) -> np.ndarray:
@@ -70,45 +74,34 @@ def fence_spec_for(layout, **overrides) -> FenceSpec:
     """The mock fence of a straight :class:`~mjpatrol.fence.polyline.FenceLayout`."""
     v = np.asarray(layout.polyline.vertices)
     d = np.diff(v, axis=0)
-    straight = np.allclose(np.cross(d[:1], d), 0.0) and np.all(d @ d[0] > 0)
+    straight = (np.allclose(d[:, 0] * d[0, 1] - d[:, 1] * d[0, 0], 0.0)
+                and np.all(d @ d[0] > 0))
     if not straight:
         raise UserError("the MuJoCo mock fence is a straight row of boxes, but this fence "
                         "bends", "use a straight fence (--length) with --engine mujoco")
     return FenceSpec(length=float(layout.length), **overrides)
 
 
-def run_fence(machines, layout, bus, duration: float, *, points: np.ndarray | None = None,
-              deaths: dict[int, float] | None = None, events=(), seed: int = 0,
+def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=None,
+              injections=(), *, deaths: dict[int, float] | None = None, seed: int = 0,
               params: PhysicsParams | None = None, spec: FenceSpec | None = None,
               video: str | None = None, camera: str = "top", progress: bool = False,
-              t_start: float = 0.0) -> VisitLog:
-    """Run fence machines in physics for ``duration`` seconds; the VisitLog of ``points``.
-
-    Same arguments as the kinematic fence executor: the machines (``make_robots``), their
-    layout (the fence, the cruise speed, robot size) and their bus. See
-    :func:`simulate_fence` for the rest; this returns only the log.
-    """
-    return simulate_fence(machines, layout, bus, duration, points=points, deaths=deaths,
-                          events=events, seed=seed, params=params, spec=spec, video=video,
-                          camera=camera, progress=progress, t_start=t_start).log
-
-
-def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray | None = None,
-                   deaths: dict[int, float] | None = None, events=(), seed: int = 0,
-                   params: PhysicsParams | None = None, spec: FenceSpec | None = None,
-                   video: str | None = None, camera: str = "top", progress: bool = False,
-                   t_start: float = 0.0, fps: int = 15, speedup: float = 4.0) -> FenceRun:
+              t_start: float = 0.0, fps: int = 15, speedup: float = 4.0) -> FenceRun:
     """Drive FOP (or non-synchronized) machines with physical robots along the fence.
 
+    The arguments mirror :func:`mjpatrol.sim.fence_kinematic.run_fence` (minus the motion
+    model: physics *is* the motion model here), plus the physics options.
+
     Args:
-        machines: one :class:`~mjpatrol.fence.fop.FenceRobot` per robot, ids 0..r-1.
+        robots: one :class:`~mjpatrol.fence.fop.FenceRobot` machine per robot, ids 0..r-1.
         layout: their :class:`~mjpatrol.fence.polyline.FenceLayout` (straight fence);
             the robots cruise at ``layout.speed``.
+        points: fence coordinates of the sample points (None: every 5 cm).
+        horizon: simulated seconds.
         bus: the :class:`~mjpatrol.fence.bus.Bus` the machines' ports post to.
-        duration: simulated seconds.
-        points: fence coordinates of the sample points (default every 5 cm).
+        injections: (time, message) pairs broadcast to every robot at that time
+            (events from outside, Chapter 7).
         deaths: ``{robot: time}``: the robot stops for good at that time.
-        events: bus messages (``kind="event"``, sender EXTERNAL) to post before the run.
         seed: seeds the sonar noise and the odometry errors.
         params: controller and sensor parameters.
         spec: the mock fence (default: boxes along the layout's fence).
@@ -118,11 +111,16 @@ def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray
         t_start: start of the observed window of the log (e.g. to drop a warm-up).
         fps, speedup: video frame rate and time-lapse factor.
     """
+    from ...fence.bus import EXTERNAL, Bus, Message
+
     params = params or PhysicsParams()
     spec = spec or fence_spec_for(layout)
+    duration = float(horizon)
     if duration <= 0:
         raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
-    machines = list(machines)
+    machines = list(robots)
+    bus = bus if bus is not None else Bus(len(machines))
+    inj = sorted(injections, key=lambda e: e[0])
     ids = sorted(m.robot_id for m in machines)
     if ids != list(range(len(machines))):
         raise UserError(f"robot ids must be 0..{len(machines) - 1}, got {ids}")
@@ -133,8 +131,6 @@ def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray
         if not 0 <= k < n:
             raise UserError(f"cannot kill robot {k}: there are {n} robots",
                             f"give robot ids in 0..{n - 1}")
-    for ev in events:
-        bus.post(ev)
     points = (np.linspace(0.0, spec.length, int(round(spec.length / 0.05)) + 1)
               if points is None else np.asarray(points, dtype=float).ravel())
     rng = np.random.default_rng(seed)
@@ -199,11 +195,16 @@ def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray
 
     while world.time < duration - 1e-9:
         t = world.time
+        # events from outside, broadcast when due
+        while inj and inj[0][0] <= t + 1e-9:
+            ti, msg = inj.pop(0)
+            bus.post(Message(EXTERNAL, msg.kind, msg.phase, msg.x, ti, msg.payload))
         # deaths: stop for good, out of the team's conversation
         for k, td in deaths.items():
             if alive[k] and t >= td:
                 alive[k] = False
                 driver.hold(k)
+                world.lock_wheels(k)
         # bus deliveries due by now
         while bus.next_time() <= t + 1e-9:
             tm, rid, msg = bus.pop()
@@ -266,7 +267,7 @@ def simulate_fence(machines, layout, bus, duration: float, *, points: np.ndarray
     turns = np.array(driver.log.turns, dtype=float).reshape(-1, 3)
     moves = np.array(driver.log.moves, dtype=float).reshape(-1, 5)
     return FenceRun(log, times.copy(), poses.copy(), spec.follow_y, turns, moves, halts,
-                    wall, world.ticks * world.n_sub)
+                    wall, world.ticks * world.n_sub, world.controls.copy(), starts)
 
 
 def fence_visits(times: np.ndarray, poses: np.ndarray, points: np.ndarray, follow_y: float,

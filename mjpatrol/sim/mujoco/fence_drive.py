@@ -30,6 +30,9 @@ from .world import PhysicsParams, World
 IDLE, TURN, MOVE, STOP, HOLD = range(5)
 #: Wheel speed (rad/s) below which a braking robot counts as at rest (~2 mm/s).
 REST_SPEED = 0.06
+#: The sonars that look ahead (l10, r10) and the gap a robot keeps to what they see (m).
+FRONT_SONARS = [3, 4]
+OBSTACLE_GAP = 0.08
 
 
 @dataclass
@@ -87,8 +90,9 @@ class FenceDriver:
         self.turn_start[i] = self.w.time
 
     def halt(self, i: int) -> None:
-        """Stop robot i where it is (a preempted move); it stays until the next command."""
-        self.mode[i] = STOP if self.mode[i] in (MOVE, STOP) else IDLE
+        """Stop robot i where it is (a preempted move), silently: no arrival is reported;
+        it stays until the next command."""
+        self.mode[i] = IDLE
 
     def hold(self, i: int) -> None:
         """Stop robot i where it is (events, death)."""
@@ -112,12 +116,13 @@ class FenceDriver:
         robots whose turn in place is complete.
         """
         p, w = self.p, self.w
+        sonar = w.sonar(self.rng, p.sonar_noise)
         if p.localization == "truth":
             self.localizer.odo.update(w.wheel_angles())
             est = w.poses().copy()
         else:
-            sonar = w.sonar(self.rng, p.sonar_noise) if p.localization == "sonar" else None
-            est = self.localizer.update(w.wheel_angles(), sonar).copy()
+            est = self.localizer.update(
+                w.wheel_angles(), sonar if p.localization == "sonar" else None).copy()
         self.est = est
         mode = self.mode
         # Moves that reached their target brake to rest.
@@ -132,6 +137,9 @@ class FenceDriver:
             self.log.turns.append((int(i), float(self.turn_start[i]), w.time))
         v = np.where(mode == MOVE, approach_speed(remaining, self.speed, p.decel, p.v_min),
                      0.0)
+        # Something in front (a dead robot, a wall): brake to stop OBSTACLE_GAP short of it.
+        front = np.min(sonar[:, FRONT_SONARS], axis=1)
+        v = np.minimum(v, approach_speed(front - OBSTACLE_GAP, self.speed, p.decel, 0.0))
         kappa = line_pursuit(est, self.spec.follow_y, self.direction, p.lookahead)
         omega = np.where(mode == MOVE, v * kappa, 0.0)
         rate = heading_rate(est[:, 2], heading, p.turn_gain, p.turn_rate)

@@ -88,6 +88,7 @@ class World:
         self.ticks = 0
         self._rec_t = np.empty(capacity)
         self._rec_pose = np.empty((capacity, self.n, 3))
+        self._rec_ctrl = np.zeros((capacity, self.n, 2))
         self.ctrl = np.zeros((self.n, 2))
         self.record()
 
@@ -108,6 +109,7 @@ class World:
             mj.mj_step(m, d, self.n_sub - 1)
             m.opt.disableflags = self._flags0
         mj.mj_step(m, d)
+        self._rec_ctrl[self.ticks] = self.ctrl
         self.ticks += 1
         self.check()
         self.record()
@@ -129,6 +131,7 @@ class World:
         if k >= self._rec_t.size:
             self._rec_t = np.concatenate([self._rec_t, np.empty_like(self._rec_t)])
             self._rec_pose = np.concatenate([self._rec_pose, np.empty_like(self._rec_pose)])
+            self._rec_ctrl = np.concatenate([self._rec_ctrl, np.zeros_like(self._rec_ctrl)])
         self._rec_t[k] = self.data.time
         self._rec_pose[k] = self.fleet.poses(self.data)
 
@@ -137,6 +140,11 @@ class World:
         """(times (T,), ground-truth poses (T, N, 3)) at every tick so far."""
         k = self.ticks + 1
         return self._rec_t[:k], self._rec_pose[:k]
+
+    @property
+    def controls(self) -> np.ndarray:
+        """(ticks, N, 2) the wheel commands applied during each tick so far."""
+        return self._rec_ctrl[:self.ticks]
 
     def poses(self) -> np.ndarray:
         """(N, 3) ground-truth poses now."""
@@ -154,6 +162,16 @@ class World:
         if rng is not None and noise > 0:
             r = r + rng.normal(0.0, noise, r.shape)
         return np.where(echo, np.clip(r, 0.0, SONAR_MAX_RANGE), SONAR_MAX_RANGE)
+
+    def lock_wheels(self, i: int, kv: float = 5.0, torque: float = 5.0) -> None:
+        """A dead robot's gearbox: its wheels hold still against pushes (a stiff velocity
+        servo to zero; implicitfast integrates it stably)."""
+        ids = self.fleet.ctrl[i]
+        self.model.actuator_gainprm[ids, 0] = kv
+        self.model.actuator_biasprm[ids, 2] = -kv
+        self.model.actuator_forcerange[ids] = (-torque, torque)
+        self.ctrl[i] = 0.0
+        self.data.ctrl[ids] = 0.0
 
     def wheel_speed(self) -> np.ndarray:
         """(N, 2) measured wheel speeds (rad/s)."""

@@ -1,0 +1,118 @@
+"""``mjpatrol bench mujoco``: physics executor speed against bare ``mj_step``, and the
+rendering cost per frame of the two quality presets.
+
+Rows (all measured in this run, on this machine):
+
+- executor: 3 RV-400 robots patrolling the 5.40 m fence with FOP, no rendering; its
+  real-time factor (target >= 100x; MuJoCo is single-threaded, so this is one core).
+- bare mj_step: the same model, replaying the executor's recorded wheel commands with one
+  ``mj_step(m, d, nstep)`` call per control tick and sensors on every step (the model as
+  compiled); overhead = executor loop time / bare time (target <= 1.5x).
+- render: ms per frame, "nice" (video) and "fast" (sensor camera) presets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+HELP = "benchmark the MuJoCo executor against bare mj_step, and rendering per frame"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--duration", type=float, default=300.0,
+                        help="simulated seconds of fence patrol (default 300)")
+    parser.add_argument("--overlap", type=int, default=1, help="FOP overlap factor o")
+    parser.add_argument("--frames", type=int, default=20,
+                        help="frames per rendering measurement (default 20)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def _fence_team(overlap: int, seed: int):
+    from ..fence.bus import Bus
+    from ..fence.fop import make_robots
+    from ..fence.polyline import FenceLayout, Polyline
+    from ..sim.mujoco.robots.rv400 import BODY_RADIUS
+
+    layout = FenceLayout(Polyline.straight(5.40), 0.25, 3, robot_size=2 * BODY_RADIUS)
+    bus = Bus(3, seed=seed)
+    return make_robots(layout, bus, "fop", overlap, seed=seed), layout, bus
+
+
+def bare_replay(run, spec, timestep_sensors: bool = True) -> tuple[float, float]:
+    """(wall seconds, simulated seconds) of replaying ``run.controls`` with bare mj_step."""
+    import mujoco
+
+    from ..sim.mujoco.scenes.fence import build_fence_scene
+
+    c = build_fence_scene(spec, run.starts).compiled
+    m, d = c.model, c.data
+    if not timestep_sensors:
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    n_sub = int(round((run.times[1] - run.times[0]) / m.opt.timestep))
+    idx = c.fleet.ctrl
+    ctrl = run.controls
+    t0 = time.perf_counter()
+    for k in range(ctrl.shape[0]):
+        d.ctrl[idx] = ctrl[k]
+        mujoco.mj_step(m, d, n_sub)
+    return time.perf_counter() - t0, float(d.time)
+
+
+def render_cost(quality: str, width: int, height: int, frames: int) -> float:
+    """Milliseconds per frame of the fence scene's top view."""
+    from ..sim.mujoco.render import SceneRenderer
+    from ..sim.mujoco.scenes.fence import FenceSpec, build_fence_scene
+
+    spec = FenceSpec()
+    c = build_fence_scene(spec, [(0.2, 1), (1.9, 1), (3.6, -1)]).compiled
+    with SceneRenderer(c.model, width, height, quality) as r:
+        cam = r.top_camera((spec.length / 2, spec.follow_y / 2), (spec.length + 0.8, 1.6))
+        r.render(c.data, cam)  # warm-up: first frame uploads textures
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            r.render(c.data, cam)
+        return (time.perf_counter() - t0) / frames * 1000.0
+
+
+def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
+    verdict = "" if ok is None else ("PASS" if ok else "MISS")
+    return f"{name:<44} {value:>16} {ratio:>10} {target:>12} {verdict:>5}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import UserError
+    from ..sim.mujoco.executor import fence_spec_for, run_fence
+
+    if args.duration <= 0 or args.frames <= 0:
+        raise UserError("duration and frames must be positive", "e.g. --duration 300")
+    machines, layout, bus = _fence_team(args.overlap, args.seed)
+    t0 = time.perf_counter()
+    fr = run_fence(machines, layout, None, args.duration, bus, seed=args.seed)
+    total = time.perf_counter() - t0
+    sim = float(fr.times[-1])
+    spec = fence_spec_for(layout)
+    bare, bare_sim = bare_replay(fr, spec, True)
+    bare_ns, _ = bare_replay(fr, spec, False)
+    rtf = sim / fr.wall_time
+    overhead = fr.wall_time / bare
+    steps = fr.physics_steps
+    print(f"3 RV-400 robots, FOP o={args.overlap}, {sim:.0f} s simulated, {steps} physics "
+          f"steps of {fr.log.meta['timestep'] * 1000:.0f} ms, control every "
+          f"{fr.log.meta['control_dt'] * 1000:.0f} ms")
+    print(_row("row", "absolute", "ratio", "target", None))
+    print(_row("executor loop: real-time factor", f"{fr.wall_time:.2f} s wall",
+               f"{rtf:.0f}x", ">= 100x", rtf >= 100))
+    print(_row("executor total (scene build + visits)", f"{total:.2f} s wall",
+               f"{sim / total:.0f}x", "", None))
+    print(_row("bare mj_step replay (sensors every step)", f"{bare:.2f} s wall",
+               f"{bare_sim / bare:.0f}x", "", None))
+    print(_row("executor loop / bare mj_step", f"{fr.wall_time / steps * 1e6:.1f} us/step",
+               f"{overhead:.2f}x", "<= 1.5x", overhead <= 1.5))
+    print(_row("(bare mj_step, sensors off)", f"{bare_ns:.2f} s wall",
+               f"{fr.wall_time / bare_ns:.2f}x", "", None))
+    for quality, w, h in (("nice", 640, 360), ("fast", 640, 360), ("fast", 320, 240)):
+        ms = render_cost(quality, w, h, args.frames)
+        print(_row(f"render {quality} {w}x{h} (top view)", f"{ms:.1f} ms/frame", "", "",
+                   None))
+    return 0

@@ -1,0 +1,163 @@
+"""The MuJoCo fence executor: wall following, turns, agreement with the kinematic executor
+given the measured t and d(x), deaths, events, determinism. Short physics runs."""
+
+import numpy as np
+import pytest
+
+from mjpatrol.fence.bus import EXTERNAL, Bus, Message
+from mjpatrol.fence.fop import FenceRobot, Hold, Move, Wait, make_robots
+from mjpatrol.fence.motion import MotionModel
+from mjpatrol.fence.polyline import FenceLayout, Polyline
+from mjpatrol.sim import fence_kinematic
+from mjpatrol.sim.mujoco.calibrate import fence_motion_from_run
+from mjpatrol.sim.mujoco.executor import run_fence
+from mjpatrol.sim.mujoco.robots.rv400 import BODY_RADIUS
+from mjpatrol.sim.mujoco.world import PhysicsParams
+
+pytestmark = pytest.mark.physics
+
+SPEED = 0.25
+W = 2 * BODY_RADIUS
+LAYOUT = FenceLayout(Polyline.straight(5.40), SPEED, 3, robot_size=W)
+# interior sample points: farther than the footprint radius plus the start-up distance
+# from every turning point, where footprint entry and centre passage differ by R / v only
+POINTS = np.array([0.6, 0.9, 1.2, 2.4, 2.7, 3.0, 4.2, 4.5, 4.8])
+
+
+def _fop(o: int, horizon: float, seed: int, **kw):
+    bus = Bus(3, seed=seed)
+    return run_fence(make_robots(LAYOUT, bus, "fop", o), LAYOUT, POINTS, horizon, bus,
+                     seed=seed, **kw)
+
+
+@pytest.fixture(scope="module")
+def fop1():
+    return _fop(1, 130.0, seed=1)
+
+
+def test_fence_following_stays_within_5cm_of_the_line(fop1):
+    err = np.abs(fop1.lateral_error)
+    assert err.max() < 0.05, f"worst lateral error {err.max():.3f} m"
+    # and the robots really patrolled: every point visited several times
+    assert np.all(fop1.log.counts() >= 8)
+
+
+def test_turns_take_a_measured_time(fop1):
+    t = fop1.turn_durations
+    assert t.size >= 3 * 10
+    params = PhysicsParams()
+    # a half turn at the saturated rate takes at least pi / rate; acceleration and the
+    # P-law tail add to it, but the turns are repeatable
+    assert t.min() >= np.pi / params.turn_rate
+    assert t.std() < 0.15 * t.mean()
+
+
+def test_dead_reckoning_alone_drifts_off_the_line():
+    """Why the sonars matter: without them the same patrol wanders off the line."""
+    run = _fop(1, 80.0, seed=1, params=PhysicsParams(localization="odometry"))
+    assert np.abs(run.lateral_error).max() > 0.05
+
+
+def _series(log, q):
+    return np.diff(log.times(q))
+
+
+def test_physics_intervals_match_kinematic_with_measured_t_and_d():
+    """Chapter 8's check in simulation: calibrate t and d(x) on one physics run, predict
+    with the kinematic executor, compare with another physics run (another seed)."""
+    calib = _fop(1, 60.0, seed=11)
+    fit = fence_motion_from_run(calib, SPEED)
+    run = _fop(1, 130.0, seed=12)
+    bus = Bus(3)
+    kin = fence_kinematic.run_fence(make_robots(LAYOUT, bus, "fop", 1), LAYOUT,
+                                    fit.motion_model(SPEED, W), POINTS, 130.0, bus)
+    bus = Bus(3)
+    naive = fence_kinematic.run_fence(make_robots(LAYOUT, bus, "fop", 1), LAYOUT,
+                                      MotionModel(SPEED, 0.0, robot_size=W), POINTS, 130.0,
+                                      bus)
+    for q in range(POINTS.size):
+        a, b, c = _series(run.log, q), _series(kin.log, q), _series(naive.log, q)
+        n = min(a.size, b.size)
+        assert n >= 8
+        # the series alternates (2 intervals per period for o = 1): compare each parity
+        for parity in (0, 1):
+            pa, pb = a[parity:n:2].mean(), b[parity:n:2].mean()
+            assert abs(pa - pb) / pb < 0.05, (POINTS[q], parity, pa, pb)
+        # the naive model (no turning time, no d) is far off: the test can fail
+        m = min(a.size, c.size)
+        assert np.abs(a[:m].mean() - c[:m].mean()) / a[:m].mean() > 0.2
+
+
+def test_same_seed_same_metrics_and_seed_matters():
+    a = _fop(1, 40.0, seed=5)
+    b = _fop(1, 40.0, seed=5)
+    c = _fop(1, 40.0, seed=6)
+    np.testing.assert_array_equal(a.log.time, b.log.time)
+    np.testing.assert_array_equal(a.poses, b.poses)
+    assert not np.array_equal(a.poses, c.poses)
+
+
+def test_death_stops_the_robot_for_good_and_it_visits_nothing_more():
+    run = _fop(1, 60.0, seed=3, deaths={1: 20.0})
+    k = np.searchsorted(run.times, 20.0)
+    after = run.poses[k + 2:, 1, :2]
+    assert np.ptp(after[:, 0]) < 0.02 and np.ptp(after[:, 1]) < 0.02
+    log = run.log
+    assert np.all(log.time[log.robot == 1] < 20.0)
+    assert np.any(log.time[log.robot == 1] < 20.0)
+
+
+class _Straight(FenceRobot):
+    """A test machine: move to ``goal``, then wait; on an ``event`` message hold there."""
+
+    def __init__(self, rid, start, goal, heading=1):
+        self.robot_id, self.initial_position, self.initial_heading = rid, start, heading
+        self.goal = goal
+        self.done, self.halted, self.holding = [], [], None
+
+    def start(self, t):
+        return Move(self.goal)
+
+    def on_done(self, t, x):
+        if self.holding is not None and len(self.holding) == 2:
+            self.holding = (*self.holding, t)  # the hold expired: go on to the goal
+            return Move(self.goal)
+        self.done.append((t, x))
+        return Wait()
+
+    def on_halted(self, t, x):
+        self.halted.append((t, x))
+        return Wait()
+
+    def on_message(self, t, msg):
+        if msg.kind == "event":
+            self.holding = (t, msg.payload[0])
+            return Hold(t + msg.payload[0])
+        return None
+
+
+def test_dead_robot_is_an_obstacle_that_blocks_a_move():
+    a = _Straight(0, 0.5, 4.0)
+    b = _Straight(1, 2.5, 2.5)
+    layout = FenceLayout(Polyline.straight(5.40), SPEED, 2, robot_size=W)
+    run = run_fence([a, b], layout, POINTS, 30.0, Bus(2), deaths={1: 0.0})
+    # robot 0 is stopped by the dead robot's chassis: reported halted short of it
+    assert a.halted and not a.done
+    s_end = run.poses[-1, 0, 0]
+    assert s_end < 2.5 - 2 * BODY_RADIUS + 0.03
+    assert abs(run.poses[-1, 1, 0] - 2.5) < 0.05  # pushed at most a little
+
+
+def test_event_holds_the_robot_for_the_handling_time():
+    a = _Straight(0, 0.5, 4.0)
+    layout = FenceLayout(Polyline.straight(5.40), SPEED, 1, robot_size=W)
+    ev = Message(EXTERNAL, "event", payload=(5.0,))
+    run = run_fence([a], layout, POINTS, 30.0, Bus(1), injections=[(4.0, ev)])
+    t_hold, dur, t_resume = a.holding
+    assert t_resume == pytest.approx(t_hold + dur, abs=0.11)
+    assert t_hold == pytest.approx(4.0, abs=0.11)
+    k0, k1 = np.searchsorted(run.times, [t_hold + 0.8, t_hold + dur - 0.05])
+    x = run.poses[k0:k1, 0, 0]
+    assert np.ptp(x) < 0.005  # stopped at the event for the handling time
+    assert run.poses[-1, 0, 0] > x[-1] + 1.0  # then the robot went on
+    assert a.done  # and reached its goal
