@@ -1,0 +1,454 @@
+"""The patrol controller: placement, deaths and events turned into robot timelines.
+
+Shared by the kinematic and MuJoCo executors: every decision (Initialization, robot death
+reorganization, PatrolEvent) is taken here, on :class:`~mjpatrol.sim.schedule.Timeline`
+objects; the executors only carry them out and log visits.
+
+One mechanism covers everything: each living robot is a committed *past* (a timeline
+ending on a cycle cell, free from its last ``depart``) plus a future along the cycle with
+*waits* at unrolled cycle steps. A decision at time τ commits every robot (a robot crossing
+an edge or walking an off-cycle path finishes it; pending waits are dropped), then adds
+waits or off-cycle paths:
+
+- **death** (Section 3.4.2): the robot stops at τ; strategy (b) gives the survivors the
+  optimal wait-only respacing (:func:`mjpatrol.area.reorganize.respace_waits`), strategy
+  (a) re-runs Initialization from their cells. A death during a reorganization starts a
+  new one from the current state; a death during an event cancels the rest of the
+  handling, which is queued again (same arrival and deadline, remaining duration).
+- **event** (Chapter 4): dispatched by PatrolEvent (:func:`mjpatrol.area.events.patrol_event`)
+  as soon as the system is stable (patrol started, no reorganization or recovery in
+  progress; events wait in arrival order), then a recovery respacing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..area.events import Event, EventDecision, patrol_event
+from ..area.reorganize import lemma6_bound, reinitialize, respace_waits, spacing_error
+from ..area.types import AreaPlan
+from ..errors import UserError
+from .kinematic import flat_of_cycle, patrol_timelines
+from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
+
+STRATEGIES = ("a", "b")
+
+
+@dataclass(frozen=True)
+class Kill:
+    """Robot ``robot`` dies at ``time`` seconds."""
+
+    robot: int
+    time: float
+
+
+@dataclass
+class Reorganization:
+    """One death and the survivors' way back to equidistance.
+
+    ``duration`` runs from the death until the survivors are equidistant again (their
+    last reorganization wait ends, or for (a) the new common start); ``bound`` is Lemma 6's
+    len(HC)/6; ``optimal_wait`` is D* of the wait-only respacing (strategy b).
+    """
+
+    robot: int
+    time: float
+    strategy: str
+    survivors: int
+    duration: float = 0.0
+    end: float = 0.0
+    bound: float = 0.0
+    optimal_wait: float = 0.0
+    interrupted: bool = False
+    spacing_error_before: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in (
+            "robot", "time", "strategy", "survivors", "duration", "end", "bound",
+            "optimal_wait", "interrupted", "spacing_error_before")}
+
+
+@dataclass
+class EventReport:
+    """What happened to one event (possibly dispatched again after a death)."""
+
+    event: Event
+    outcome: str = "pending"
+    reason: str = ""
+    handled: float = 0.0
+    dispatched_at: float = math.nan
+    finished_at: float = math.nan
+    recovery_time: float = math.nan
+    on_time: bool = False
+    handlers: list = field(default_factory=list)
+    decisions: list = field(default_factory=list)
+    interruptions: int = 0
+
+    def as_dict(self) -> dict:
+        e = self.event
+        return {
+            "cell": list(e.cell), "duration": e.duration, "deadline": e.deadline,
+            "arrival": e.arrival, "outcome": self.outcome, "reason": self.reason,
+            "handled": self.handled, "dispatched_at": self.dispatched_at,
+            "finished_at": self.finished_at, "deadline_at": e.arrival + e.deadline,
+            "on_time": self.on_time, "recovery_time": self.recovery_time,
+            "handlers": [{"robot": r, "start": s, "amount": a} for r, s, a in self.handlers],
+            "interruptions": self.interruptions, "decisions": self.decisions,
+        }
+
+
+@dataclass
+class RunPlan:
+    """Timelines of every robot plus what the controller decided."""
+
+    timelines: list[Timeline]
+    t_start_patrol: float
+    t_end: float
+    reorganizations: list[Reorganization]
+    events: list[EventReport]
+
+
+class _Robot:
+    def __init__(self, past: Timeline):
+        self.past = past
+        self.waits: dict[int, float] = {}
+        self.alive = True
+
+
+def _decision_dict(d: EventDecision) -> dict:
+    return {"outcome": d.outcome, "reason": d.reason, "order": list(d.order),
+            "rounds": d.rounds, "share": d.share, "n_robots": d.n_robots,
+            "predicted_finish": d.predicted_finish,
+            "numbers": {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v)
+                        for k, v in d.numbers.items()}}
+
+
+class Controller:
+    """Builds the run's timelines decision by decision (see the module docstring)."""
+
+    def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None):
+        if strategy not in STRATEGIES:
+            raise UserError(f"unknown strategy {strategy!r}", "use --strategy a or b")
+        self.plan, self.t_end, self.strategy = plan, float(t_end), strategy
+        self.cycle = plan.cycle
+        self.L = len(plan.cycle)
+        self.C = plan.cycle.cost
+        self.h, self.w = plan.area.shape
+        self.flat = flat_of_cycle(plan.cycle, self.w)
+        self.index = np.full(self.h * self.w, -1, dtype=np.int64)
+        self.index[self.flat] = np.arange(self.L)
+        self._graph = graph
+        self.t0 = plan.bottleneck
+        self.robots: list[_Robot] = []
+        for tl in patrol_timelines(plan, self.t_end):
+            # past = placement path up to the goal cell; the start wait becomes a wait
+            first = int(np.flatnonzero(tl.step >= 0)[0])
+            past = Timeline(tl.robot, tl.flat[:first + 1], tl.arrive[:first + 1],
+                            tl.arrive[:first + 1].copy(), tl.step[:first + 1])
+            r = _Robot(past)
+            r.waits[int(tl.step[first])] = float(tl.depart[first] - tl.arrive[first])
+            self.robots.append(r)
+        self.stable_at = self.t0 + max((p.start_wait for p in plan.robots), default=0.0)
+        self.reorganizations: list[Reorganization] = []
+        self.events: list[EventReport] = []
+        self._active: EventReport | None = None
+        self._active_until = -math.inf
+        self._first_handler = 0
+        self._queue: list[EventReport] = []
+
+    # ------------------------------------------------------------------ robot states
+    @property
+    def graph(self):
+        if self._graph is None:
+            from ..area.placement import grid_graph
+            self._graph = grid_graph(self.plan.area.free, self.plan.costs)
+        return self._graph
+
+    def alive(self) -> list[int]:
+        return [i for i, r in enumerate(self.robots) if r.alive]
+
+    def timeline(self, i: int, t_end: float | None = None) -> Timeline:
+        r = self.robots[i]
+        if not r.alive:
+            return r.past
+        t_end = self.t_end if t_end is None else t_end
+        fut = along_cycle(self.cycle, self.flat, i, int(r.past.step[-1]),
+                          float(r.past.depart[-1]), t_end, r.waits)
+        return r.past.then(fut)
+
+    def commit(self, i: int, t: float) -> None:
+        """Robot i keeps what it cannot undo at t (see module docstring), drops its waits."""
+        r = self.robots[i]
+        tl = self.timeline(i, max(t, float(r.past.depart[-1])) + 2 * self.C)
+        c = tl.commit(t, keep_wait=False)
+        if c.step[-1] < 0:  # on an off-cycle path: walk it to its end on the cycle
+            nxt = len(c) + int(np.flatnonzero(tl.step[len(c):] >= 0)[0])
+            c = Timeline(i, tl.flat[:nxt + 1], tl.arrive[:nxt + 1],
+                         np.concatenate([tl.depart[:nxt], tl.arrive[nxt:nxt + 1]]),
+                         tl.step[:nxt + 1])
+        r.past = c
+        r.waits = {}
+
+    def state(self, i: int) -> tuple[int, float, int]:
+        """(unrolled step, free time, flat cell) of committed robot i."""
+        p = self.robots[i].past
+        return int(p.step[-1]), float(p.depart[-1]), int(p.flat[-1])
+
+    def virtual(self, i: int, t: float) -> float:
+        """Where on the unrolled cycle robot i would be at t had it never stopped."""
+        m, a, _ = self.state(i)
+        return float(unrolled_offset(self.cycle, m)) - (a - t)
+
+    def next_visit(self, i: int, l_idx: int, after: float) -> tuple[int, float]:
+        """First unrolled step of cycle index l_idx robot i enters at or after ``after``."""
+        m, a, _ = self.state(i)
+        waits = self.robots[i].waits
+        s = m + (l_idx - m) % self.L
+        while True:
+            t = a + float(unrolled_offset(self.cycle, s) - unrolled_offset(self.cycle, m)) \
+                + sum(w for st, w in waits.items() if m <= st < s)
+            if t >= after - 1e-9:
+                return s, t
+            s += self.L
+
+    # ------------------------------------------------------------------ respacing
+    def respace(self, t: float) -> tuple[float, float]:
+        """Optimal wait-only respacing of the living robots from time t.
+
+        Returns (end of the last wait, D*). Waits are taken at each robot's committed cell.
+        """
+        ids = self.alive()
+        for i in ids:
+            self.commit(i, t)
+        if len(ids) <= 1:
+            return t, 0.0
+        x = np.array([self.virtual(i, t) for i in ids])
+        waits, d_star = respace_waits(x, self.C)
+        end = t
+        tol = 1e-9 * max(self.C, 1.0)
+        for i, wj in zip(ids, waits):
+            if wj > tol:
+                m, a, _ = self.state(i)
+                self.robots[i].waits[m] = self.robots[i].waits.get(m, 0.0) + float(wj)
+                end = max(end, a + float(wj))
+        return end, d_star
+
+    def spacing_error(self, t: float) -> float:
+        ids = self.alive()
+        return spacing_error(np.array([self.virtual(i, t) for i in ids]), self.C) \
+            if len(ids) > 1 else 0.0
+
+    # ------------------------------------------------------------------ deaths
+    def kill(self, robot: int, t: float) -> Reorganization:
+        if not 0 <= robot < len(self.robots):
+            raise UserError(f"unknown robot {robot}",
+                            f"robot ids are 0..{len(self.robots) - 1}")
+        if not self.robots[robot].alive:
+            raise UserError(f"robot {robot} is killed twice", "kill each robot at most once")
+        self._interrupt_event(t)
+        for prev in self.reorganizations:
+            if not prev.interrupted and prev.end > t:
+                prev.interrupted = True
+        # the dying robot keeps what it did before t
+        tl = self.timeline(robot, t + 2 * self.C).kill(t)
+        self.robots[robot].past = tl
+        self.robots[robot].alive = False
+        ids = self.alive()
+        for i in ids:
+            self.commit(i, t)
+        reorg = Reorganization(robot, t, self.strategy, len(ids), bound=lemma6_bound(self.C))
+        reorg.spacing_error_before = self.spacing_error(t)
+        if self.strategy == "b" or len(ids) <= 1:
+            end, d_star = self.respace(t)
+            reorg.optimal_wait = d_star
+        else:
+            end = self._reinitialize(ids, t)
+        reorg.end = end
+        reorg.duration = end - t
+        # every earlier plan was dropped at the commit: stable when this one is done
+        self.stable_at = end
+        self.reorganizations.append(reorg)
+        return reorg
+
+    def _reinitialize(self, ids: list[int], t: float) -> float:
+        """Strategy (a): Initialization from the committed cells; returns the new start."""
+        starts = np.array([divmod(self.state(i)[2], self.w) for i in ids])
+        init = reinitialize(self.plan.area.free, self.plan.costs, self.cycle, starts,
+                            graph=self.graph)
+        free_at = [self.state(i)[1] for i in ids]
+        t_go = max(a + p.arrival_time for a, p in zip(free_at, init.placements))
+        for i, a, p in zip(ids, free_at, init.placements):
+            r = self.robots[i]
+            m = int(r.past.step[-1])
+            goal_step = p.cycle_index + self.L * (m // self.L + 1)
+            cells = np.asarray(p.path, dtype=np.int64).reshape(-1, 2)
+            leg = along_path(i, cells, path_costs(self.plan.costs, cells), self.w, a,
+                             end_step=goal_step)
+            leg = Timeline(i, leg.flat, leg.arrive, leg.depart, leg.step)
+            r.past = r.past.then(leg) if len(cells) > 1 else r.past
+            if len(cells) <= 1:  # already on its goal: relabel its step
+                r.past = Timeline(i, r.past.flat, r.past.arrive, r.past.depart,
+                                  np.concatenate([r.past.step[:-1], [goal_step]]))
+            arr = float(r.past.arrive[-1])
+            r.waits = {goal_step: t_go + p.start_wait - max(arr, float(r.past.depart[-1]))}
+        return t_go
+
+    # ------------------------------------------------------------------ events
+    def _interrupt_event(self, t: float) -> None:
+        rep = self._active
+        if rep is None or t >= self._active_until:
+            return
+        cur = rep.handlers[self._first_handler:]
+        planned = sum(a for _, _, a in cur)
+        done = [(r, s, min(a, t - s)) for r, s, a in cur if s < t]
+        rep.handled -= planned - sum(a for _, _, a in done)
+        rep.handlers = rep.handlers[:self._first_handler] + done
+        rep.finished_at = math.nan
+        rep.recovery_time = math.nan
+        rep.interruptions += 1
+        rep.outcome = "interrupted"
+        self._active = None
+        remaining = rep.event.duration - rep.handled
+        if remaining > 1e-9:
+            self._queue.insert(0, rep)
+        self._active_until = -math.inf
+
+    def dispatch(self, rep: EventReport, t: float) -> None:
+        ev = rep.event
+        ids = self.alive()
+        rep.dispatched_at = t
+        remaining = ev.duration - rep.handled
+        if not ids:
+            rep.outcome, rep.reason = "cannot_handle", "no robot is alive"
+            return
+        for i in ids:
+            self.commit(i, t)
+        l_flat = ev.cell[0] * self.w + ev.cell[1]
+        l_idx = int(self.index[l_flat])
+        k = len(ids)
+        c_l = float(self.cycle.edge_cost[l_idx])
+        nv = [self.next_visit(i, l_idx, t) for i in ids]
+        cycle_eta = np.array([tv - t for _, tv in nv])
+        from ..area.placement import path_to, shortest_paths
+        src = np.array([self.state(i)[2] for i in ids])
+        dist, pred = shortest_paths(self.graph, src)
+        free_at = np.array([self.state(i)[1] for i in ids])
+        direct_eta = free_at - t + dist[:, l_flat]
+        overlap = np.zeros(k)
+        for j, i in enumerate(ids):
+            if np.isfinite(dist[j, l_flat]) and direct_eta[j] < cycle_eta[j]:
+                path = path_to(pred[j], int(src[j]), l_flat, self.w)
+                m = self.state(i)[0]
+                route = set(self.flat[(m + np.arange(len(path))) % self.L].tolist())
+                overlap[j] = sum((r * self.w + c) in route for r, c in path.tolist())
+        sub = Event(ev.cell, remaining, ev.deadline - (t - ev.arrival), t)
+        d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap)
+        rep.decisions.append({"at": t, **_decision_dict(d)})
+        rep.outcome, rep.reason = d.outcome, d.reason
+        if d.outcome == "cannot_handle":
+            return
+        handlers: list[tuple[int, float, float]] = []
+        if d.outcome in ("cooperate", "single_round"):
+            for j in d.order:
+                i = ids[j]
+                s, tv = nv[j]
+                for rho in range(d.rounds):
+                    st = s + rho * self.L
+                    self.robots[i].waits[st] = self.robots[i].waits.get(st, 0.0) + d.share
+                    handlers.append((i, tv + rho * (self.C + d.share), d.share))
+        else:
+            first = ids[d.order[0]]
+            if d.outcome == "isolated":
+                j = d.order[0]
+                path = path_to(pred[j], int(src[j]), l_flat, self.w)
+                m, a, _ = self.state(first)
+                step = m + (l_idx - m) % self.L
+                leg = along_path(first, path, path_costs(self.plan.costs, path), self.w, a,
+                                 end_step=step)
+                self.robots[first].past = self.robots[first].past.then(leg)
+                self.robots[first].waits = {}
+                cur, cur_step, cur_t = first, step, float(leg.arrive[-1])
+            else:
+                cur = first
+                cur_step, cur_t = nv[d.order[0]]
+            handlers = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l)
+        finish = max(s + a for _, s, a in handlers) if handlers else t
+        self._first_handler = len(rep.handlers)
+        rep.handlers = rep.handlers + handlers
+        rep.finished_at = finish
+        self._active, self._active_until = rep, finish
+        end, _ = self.respace(finish)
+        # respace() committed at finish: handling waits before it are in the pasts
+        rep.recovery_time = end - finish
+        rep.handled += sum(a for _, _, a in handlers)
+        rep.on_time = finish <= ev.arrival + ev.deadline + 1e-9 * max(self.C, 1.0)
+        self.stable_at = end
+
+    def _relay(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
+               c_l: float) -> list[tuple[int, float, float]]:
+        """Each robot at l stands until the next one is due (minus c_l to vacate l)."""
+        out = []
+        tol = 1e-9 * max(self.C, 1.0)
+        guard = 0
+        while remaining > tol and guard < 100000:
+            guard += 1
+            nxt = [(self.next_visit(j, l_idx, cur_t + tol), j) for j in self.alive()
+                   if j != cur]
+            if nxt:
+                (s_n, t_n), j_n = min(nxt, key=lambda v: v[0][1])
+                amount = min(remaining, max(0.0, t_n - c_l - cur_t))
+            else:
+                amount = remaining
+            w = self.robots[cur].waits
+            w[cur_step] = w.get(cur_step, 0.0) + amount
+            out.append((cur, cur_t, amount))
+            remaining -= amount
+            if remaining <= tol or not nxt:
+                break
+            cur, cur_step, cur_t = j_n, s_n, t_n
+        return out
+
+    # ------------------------------------------------------------------ the run
+    def run(self, kills: list[Kill], events: list[Event]) -> RunPlan:
+        items = sorted([(k.time, 0, n, k) for n, k in enumerate(kills)]
+                       + [(e.arrival, 1, n, e) for n, e in enumerate(events)],
+                       key=lambda v: (v[0], v[1], v[2]))
+        self.events = [EventReport(e) for e in events]
+        reports = {id(e): r for e, r in zip(events, self.events)}
+        pending = list(items)
+        while pending or self._queue:
+            next_kill = next((v for v in pending if v[1] == 0), None)
+            # an event is dispatched once it has arrived and the system is stable
+            if self._queue:
+                t_disp = max(self.stable_at, self._queue[0].event.arrival)
+                if next_kill is None or t_disp < next_kill[0]:
+                    if t_disp > self.t_end:
+                        for rep in self._queue:
+                            if rep.outcome in ("pending", "interrupted"):
+                                rep.reason = "the run ended before the event could be dispatched"
+                                rep.outcome = "not_dispatched" if rep.outcome == "pending" \
+                                    else rep.outcome
+                        self._queue.clear()
+                        continue
+                    rep = self._queue.pop(0)
+                    self.dispatch(rep, t_disp)
+                    continue
+            if not pending:
+                continue
+            t, kind, _, obj = pending.pop(0)
+            if kind == 0:
+                self.kill(obj.robot, t)
+            else:
+                self._queue.append(reports[id(obj)])
+        tls = [self.timeline(i) for i in range(len(self.robots))]
+        return RunPlan(tls, self.t0, self.t_end, self.reorganizations, self.events)
+
+
+def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),
+             strategy: str = "b", graph=None) -> RunPlan:
+    """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first)."""
+    ctl = Controller(plan, duration, strategy, graph)
+    return ctl.run(list(kills), list(events))
