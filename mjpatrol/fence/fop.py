@@ -119,7 +119,8 @@ class FopRobot(FenceRobot):
     o l/(r v) - t_j/(2 s_i rounds)").
     """
 
-    def __init__(self, robot_id: int, o: int, layout: FenceLayout, port: Port) -> None:
+    def __init__(self, robot_id: int, o: int, layout: FenceLayout, port: Port,
+                 turn_time: float = 0.0) -> None:
         r = layout.r
         if not 1 <= o <= r:
             raise UserError(f"overlap factor must be in 1..r={r}, got {o}",
@@ -138,6 +139,8 @@ class FopRobot(FenceRobot):
         # report the checkpoint iff my right neighbour waits for me
         self._reports = at_right_end and robot_id + 1 < r
         self._checkpoint = layout.edge_checkpoint() if o > 1 else float("nan")
+        self._right_budget = max(float(layout.time.travel_time(layout.base(j), layout.end(j, o)))
+                                 for j in range(r))
         self.initial_position = self._base
         self.initial_heading = +1
         self.phase = 0
@@ -146,8 +149,12 @@ class FopRobot(FenceRobot):
         self._passed: set[int] = set()
         self.holds: dict[int, float] = {}
         self.event_x = float("nan")
+        self.turn_time = float(turn_time)   # own (homogeneous) motion knowledge, for events
         self._pass_start = 0.0
         self._nominal = 0.0
+        self.cycle_start = 0.0       # departure time of the last rightward half-trip
+        self.cycle_phase = 0         # ... and its phase
+        self._break: dict | None = None
 
     # -- geometry of my half-trips --------------------------------------------------
     def _target(self, n: int) -> float:
@@ -161,8 +168,13 @@ class FopRobot(FenceRobot):
         n = self.phase
         tm = self._layout.time
         self._pass_start = t
-        # nominal error-free travel time of this half-trip: the time budget holds share
-        self._nominal = float(tm.travel_time(self._nominal_start(n), self._target(n)))
+        if n % 2 == 0:
+            self.cycle_start, self.cycle_phase = t, n
+        # time budget of this half-trip (error-free), which event holds share: to the
+        # rightward barrier (the longest step-1 trip; shorter trips wait there anyway),
+        # or my own way back (the left barrier comes when the longest way back ends)
+        self._nominal = (self._right_budget if n % 2 == 0
+                         else float(tm.travel_time(self._end, self._base)))
         cps = (self._checkpoint,) if (self._reports and n % 2 == 1) else ()
         hold = self.holds.get(n, 0.0)
         if hold > 0 and self._ahead(x, self.event_x, n):
@@ -176,12 +188,12 @@ class FopRobot(FenceRobot):
         """y lies strictly ahead of x on half-trip n, or at x."""
         return (y - x) * (1 if n % 2 == 0 else -1) >= 0
 
-    def _after_hold_target(self, x: float) -> float:
-        """Rest of the time budget after the hold, not past the normal turning point."""
+    def _after_hold_target(self, t: float, x: float) -> float:
+        """Rest of this half-trip's time budget after the hold (nominal time minus the time
+        since departure), not past the normal turning point."""
         n = self.phase
         tm = self._layout.time
-        used = float(tm.travel_time(self._nominal_start(n), x)) + self.holds[n]
-        left = max(self._nominal - used, 0.0)
+        left = max(self._nominal - (t - self._pass_start), 0.0)
         sign = 1 if n % 2 == 0 else -1
         y = float(tm.s(tm.tau(x) + sign * left))
         tgt = self._target(n)
@@ -193,6 +205,8 @@ class FopRobot(FenceRobot):
         return self._move(t, self._base)
 
     def on_done(self, t: float, x: float) -> Action:
+        if self._mode.startswith("break"):
+            return self._break_step(t, x)
         if self._mode == "to_event":
             self._mode = "holding"
             return Hold(t + self.holds[self.phase])
@@ -200,7 +214,7 @@ class FopRobot(FenceRobot):
             self._mode = "moving"
             n = self.phase
             cps = (self._checkpoint,) if (self._reports and n % 2 == 1) else ()
-            tgt = self._after_hold_target(x)
+            tgt = self._after_hold_target(t, x)
             return Move(tgt, tuple(c for c in cps if self._ahead(x, c, n)
                                    and not self._ahead(tgt, c, n)))
         if self._mode == "moving":
@@ -242,13 +256,42 @@ class FopRobot(FenceRobot):
                 self._passed.discard(msg.phase)
                 return self._move(t, self._end)
         elif msg.kind == "event":
-            from .events import own_holds  # lazy: events builds on this module
-            x, holds = own_holds(self._layout, self.o, self.robot_id, msg,
-                                 self.phase, self._pass_start, self._mode)
-            if holds:
-                self.event_x = x
-                self.holds.update(holds)
+            from .events import own_part  # lazy: events builds on this module
+            part = own_part(self._layout, self.o, self.turn_time, self.robot_id, msg,
+                            self.cycle_start, self.cycle_phase)
+            self.event_x = part.x
+            self.holds.update(part.holds)
+            if part.break_until is not None and self._mode == "moving":
+                # the break-trajectory case: leave the patrol path, hold until relieved
+                self._break = {"until": part.break_until}
+                return self._break_step(t, float("nan"))
+            if (self._mode == "moving" and self.phase in part.holds
+                    and part.pass_ahead):
+                self._mode = "to_event"           # stop where I am, go to the event
+                return Move(self.event_x)
         return None
+
+    def _break_step(self, t: float, x: float) -> Action:
+        """Break trajectory (Chapter 7): turn (the event is behind me), go to it, hold until
+        the regular pass relieves me, turn back and finish my half-trip (late: the next
+        barrier waits for me)."""
+        b = self._break
+        m = self._mode
+        if not m.startswith("break"):
+            self._mode = "break_turn"
+            return Turn()
+        if m == "break_turn":
+            self._mode = "break_go"
+            return Move(self.event_x)
+        if m == "break_go":
+            self._mode = "break_hold"
+            return Hold(b["until"])
+        if m == "break_hold":
+            self._mode = "break_turn_back"
+            return Turn()
+        self._break = None
+        self._mode = "moving"
+        return Move(self._target(self.phase))
 
     def _resume(self, t: float, x: float) -> Action:
         if self._mode in ("moving", "to_event"):
@@ -304,11 +347,11 @@ class NonSyncRobot(FenceRobot):
 
 
 def make_robots(layout: FenceLayout, bus, strategy: str = "fop", o: int = 1,
-                seed: int | None = 0) -> list[FenceRobot]:
+                seed: int | None = 0, turn_time: float = 0.0) -> list[FenceRobot]:
     """The team: ``strategy`` is ``"fop"`` (Algorithm 9 with overlap o; o = 1 is the
     synchronized patrol) or ``"nonsync"`` (independent phases drawn from ``seed``)."""
     if strategy == "fop":
-        return [FopRobot(i, o, layout, bus.port(i)) for i in range(layout.r)]
+        return [FopRobot(i, o, layout, bus.port(i), turn_time) for i in range(layout.r)]
     if strategy == "nonsync":
         rng = np.random.default_rng(seed)
         return [NonSyncRobot(i, layout, float(rng.uniform(0, 1))) for i in range(layout.r)]

@@ -1,0 +1,142 @@
+"""Chapter 7: Feasible (7.1), rounds, RemainderEvent (Alg 10), break trajectory, and the
+must-shows: a feasible event is handled in full by its deadline with the robots in step
+again afterwards, and what the disturbance reaches (executor runs against plans)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjpatrol.fence.bus import Bus
+from mjpatrol.fence.events import (
+    FenceEvent,
+    feasible,
+    plan_event,
+    remainder_event,
+    remainder_event_printed,
+    round_structure,
+)
+from mjpatrol.fence.fop import make_robots
+from mjpatrol.fence.motion import MotionModel
+from mjpatrol.fence.polyline import FenceLayout, Polyline
+from mjpatrol.sim.fence_kinematic import run_fence
+
+V, TURN = 0.2, 2.0
+
+
+def _run(r: int, o: int, events, horizon: float = 1200.0):
+    lay = FenceLayout(Polyline.straight(2.0 * r), V, r)
+    bus = Bus(r)
+    pts = np.linspace(0.005, lay.length - 0.005, 300)
+    run = run_fence(make_robots(lay, bus, "fop", o, turn_time=TURN), lay, MotionModel(V, TURN),
+                    pts, horizon, bus, injections=[(e.time, e.message()) for e in events])
+    return lay, pts, run
+
+
+def _held(run, x: float, until: float) -> tuple[float, float]:
+    holds = [pc for ps in run.pieces for pc in ps if pc.kind == "hold" and abs(pc.x0 - x) < 1e-9]
+    total = sum(min(pc.t1, until) - pc.t0 for pc in holds if pc.t0 < until)
+    return total, max((pc.t1 for pc in holds), default=np.nan)
+
+
+def _changed(base, run, pts, lay, after: float = 0.0):
+    """Segments with a visit that differs from the undisturbed run (after ``after``), and the
+    common time shift of the robots' schedule at the end of the run."""
+    bad = []
+    for q in range(pts.size):
+        a, b = run.log.times(q), base.log.times(q)
+        a, b = a[a >= after], b[b >= after]
+        n = min(a.size, b.size)
+        if a.size != b.size or np.abs(a[:n] - b[:n]).max() > 1e-9:
+            bad.append(q)
+    return set(lay.segment_of(pts[bad])[0].tolist()) if bad else set()
+
+
+def test_feasible_and_round_structure() -> None:
+    assert feasible(t_f=5.0, deadline=20.0, handling=15.0)
+    assert not feasible(t_f=5.1, deadline=20.0, handling=15.0)
+    rs = round_structure(series=44.0, s_i=2, window=100.0, handling=20.0)
+    assert rs.rounds == pytest.approx(100 / 44) and rs.full == 2
+    assert rs.per_pass == pytest.approx(20 / (2 * 2 * rs.rounds))
+    # the text counts rounds from the event: with t_p > 0 its complete rounds can end after
+    # the deadline (2 rounds of 44 s from a first pass 20 s after the event: 108 s > 90 s)
+    printed = round_structure(44.0, 2, 90.0, 20.0)
+    assert printed.full == 2 and 20.0 + printed.full * 44.0 > 90.0
+
+
+def test_printed_remainder_event_overcounts() -> None:
+    """Algorithm 10 as printed promises visits that arrive after the deadline."""
+    iv = [6.0, 10.0, 10.0, 34.0, 10.0, 10.0]          # series 7.2, s = 3, T = 10 s
+    t_p, deadline, handling = 3.0, 30.0, 6.0
+    n_printed = remainder_event_printed(t_p, iv, 1, deadline, handling)
+    n = remainder_event(t_p, iv, 1, deadline, handling)
+    assert n_printed == 5 and n == 3
+    arrivals = t_p + np.r_[0.0, np.cumsum(iv[1:] + iv[:1])]
+    assert arrivals[n_printed - 1] > deadline          # the 5th pass comes at 67 s
+    assert arrivals[n - 1] + handling / n <= deadline  # the derived 3 finish at 24 s
+
+
+@pytest.mark.parametrize("r,o,seg,p,tj,Tj,tau", [
+    (5, 2, 2, 0.4, 20.0, 200.0, 105.0),   # middle segment
+    (5, 2, 4, 0.9, 30.0, 120.0, 50.0),    # right edge segment, near the turning point
+    (5, 2, 1, 0.5, 40.0, 60.0, 300.0),    # long handling, short deadline
+    (6, 3, 3, 0.99, 25.0, 150.0, 77.0),
+    (6, 3, 0, 0.3, 10.0, 200.0, 140.0),   # leftmost segment (s_i = 1)
+    (4, 1, 2, 0.6, 15.0, 90.0, 33.0),     # synchronized patrol, o = 1
+])
+def test_feasible_event_handled_by_deadline_and_robots_back_in_step(r, o, seg, p, tj, Tj, tau):
+    ev = FenceEvent(seg, p, tj, Tj, tau)
+    lay, pts, base = _run(r, o, [])
+    _, _, run = _run(r, o, [ev])
+    plan = plan_event(lay, o, TURN, ev, 0.0, 0)
+    assert plan.case == "rounds"
+    held, last = _held(run, plan.x, tau + Tj + 1e-9)
+    assert held == pytest.approx(tj, abs=1e-9)          # handled in full ...
+    assert last <= tau + Tj + 1e-9                      # ... by the deadline
+    assert last == pytest.approx(plan.finish)           # as planned
+    # back in step: a robot that last held ends its half-trip short, so its next half-trip
+    # starts early and it waits at that barrier; from one period after the last hold on,
+    # every visit is exactly where it would have been without the event
+    period = 2 * o * lay.segment_time + 2 * TURN
+    assert _changed(base, run, pts, lay, after=last + period) == set()
+    # the disturbance stays with the robots of segment i: segments i-(o-1) .. i+(o-1)
+    hit = _changed(base, run, pts, lay)
+    assert seg in hit and hit <= set(range(seg - o + 1, seg + o))
+
+
+def test_equal_shares_as_written_miss_the_deadline_near_a_turning_point() -> None:
+    """Section 7's equal per-pass shares: a pass 1 s before its turning point cannot
+    absorb a 2.82 s hold; the barrier waits, the team slips and the deadline is missed."""
+    ev = FenceEvent(4, 0.9, 30.0, 120.0, 50.0, shares="equal")
+    lay, pts, base = _run(5, 2, [])
+    _, _, run = _run(5, 2, [ev])
+    x = ev.position(lay)
+    held, last = _held(run, x, np.inf)
+    assert held == pytest.approx(30.0)
+    assert last > 170.0 + 4.0                           # 174.1 s against a 170 s deadline
+    assert _changed(base, run, pts, lay) == set(range(5))  # every segment disturbed
+    n = min(len(t) for t in run.turns)
+    slip = np.array([t[:n] for t in run.turns]) - np.array([t[:n] for t in base.turns])
+    assert slip[:, -1].min() > 7.0                      # the whole team 7.28 s late for good
+
+
+def test_break_trajectory_event() -> None:
+    """T_j - t_j < t_p: robot 0 turns back, handles the event, and returns; handled by the
+    deadline, but its late barrier slips the whole team: the disturbance is fence-wide."""
+    ev = FenceEvent(0, 0.2, 5.0, 20.0, 12.0)
+    lay, pts, base = _run(5, 2, [])
+    plan = plan_event(lay, 2, TURN, ev, 0.0, 0)
+    assert plan.case == "break" and plan.breaker == 0
+    assert plan.t_p > ev.deadline - ev.handling >= plan.t_f
+    _, _, run = _run(5, 2, [ev])
+    held, last = _held(run, plan.x, np.inf)
+    assert held == pytest.approx(5.0) and last <= ev.time + ev.deadline
+    assert _changed(base, run, pts, lay) == set(range(5))
+
+
+def test_infeasible_event_is_refused() -> None:
+    lay = FenceLayout(Polyline.straight(10.0), V, 5)
+    ev = FenceEvent(2, 0.5, 30.0, 31.0, 7.0)           # 1 s to get there: nobody can
+    plan = plan_event(lay, 2, TURN, ev, 0.0, 0)
+    assert plan.case == "infeasible" and not plan.feasible
+    assert ev.deadline - ev.handling < plan.t_f
