@@ -46,6 +46,9 @@ def leg_fk(q: np.ndarray) -> np.ndarray:
 def leg_ik(foot: np.ndarray) -> np.ndarray:
     """Joint angles (4, 3) placing each foot centre at ``foot`` (4, 3) in its hip frame.
 
+    Defined for the working space, feet below the hip (z < 0); above it the abduction
+    would flip by π.
+
     Out-of-reach targets are pulled onto the reachable shell (legs never hyperextend).
     """
     foot = np.asarray(foot, dtype=float).reshape(4, 3)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -41,7 +41,7 @@ class LocomotionConfig:
         (0.0, 0.75), (0.05, 0.754), (0.1, 0.788), (0.15, 0.839), (0.2, 0.863), (0.25, 0.884),
         (0.3, 0.9))
     gait: GaitParams = field(default_factory=GaitParams)
-    assist_gain: float = 20.0  # 1/s, assisted servo velocity gain
+    assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
 
     def __post_init__(self) -> None:
@@ -58,7 +58,13 @@ class AiboDriver:
         self.physics = physics
         self.h = handles
         self.config = config or LocomotionConfig()
-        self.gait = TrotController(self.config.gait)
+        gait = self.config.gait
+        self._speed_feedback = self.config.speed_feedback
+        if self.config.mode == "assisted":
+            # the servo moves the body: legs animate the plain command, no speed correction
+            gait = replace(gait, calibration=((0.0, 1.0), (1.0, 1.0)))
+            self._speed_feedback = False
+        self.gait = TrotController(gait)
         self.head = HeadController()
         x, y, yaw = handles.pose2d(physics)
         self.odometry = Odometry(x, y, yaw, source=self.config.odometry_source,
@@ -83,7 +89,7 @@ class AiboDriver:
     def control(self) -> None:
         ph, h, dt = self.physics, self.h, self.config.control_dt
         yaw = h.imu_yaw(ph)
-        v_odo = self.odometry.forward_speed if self.config.speed_feedback else float("nan")
+        v_odo = self.odometry.forward_speed if self._speed_feedback else float("nan")
         q = self.gait.step(dt, yaw, v_odo)
         h.set_leg_targets(ph, q)
         gyro_z = float(h.imu_gyro(ph, self._rng)[2])
@@ -120,7 +126,10 @@ def run(physics, drivers: Sequence[AiboDriver], seconds: float,
     m, d = physics.model.ptr, physics.data.ptr
     cdt = drivers[0].config.control_dt
     nsub = max(1, round(cdt / m.opt.timestep))
-    for _ in range(int(round(seconds / cdt))):
+    ticks = int(round(seconds / cdt))
+    if seconds > 0:
+        ticks = max(ticks, 1)  # never a silent no-op (callers loop on physics time)
+    for _ in range(ticks):
         for drv in drivers:
             drv.control()
         mujoco.mj_step(m, d, nstep=nsub)

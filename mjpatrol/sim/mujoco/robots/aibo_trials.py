@@ -144,7 +144,7 @@ def random_commands(seconds: float, seed: int = 0, hold: tuple[float, float] = (
 
     t_end = ph.data.time + seconds
     wall = time.perf_counter()
-    while ph.data.time < t_end:
+    while ph.data.time < t_end - 0.5 * drv.config.control_dt:
         u = rng.random()
         if u < 0.7:
             drv.command(rng.uniform(-0.1, 0.3), rng.uniform(-1.0, 1.0))

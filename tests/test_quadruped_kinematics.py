@@ -1,0 +1,148 @@
+"""Pure parts of the quadruped locomotion: leg kinematics, gait profiles, odometry, head."""
+
+import math
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from mjpatrol.locomotion.gait import (
+    TROT_OFFSETS,
+    foot_targets,
+    leg_phases,
+    raibert_offset,
+    stance_stride,
+    swing_height_profile,
+    swing_progress,
+)
+from mjpatrol.locomotion.head import gaze_pan, scan_pattern
+from mjpatrol.locomotion.legs import (
+    HIP_POS,
+    KNEE_SIGN,
+    L1,
+    L2,
+    NOMINAL_FOOT,
+    home_angles,
+    leg_fk,
+    leg_ik,
+)
+from mjpatrol.locomotion.odometry import Odometry, planar_motion
+
+angles = st.tuples(st.floats(-0.5, 0.5), st.floats(-1.2, 1.2), st.floats(0.3, 2.4))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(angles, min_size=4, max_size=4))
+def test_ik_inverts_fk(legs):
+    q = np.array(legs)
+    q[:, 2] *= KNEE_SIGN  # each leg bends its own way
+    foot = leg_fk(q)
+    assume(np.all(foot[:, 2] < -0.02))  # the working space: feet below the hips
+    assert np.allclose(leg_fk(leg_ik(foot)), foot, atol=1e-9)
+    assert np.allclose(leg_ik(foot), q, atol=1e-7)
+
+
+def test_fk_reach_and_home():
+    q = home_angles()
+    assert np.allclose(leg_fk(q) + HIP_POS, NOMINAL_FOOT, atol=1e-12)
+    straight = np.zeros((4, 3))
+    assert np.allclose(leg_fk(straight), [[0, 0, -(L1 + L2)]] * 4)
+    # out of reach: pulled onto the reachable shell, never NaN
+    far = leg_fk(leg_ik(np.array([[0, 0, -1.0]] * 4)))
+    assert np.all(np.isfinite(far)) and np.all(np.linalg.norm(far, axis=1) < L1 + L2)
+
+
+def test_trot_phase_table_pairs_diagonals():
+    ph = leg_phases(0.1, TROT_OFFSETS)
+    fl, fr, rl, rr = ph
+    assert fl == rr and fr == rl and math.isclose((fr - fl) % 1.0, 0.5)
+
+
+def test_swing_profiles_start_and_end_at_rest():
+    s = np.linspace(0, 1, 1001)
+    h, p = swing_height_profile(s), swing_progress(s)
+    assert h[0] == 0 and abs(h[-1]) < 1e-12 and math.isclose(h.max(), 1.0)
+    assert p[0] == 0 and math.isclose(p[-1], 1.0) and np.all(np.diff(p) >= 0)
+    ds = s[1] - s[0]
+    for y in (h, p):  # zero velocity at lift-off and touch-down
+        assert abs(y[1] - y[0]) / ds < 1e-2 and abs(y[-1] - y[-2]) / ds < 1e-2
+
+
+def test_stance_stride_is_ground_fixed_foot_motion():
+    t = 0.2
+    fwd = stance_stride(0.25, 0.0, 0.0, t)
+    assert np.allclose(fwd, [[-0.05, 0.0]] * 4)
+    # pure rotation: each foot moves perpendicular to its position, |d| = w |r| t
+    rot = stance_stride(0.0, 0.0, 1.0, t)
+    r = NOMINAL_FOOT[:, :2]
+    assert np.allclose(np.sum(rot * r, axis=1), 0.0)
+    assert np.allclose(np.linalg.norm(rot, axis=1), np.linalg.norm(r, axis=1) * t)
+
+
+def test_foot_targets_are_continuous_over_the_cycle():
+    stride = stance_stride(0.2, 0.0, 0.5, 1 / 6)
+    landing = np.array([0.004, -0.002])
+    phases = np.linspace(0, 1, 2001)
+    feet = np.array([foot_targets(leg_phases(p), 0.5, stride, landing, 0.025)[0] for p in phases])
+    jumps = np.abs(np.diff(feet, axis=0)).max()
+    assert jumps < 1e-3  # no step discontinuity anywhere, swing or stance
+    stance = np.array([foot_targets(leg_phases(p), 0.5, stride, landing, 0.025)[1]
+                       for p in phases])
+    assert np.all(feet[stance][:, 2] == NOMINAL_FOOT[0, 2])  # stance feet on the ground
+    assert feet[:, :, 2].max() <= NOMINAL_FOOT[0, 2] + 0.025 + 1e-12
+
+
+def test_raibert_offset_lands_ahead_when_too_fast():
+    assert raibert_offset([0.3, 0.0], [0.2, 0.0], 0.05, 0.02)[0] > 0
+    assert raibert_offset([0.1, 0.0], [0.2, 0.0], 0.05, 0.02)[0] < 0
+    assert np.all(np.abs(raibert_offset([9.0, -9.0], [0, 0], 0.05, 0.02)) == 0.02)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-0.02, 0.02), st.floats(-0.02, 0.02), st.floats(-0.3, 0.3))
+def test_planar_motion_recovers_rigid_motion(dx, dy, dth):
+    a = NOMINAL_FOOT[[0, 3], :2]  # a diagonal pair, as in the trot
+    c, s = math.cos(dth), math.sin(dth)
+    rot = np.array([[c, -s], [s, c]])
+    b = (a - [dx, dy]) @ rot  # b = R^T (a - d): the same ground points seen after moving
+    d, th = planar_motion(a, b)
+    assert np.allclose(d, [dx, dy], atol=1e-12) and math.isclose(th, dth, abs_tol=1e-12)
+
+
+def test_motion_noise_level_is_relative_std_per_segment():
+    odo = Odometry(noise_level=20.0, rng=np.random.default_rng(1))
+    factors = []
+    for _ in range(4000):
+        odo.new_segment()
+        factors.append(odo._scale[0])
+    assert abs(np.mean(factors) - 1.0) < 0.02 and abs(np.std(factors) - 0.2) < 0.01
+    quiet = Odometry(noise_level=0.0)
+    quiet.new_segment()
+    assert quiet._scale == (1.0, 1.0)
+
+
+def test_command_odometry_integrates_the_twist():
+    odo = Odometry(source="command")
+    for _ in range(1000):
+        odo.update(0.001, home_angles(), np.ones(4, bool), (0.0, math.pi / 2))
+    for _ in range(1000):
+        odo.update(0.001, home_angles(), np.ones(4, bool), (0.2, 0.0))
+    assert np.allclose(odo.pose, [0.0, 0.2, math.pi / 2], atol=1e-9)
+
+
+def test_scan_pattern_sweeps_at_constant_speed():
+    t = np.linspace(0, 8, 8001)
+    pan = np.array([scan_pattern(x, 1.2, 4.0) for x in t])
+    assert math.isclose(pan.max(), 1.2, abs_tol=1e-3)
+    assert math.isclose(pan.min(), -1.2, abs_tol=1e-3)
+    speed = np.abs(np.diff(pan)) / (t[1] - t[0])  # 4 A / period = 1.2 rad/s but at turnarounds
+    assert np.mean(np.abs(speed - 1.2) < 1e-6) > 0.99
+    assert scan_pattern(0.0, 1.2, 4.0) == 0.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
+def test_gaze_pan_points_at_the_bearing(bearing, yaw):
+    pan = gaze_pan(bearing, yaw)
+    if abs(pan) < 1.55:
+        assert math.isclose(math.cos(yaw + pan - bearing), 1.0, abs_tol=1e-9)

@@ -1,0 +1,65 @@
+"""Physics gait of the quadruped, short versions of `mjpatrol bench quadruped`.
+
+Judged on MuJoCo's ground truth; the controllers only see IMU, encoders and odometry.
+About 50 s of simulated physics in all.
+"""
+
+import math
+
+import pytest
+
+from mjpatrol.cli import main
+from mjpatrol.errors import UserError
+from mjpatrol.sim.mujoco.robots import aibo_trials as trials
+from mjpatrol.sim.mujoco.robots.aibo_control import LocomotionConfig
+
+
+def test_physics_gait_is_the_default():
+    assert LocomotionConfig().mode == "physics"
+    with pytest.raises(UserError):
+        LocomotionConfig(mode="teleport")
+
+
+@pytest.mark.parametrize("speed", [0.10, 0.25])
+def test_straight_walk_speed_and_heading(speed):
+    r = trials.straight_walk(speed, seconds=4.0, warmup=2.0)
+    assert r.speed_error <= 0.15, r
+    assert abs(math.degrees(r.heading_drift)) < 5.0, r
+    assert r.max_tilt < math.radians(20)
+    # odometry from leg kinematics drifts, but stays within a fifth of the distance
+    assert r.odometry_error < 0.3 * r.speed * r.seconds, r
+
+
+def test_open_loop_speed_falls_short_without_calibration():
+    """The reason for the calibration and feedback: the bare trot walks slower than told."""
+    from mjpatrol.locomotion.gait import GaitParams
+
+    cfg = LocomotionConfig(speed_feedback=False,
+                           gait=GaitParams(calibration=((0.0, 1.0), (1.0, 1.0))))
+    r = trials.straight_walk(0.1, seconds=3.0, warmup=2.0, config=cfg)
+    assert r.speed < 0.92 * 0.1, r
+
+
+def test_turns_in_place_end_within_five_degrees():
+    rig = trials.make_rig()
+    for deg in (15, 30, 90, 180):
+        r = trials.turn_in_place(math.radians(deg), rig=rig)
+        assert math.degrees(r.error) <= 5.0, (deg, r)
+        assert r.drift < 0.2
+
+
+def test_random_commands_do_not_topple_it():
+    r = trials.random_commands(20.0, seed=7)
+    assert r.falls == 0 and r.max_tilt < math.radians(30), r
+    assert r.commands >= 5
+
+
+def test_assisted_fallback_tracks_speed_exactly():
+    r = trials.straight_walk(0.2, seconds=3.0, warmup=1.0,
+                             config=LocomotionConfig(mode="assisted"))
+    assert r.speed_error < 0.05 and abs(math.degrees(r.heading_drift)) < 3.0, r
+
+
+def test_bench_rejects_bad_speeds(capsys):
+    assert main(["bench", "quadruped", "--speeds", "0.5"]) == 2
+    assert "speeds" in capsys.readouterr().err
