@@ -5,7 +5,8 @@
 
   Frame: origin on the ground under the centre, +x forward, +y left, +z up.
   Differential drive: two driven wheels on the y axis (track 0.23 m, radius 0.035 m), and
-  two frictionless ball casters, front and back, so the disc cannot pitch.
+  a frictionless front ball caster (the battery keeps the centre of mass ahead of the axle)
+  and a raised rear ball as a tip-over stop.
   Visual geoms: class "visual" (group 2, no contact). Collision geoms: class "collision"
   (group 3). Contact bits: 1 = ground contact (wheels, casters <-> floor), 2 = bodies
   (chassis <-> walls, fence boxes, other robots). Own geoms never touch each other.
@@ -52,9 +53,13 @@
     <body name="base" childclass="rv400">
       <freejoint name="root"/>
       <site name="imu" pos="0 0 0.05"/>
-      <!-- chassis: 0.35 m across, 0.01..0.10 m high; 3.0 kg -->
+      <!-- chassis: 0.35 m across, 0.01..0.10 m high; 2.2 kg shell + 0.8 kg battery ahead of
+           the axle, so the robot rests on its two wheels and the front caster (3 points:
+           every wheel keeps ground contact on uneven terrain) -->
       <geom name="chassis" class="chassis" type="cylinder" size="0.175 0.045" pos="0 0 0.055"
-            mass="3.0"/>
+            mass="2.2"/>
+      <geom name="battery" class="collision" type="box" size="0.03 0.08 0.015"
+            pos="0.08 0 0.03" mass="0.8" contype="0" conaffinity="0"/>
       <geom name="chassis_visual" class="visual" type="cylinder" size="0.175 0.045"
             pos="0 0 0.055" rgba="0.85 0.85 0.88 1"/>
       <geom name="bumper_visual" class="visual" type="cylinder" size="0.177 0.012"
@@ -65,7 +70,9 @@
       <geom name="heading_visual" class="visual" type="box" size="0.05 0.012 0.005"
             pos="0.11 0 0.1" rgba="0.1 0.1 0.1 1"/>
       <geom name="front_caster" class="caster" pos="0.13 0 0.0125"/>
-      <geom name="rear_caster" class="caster" pos="-0.13 0 0.0125"/>
+      <!-- the rear ball sits 8 mm up: a tip-over stop, touching only when the robot pitches
+           back (steep uphill, hard braking) -->
+      <geom name="rear_caster" class="caster" pos="-0.13 0 0.0205"/>
       <body name="left_wheel" pos="0 0.115 0.035">
         <joint name="left_wheel" class="wheel_joint"/>
         <geom name="left_wheel" class="wheel"/>

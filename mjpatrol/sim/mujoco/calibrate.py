@@ -109,3 +109,157 @@ def calibrate_fence(layout, overlap: int = 1, horizon: float = 60.0, seed: int =
     robots = make_robots(layout, bus, "fop", overlap, seed=seed)
     run = run_fence(robots, layout, None, horizon, bus, seed=seed, params=params)
     return fence_motion_from_run(run, layout.speed)
+
+
+def _runs(free: np.ndarray) -> list[tuple[int, int, int]]:
+    """Maximal runs of >= 2 free cells in each row: (row, first col, last col)."""
+    out = []
+    for r in range(free.shape[0]):
+        c = 0
+        while c < free.shape[1]:
+            if not free[r, c]:
+                c += 1
+                continue
+            c0 = c
+            while c < free.shape[1] and free[r, c]:
+                c += 1
+            if c - c0 >= 2:
+                out.append((r, c0, c - 1))
+    return out
+
+
+#: How far before the first / after the last cell centre a calibration run starts / stops
+#: (m), and its braking deceleration (m/s^2), so that no measured move is accelerating.
+RUN_MARGIN = 0.06
+CALIBRATION_DECEL = 1.2
+
+
+def calibrate_area_costs(area, height: np.ndarray | None = None, params=None,
+                         progress: bool = False) -> tuple[np.ndarray, dict]:
+    """Measure the ``(4, H, W)`` directional cost table by driving straight runs.
+
+    One pass per direction N, E, S, W: a robot on every maximal straight run of free
+    cells (all runs of a pass drive at once, a cell apart), driving from the run's first
+    cell centre to its last at cruise speed with a line-following pure pursuit and ground
+    truth localization. ``costs[d, r, c]`` = the time between the robot's centre crossing
+    the centre line of cell (r, c) and that of its neighbour in direction d. The first
+    robot starts ``RUN_MARGIN`` behind the first centre and brakes (hard) only after the
+    last one, so every measured move is at cruise, as on the patrol cycle; the margin
+    fits between a cell centre and the wall beyond (D/2 - BODY_RADIUS = 7.5 cm at D = 0.5).
+    Moves that no run makes (into walls) stay NaN: the planner never uses them.
+
+    Returns (costs, info) where info has the number of runs and the simulated seconds.
+    """
+    from ...area.types import STEPS
+    from .control import approach_speed, line_pursuit, wheel_speeds
+    from .robots.rv400 import BODY_RADIUS
+    from .scenes.area import build_area_scene
+    from .world import PhysicsParams, World
+
+    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    free = np.asarray(area.free, dtype=bool)
+    h, w = free.shape
+    costs = np.full((4, h, w), np.nan)
+    sim_s = 0.0
+    n_runs = 0
+    for d, (dr, dc) in enumerate(STEPS):
+        horizontal = dr == 0
+        grid = free if horizontal else free.T
+        runs = _runs(grid)
+        if not runs:
+            continue
+        sign = int(dc if horizontal else dr)
+        # run k: fixed lane index, cells from a to b in the travel direction
+        cells = []
+        for lane, c0, c1 in runs:
+            seq = np.arange(c0, c1 + 1) if sign > 0 else np.arange(c1, c0 - 1, -1)
+            rc = (np.column_stack([np.full(seq.size, lane), seq]) if horizontal
+                  else np.column_stack([seq, np.full(seq.size, lane)]))
+            cells.append(rc)
+        xy = [area.cell_center(rc) for rc in cells]
+        heading = np.arctan2(*(xy[0][1] - xy[0][0])[::-1])
+        u = np.array([np.cos(heading), np.sin(heading)])
+        margin = min(RUN_MARGIN, area.tool_size / 2 - BODY_RADIUS - 0.01)
+        starts = [(p[0, 0] - margin * u[0], p[0, 1] - margin * u[1], float(heading))
+                  for p in xy]
+        scene = build_area_scene(area, starts, height=height)
+        longest = max(len(p) for p in xy) * area.tool_size
+        horizon = longest / params.speed + 5.0
+        world = World(scene.compiled, params.control_dt,
+                      capacity=int(horizon / params.control_dt) + 8)
+        n = len(xy)
+        # rotate every robot's frame so that its run lies along +x: along = travel distance
+        c, s = np.cos(heading), np.sin(heading)
+        rot = np.array([[c, s], [-s, c]])
+        origin = np.array([p[0] for p in xy])
+        length = np.array([np.hypot(*(p[-1] - p[0])) for p in xy])
+        while world.time < horizon:
+            pose = world.poses().copy()
+            local = (pose[:, :2] - origin) @ rot.T
+            lp = np.column_stack([local, pose[:, 2] - heading])
+            kappa = line_pursuit(lp, 0.0, np.ones(n), params.lookahead)
+            remaining = length + margin - local[:, 0]
+            v = approach_speed(remaining, params.speed, CALIBRATION_DECEL, params.v_min)
+            world.set_wheels(wheel_speeds(v, v * kappa))
+            world.step()
+            if np.all(remaining < params.arrive_tol):
+                break
+        times, poses = world.trajectory
+        sim_s += float(world.time)
+        n_runs += n
+        for k in range(n):
+            along = (poses[:, k, :2] - origin[k]) @ rot[0]
+            along = np.maximum.accumulate(along)
+            marks = np.arange(len(xy[k])) * area.tool_size
+            # strictly increasing samples for interpolation (the robot rests at the end)
+            keep = np.concatenate([[True], np.diff(along) > 1e-9])
+            t_mark = np.interp(marks, along[keep], times[keep])
+            rc = cells[k]
+            costs[d, rc[:-1, 0], rc[:-1, 1]] = np.diff(t_mark)
+    return costs, {"runs": n_runs, "simulated_s": sim_s}
+
+
+def cycle_corners(cycle) -> int:
+    """Number of 90-degree turns on a closed cycle of fine cells."""
+    cells = np.asarray(cycle.cells)
+    step = np.roll(cells, -1, axis=0) - cells
+    return int(np.sum(np.any(step != np.roll(step, 1, axis=0), axis=1)))
+
+
+def calibrate_corner_delta(tool_size: float = 0.5, params=None, cells: int = 4) -> float:
+    """Extra time of one 90-degree corner over the straight-move costs (s; negative when
+    pure pursuit's corner cutting makes it faster).
+
+    STP prices a move by its direction only (Chapter 3); a wheeled robot following the
+    cell centres rounds each corner. Drive an L of ``cells`` + ``cells`` moves on a flat
+    open floor and a straight line of the same number of moves, both with the area
+    executor's pure pursuit from a standstill to a standstill: the difference is the
+    corner's cost.
+    """
+    from ...area.types import AreaMap
+    from .control import PathPursuit, approach_speed, wheel_speeds
+    from .scenes.area import build_area_scene
+    from .world import PhysicsParams, World
+
+    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    n = 2 * cells + 3
+    area = AreaMap(np.ones((n, n), dtype=bool), tool_size, (0.0, 0.0), "corner")
+    straight = np.array([[n - 2, 1 + j] for j in range(2 * cells + 1)])
+    ell = np.array([[n - 2, 1 + j] for j in range(cells + 1)]
+                   + [[n - 2 - j, 1 + cells] for j in range(1, cells + 1)])
+    times = []
+    for path in (straight, ell):
+        xy = area.cell_center(path)
+        scene = build_area_scene(area, [(xy[0, 0], xy[0, 1], 0.0)])
+        world = World(scene.compiled, params.control_dt, capacity=2000)
+        pp = PathPursuit(xy, params.lookahead)
+        while world.time < 200.0:
+            kappa, remaining = pp.curvature(world.poses()[0])
+            if remaining <= params.arrive_tol:
+                break
+            v = approach_speed(np.array([remaining]), params.speed, params.decel,
+                               params.v_min)
+            world.set_wheels(wheel_speeds(v, v * kappa))
+            world.step()
+        times.append(world.time)
+    return float(times[1] - times[0])

@@ -97,53 +97,62 @@ def go_to_pose(pose: np.ndarray, goal: np.ndarray, v_max: float, decel: float,
 class PathPursuit:
     """Pure pursuit along one robot's polyline path (metres, (M, 2)), optionally closed.
 
-    The progress index only moves forward, so a cycle that passes near itself (the two
-    sides of a spanning-tree edge) is never short-cut.
+    The path is resampled every ``step`` metres once; the progress index only moves
+    forward (within ``window`` metres per update), so a path that passes near itself (the
+    two sides of a spanning-tree edge) is never short-cut, and an update costs one small
+    vectorized nearest-point search.
     """
 
-    def __init__(self, points: np.ndarray, lookahead: float, closed: bool = False) -> None:
+    def __init__(self, points: np.ndarray, lookahead: float, closed: bool = False,
+                 step: float = 0.01, window: float = 0.6) -> None:
         p = np.asarray(points, dtype=float)
         if closed:
             p = np.vstack([p, p[:1]])
-        self.points = p
         seg = np.diff(p, axis=0)
-        self.seg_len = np.hypot(seg[:, 0], seg[:, 1])
-        self.cum = np.concatenate([[0.0], np.cumsum(self.seg_len)])
+        seg_len = np.hypot(seg[:, 0], seg[:, 1])
+        cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+        self._length = float(cum[-1])
+        n = max(2, int(np.ceil(self._length / step)) + 1)
+        ss = np.linspace(0.0, self._length, n)
+        self.dense = np.column_stack([np.interp(ss, cum, p[:, 0]), np.interp(ss, cum, p[:, 1])])
+        self.ds = max(ss[1] - ss[0], 1e-9) if self._length > 0 else step
         self.closed = closed
         self.lookahead = lookahead
-        self.s = 0.0  # arc length of the projection of the robot on the path
+        self._window = max(2, int(window / self.ds))
+        self._ahead = max(1, int(round(lookahead / self.ds)))
+        self.k = 0  # dense index of the robot's projection (unwrapped if closed)
 
     @property
     def length(self) -> float:
-        return float(self.cum[-1])
+        return self._length
+
+    @property
+    def s(self) -> float:
+        """Arc length travelled along the path (grows past ``length`` on a closed path)."""
+        return self.k * self.ds
+
+    def _idx(self, k: np.ndarray | int) -> np.ndarray:
+        n = len(self.dense) - 1
+        return np.mod(k, n) if self.closed else np.minimum(k, n)
 
     def point_at(self, s: float) -> np.ndarray:
-        if self.closed:
-            s = s % self.length
-        s = min(max(s, 0.0), self.length)
-        i = int(np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0,
-                        len(self.seg_len) - 1))
-        f = (s - self.cum[i]) / max(self.seg_len[i], 1e-12)
-        return self.points[i] + f * (self.points[i + 1] - self.points[i])
+        return self.dense[self._idx(int(round(s / self.ds)))]
 
-    def project(self, xy: np.ndarray, window: float = 0.6) -> float:
-        """Advance the progress ``s`` to the nearest path point within ``window`` ahead."""
-        s0 = self.s
-        ss = s0 + np.linspace(0.0, window, 25)
-        if not self.closed:
-            ss = np.minimum(ss, self.length)
-        pts = np.array([self.point_at(s) for s in ss])
-        k = int(np.argmin(np.sum((pts - xy) ** 2, axis=1)))
-        self.s = float(ss[k])
+    def project(self, xy: np.ndarray) -> float:
+        ks = self.k + np.arange(self._window)
+        pts = self.dense[self._idx(ks)]
+        d2 = np.sum((pts - xy) ** 2, axis=1)
+        self.k = int(ks[int(np.argmin(d2))])
         return self.s
 
     def curvature(self, pose: np.ndarray) -> tuple[float, float]:
         """(curvature, remaining path length) for a robot at ``pose`` [x, y, yaw]."""
-        s = self.project(pose[:2])
-        goal = self.point_at(s + self.lookahead)
-        alpha = float(wrap_angle(np.arctan2(goal[1] - pose[1], goal[0] - pose[0]) - pose[2]))
-        dist = max(float(np.hypot(goal[0] - pose[0], goal[1] - pose[1])), 1e-6)
-        remaining = np.inf if self.closed else self.length - s
+        self.project(pose[:2])
+        goal = self.dense[self._idx(self.k + self._ahead)]
+        dx, dy = goal[0] - pose[0], goal[1] - pose[1]
+        alpha = float(wrap_angle(np.arctan2(dy, dx) - pose[2]))
+        dist = max(float(np.hypot(dx, dy)), 1e-6)
+        remaining = np.inf if self.closed else self._length - self.s
         return 2.0 * np.sin(alpha) / dist, remaining
 
 

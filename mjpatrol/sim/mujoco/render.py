@@ -63,7 +63,8 @@ class SceneRenderer:
             self.renderer = mujoco.Renderer(model, height=height, width=width)
         except Exception as err:  # noqa: BLE001 - turn GL setup failures into one line
             raise UserError(f"offscreen rendering failed ({err})",
-                            "set MUJOCO_GL=egl (or osmesa) and check the GL libraries") from err
+                            "set MUJOCO_GL=egl (or osmesa) before mujoco is first imported, "
+                            "and check the GL libraries") from err
         finally:
             model.vis.quality.offsamples = saved
         scn = self.renderer.scene

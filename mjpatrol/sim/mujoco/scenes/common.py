@@ -36,15 +36,15 @@ def make_arena(name: str, floor_size: tuple[float, float], center: tuple[float, 
     # No contact pairs between static geoms need checking; the few dynamic ones are cheap.
     root.size.memory = "8M"
     vis = root.visual
-    vis.headlight.ambient = (0.3, 0.3, 0.3)
-    vis.headlight.diffuse = (0.35, 0.35, 0.35)
+    vis.headlight.ambient = (0.25, 0.25, 0.25)
+    vis.headlight.diffuse = (0.3, 0.3, 0.3)
     vis.headlight.specular = (0.0, 0.0, 0.0)
     getattr(vis, "global").offwidth = 1280
     getattr(vis, "global").offheight = 720
     vis.quality.shadowsize = 2048
     tex = root.asset.add("texture", name="grid", type="2d", builtin="checker", mark="edge",
-                         rgb1=(0.78, 0.78, 0.76), rgb2=(0.74, 0.74, 0.72),
-                         markrgb=(0.35, 0.35, 0.35), width=256, height=256)
+                         rgb1=(0.66, 0.66, 0.64), rgb2=(0.60, 0.60, 0.58),
+                         markrgb=(0.3, 0.3, 0.3), width=256, height=256)
     # With texuniform, texrepeat is repeats per metre... of half the plane's texture: one
     # checker pair (two squares, edge marks around each) spans 2 / texrepeat metres.
     mat = root.asset.add("material", name="floor", texture=tex, texuniform=True,
@@ -52,7 +52,7 @@ def make_arena(name: str, floor_size: tuple[float, float], center: tuple[float, 
     root.worldbody.add("geom", name="floor", type="plane", material=mat,
                        size=(floor_size[0], floor_size[1], 0.05),
                        pos=(center[0], center[1], 0.0),
-                       contype=GROUND_BITS | BODY_BITS, conaffinity=GROUND_BITS)
+                       contype=GROUND_BITS, conaffinity=GROUND_BITS)
     root.worldbody.add("light", name="sun", directional=True, castshadow=True,
                        pos=(center[0], center[1], 5.0), dir=(0.15, 0.1, -1.0),
                        diffuse=(0.55, 0.55, 0.55))

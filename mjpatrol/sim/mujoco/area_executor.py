@@ -1,0 +1,272 @@
+"""MuJoCo area executor: an :class:`~mjpatrol.area.types.AreaPlan` carried out in physics.
+
+Every decision (Initialization, the common start, deaths and their reorganization, events
+by PatrolEvent) is taken once by :func:`mjpatrol.sim.controller.plan_run`, as per-robot
+:class:`~mjpatrol.sim.schedule.Timeline` objects. Here each robot drives its timeline's
+cells in order at cruise speed (pure pursuit through the cell centres: the robot's own
+pace, not the plan's clock), and stops where the timeline waits: it holds at that cell
+until the scheduled departure, and at least for the planned wait (an event's handling
+time). So the physics measures whether the plan's costs are what the robot really needs.
+
+Visits: a cycle cell is visited when a robot's footprint starts to cover its centre
+(ground truth). Deaths: the robot stops for good at the timeline's death time. A dead
+robot in the middle of the cycle would block every survivor, which the dissertation's
+robustness argument (Section 3.4.2) tacitly excludes, so by default (``dead="removed"``)
+it is carried off the floor; ``dead="obstacle"`` leaves it where it stopped, wheels locked.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import UserError
+from ...visits import VisitLog
+from .control import Odometry, PathPursuit, approach_speed, wheel_speeds
+from .robots.rv400 import BODY_RADIUS
+from .scenes.area import build_area_scene
+from .world import PhysicsParams, World, footprint_entries
+
+#: A timeline stay longer than this (s) is a stop; shorter ones are driven through.
+MIN_WAIT = 1e-6
+
+
+@dataclass
+class _Leg:
+    points: np.ndarray  # (M, 2) cell centres from the previous stop to this leg's stop
+    depart: float  # scheduled departure from the last point (absolute, s)
+    wait: float  # planned stay at the last point (s)
+    final: bool  # the timeline ends here
+
+
+def legs_of(timeline, area) -> list[_Leg]:
+    """Split a timeline into legs that end where the robot stands still."""
+    flat = np.asarray(timeline.flat, dtype=np.int64)
+    h, w = area.shape
+    xy = area.cell_center(np.stack(np.divmod(flat, w), axis=1))
+    wait = np.asarray(timeline.depart) - np.asarray(timeline.arrive)
+    stops = [i for i in range(len(flat)) if wait[i] > MIN_WAIT] + [len(flat) - 1]
+    legs, a = [], 0
+    for b in sorted(set(stops)):
+        legs.append(_Leg(xy[a:b + 1], float(timeline.depart[b]), float(wait[b]),
+                         b == len(flat) - 1))
+        a = b
+    return legs
+
+
+@dataclass
+class AreaRun:
+    """What a physics area run measured.
+
+    Attributes:
+        log: visits of the cycle cells (points ordered as the kinematic executor's).
+        times, poses: ground-truth trajectory (T,), (T, N, 3).
+        plan_period: cycle cost / k of the plan (the prediction).
+        t_patrol: when the patrol started (the plan's bottleneck T0).
+        holds: (robot, cell xy, t_start, t_end) of every stop.
+        deaths: {robot: time}.
+        wall_time, physics_steps: cost of the run.
+    """
+
+    log: VisitLog
+    times: np.ndarray
+    poses: np.ndarray
+    plan_period: float
+    t_patrol: float
+    holds: list = field(default_factory=list)
+    deaths: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+    physics_steps: int = 0
+
+    def measured_period(self, t_from: float | None = None) -> float:
+        """Mean visit interval over all cycle cells after ``t_from`` (default: one plan
+        period after the patrol starts)."""
+        t0 = self.t_patrol + self.plan_period if t_from is None else t_from
+        gaps = [np.diff(ts[ts >= t0]) for ts in (self.log.times(i)
+                                                 for i in range(self.log.n_points))]
+        gaps = [g for g in gaps if g.size]
+        if not gaps:
+            raise ValueError("no cell was visited twice after the warm-up")
+        return float(np.mean(np.concatenate(gaps)))
+
+
+def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str = "b",
+                  seed: int = 0, params: PhysicsParams | None = None,
+                  height: np.ndarray | None = None, dead: str = "removed",
+                  localization: str = "truth", video: str | None = None,
+                  camera: str = "top", progress: bool = False, t_start: float = 0.0,
+                  fps: int = 15, speedup: float = 8.0, timelines=None) -> AreaRun:
+    """Carry out an area plan in physics for ``duration`` seconds.
+
+    Args:
+        plan: the :class:`~mjpatrol.area.types.AreaPlan` (plan it on calibrated costs).
+        duration: simulated seconds from t = 0 (placement first, as the kinematic run).
+        kills: :class:`~mjpatrol.sim.controller.Kill` list; events:
+            :class:`~mjpatrol.area.events.Event` list; strategy: death reorganization
+            ("a" or "b"), all as :func:`mjpatrol.sim.controller.plan_run`.
+        seed: seeds the odometry errors (with ``localization="odometry"``).
+        params: controller parameters (cruise speed, lookahead, ...).
+        height: the terrain of the scene ((H, W) heights at cell centres), if any.
+        dead: "removed" or "obstacle" (see the module docstring).
+        localization: "truth" (the area robots are assumed localized, as in Chapter 3)
+            or "odometry" (dead reckoning only: drifts, for demonstrations).
+        video, camera, progress, fps, speedup: as the fence executor.
+        t_start: start of the log's observed window.
+        timelines: precomputed timelines (default: ``plan_run``).
+    """
+    from ..controller import plan_run
+    from ..kinematic import cycle_points
+
+    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    if dead not in ("removed", "obstacle"):
+        raise UserError(f"unknown dead-robot handling {dead!r}", "use removed or obstacle")
+    if localization not in ("truth", "odometry"):
+        raise UserError(f"unknown area localization {localization!r}",
+                        "use truth or odometry")
+    if duration <= 0:
+        raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
+    if timelines is None:
+        timelines = plan_run(plan, duration, list(kills), list(events), strategy).timelines
+    area = plan.area
+    n = len(timelines)
+    legs = [legs_of(tl, area) for tl in timelines]
+    starts = []
+    for lg in legs:
+        p = lg[0].points
+        nxt = next((q for leg in lg for q in leg.points if np.hypot(*(q - p[0])) > 1e-9),
+                   p[0] + np.array([1.0, 0.0]))
+        starts.append((p[0][0], p[0][1], float(np.arctan2(nxt[1] - p[0][1],
+                                                          nxt[0] - p[0][0]))))
+    scene = build_area_scene(area, starts, height=height)
+    world = World(scene.compiled, params.control_dt,
+                  capacity=int(duration / params.control_dt) + 8)
+    rng = np.random.default_rng(seed)
+    odo = Odometry(world.poses().copy(), world.wheel_angles(), params.odometry, rng)
+    death = np.array([tl.death for tl in timelines], dtype=float)
+    alive = np.ones(n, dtype=bool)
+    leg_i = np.zeros(n, dtype=int)
+    pursuit = [PathPursuit(lg[0].points, params.lookahead) for lg in legs]
+    holding = np.zeros(n, dtype=bool)
+    hold_until = np.zeros(n)
+    hold_start = np.zeros(n)
+    finished = np.zeros(n, dtype=bool)
+    holds: list = []
+    # a leg of one point (a wait where the robot starts) holds at once
+    for i in range(n):
+        if len(legs[i][0].points) == 1:
+            holding[i], hold_start[i] = True, 0.0
+            hold_until[i] = max(legs[i][0].depart, legs[i][0].wait)
+
+    renderer = recorder = None
+    if video:
+        from .render import SceneRenderer, VideoRecorder
+
+        renderer = SceneRenderer(world.model, 640, 480, "nice")
+        h, w = area.shape
+        d = area.tool_size
+        ox, oy = area.origin
+        cam = (renderer.top_camera((ox + w * d / 2, oy + h * d / 2), (w * d + 0.4, h * d + 0.4))
+               if camera == "top" else renderer.follow_camera(scene.compiled.robots[0].body))
+        recorder = VideoRecorder(renderer, cam, fps=fps, speedup=speedup)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration), desc="physics (area)", unit="sim s", leave=False)
+    park = np.array([area.origin[0] - 3.0, area.origin[1] - 3.0])
+    wall0 = _time.perf_counter()
+    v = np.zeros(n)
+    omega = np.zeros(n)
+    while world.time < duration - 1e-9:
+        t = world.time
+        est = odo.update(world.wheel_angles()) if localization == "odometry" else None
+        truth = world.poses()
+        pose = truth if est is None else est
+        for i in range(n):
+            if alive[i] and t >= death[i]:
+                alive[i] = False
+                world.lock_wheels(i)
+                if dead == "removed":  # carried off the floor, out of everyone's way
+                    h = scene.compiled.robots[i]
+                    h.set_pose(world.data, *(park + [1.0 * i, 0.0]), 0.0, z=0.0)
+            if not alive[i] or finished[i]:
+                v[i] = omega[i] = 0.0
+                continue
+            if holding[i]:
+                v[i] = omega[i] = 0.0
+                if t + 1e-9 >= hold_until[i]:
+                    holding[i] = False
+                    holds.append((i, tuple(pursuit[i].dense[-1]), hold_start[i], t))
+                    leg_i[i] += 1
+                    if leg_i[i] >= len(legs[i]):
+                        finished[i] = True
+                        continue
+                    pursuit[i] = PathPursuit(legs[i][leg_i[i]].points, params.lookahead)
+                else:
+                    continue
+            leg = legs[i][leg_i[i]]
+            kappa, remaining = pursuit[i].curvature(pose[i])
+            if remaining <= params.arrive_tol:
+                # at the stop: hold for the planned wait, and not before the scheduled
+                # departure (which also synchronizes the common start)
+                holding[i], hold_start[i] = True, t
+                hold_until[i] = max(leg.depart, t + leg.wait)
+                if leg.final:
+                    finished[i] = True
+                v[i] = omega[i] = 0.0
+                continue
+            v[i] = float(approach_speed(np.array(remaining), params.speed, params.decel,
+                                        params.v_min))
+            omega[i] = v[i] * kappa
+        world.set_wheels(wheel_speeds(v, omega))
+        world.step()
+        if recorder is not None:
+            recorder.maybe_capture(world.data)
+        if bar is not None and int(world.time) > bar.n:
+            bar.update(int(world.time) - bar.n)
+    wall = _time.perf_counter() - wall0
+    if bar is not None:
+        bar.close()
+    if recorder is not None:
+        recorder.write(video)
+        renderer.close()
+
+    times, poses = world.trajectory
+    lookup, cells = cycle_points(plan.cycle, area.shape)
+    centres = area.cell_center(cells)
+    deaths = {i: float(death[i]) for i in range(n) if np.isfinite(death[i])}
+    log = area_visits(times, poses, centres, cells, death, t_start, world.time,
+                      meta={"engine": "mujoco", "seed": seed, "robots": n,
+                            "control_dt": world.dt, "timestep": world.model.opt.timestep,
+                            "real_time_factor": world.time / max(wall, 1e-9)})
+    from ..kinematic import patrol_start
+
+    return AreaRun(log, times.copy(), poses.copy(), plan.period, patrol_start(plan), holds,
+                   deaths, wall, world.ticks * world.n_sub)
+
+
+def area_visits(times: np.ndarray, poses: np.ndarray, centres: np.ndarray,
+                cells: np.ndarray, death: np.ndarray, t_start: float, t_end: float,
+                meta: dict | None = None, chunk: int = 2000) -> VisitLog:
+    """Footprint entries of the cell centres (ground truth), chunked over time."""
+    ps, rs, ts = [], [], []
+    k = 0
+    T = times.size
+    while k < T - 1:
+        e = min(T, k + chunk + 1)
+        dx = poses[k:e, :, None, 0] - centres[None, None, :, 0]
+        dy = poses[k:e, :, None, 1] - centres[None, None, :, 1]
+        p, r, t = footprint_entries(times[k:e], np.sqrt(dx * dx + dy * dy), BODY_RADIUS)
+        if k > 0:  # the first sample of a later chunk is the last of the previous one
+            first = t == times[k]
+            p, r, t = p[~first], r[~first], t[~first]
+        ps.append(p)
+        rs.append(r)
+        ts.append(t)
+        k = e - 1
+    p, r, t = (np.concatenate(x) if x else np.zeros(0) for x in (ps, rs, ts))
+    keep = (t < death[r.astype(int)]) & (t >= t_start) & (t <= t_end)
+    return VisitLog.from_visits(len(cells), p[keep], t[keep], r[keep], t_start, t_end,
+                                positions=cells, meta=meta)

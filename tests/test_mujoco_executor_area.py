@@ -1,0 +1,132 @@
+"""The MuJoCo area executor and the cost calibration (short physics runs)."""
+
+import numpy as np
+import pytest
+
+from mjpatrol.area.events import Event
+from mjpatrol.area.plan import plan_area
+from mjpatrol.area.types import AreaMap
+from mjpatrol.sim.controller import Kill
+from mjpatrol.sim.mujoco.area_executor import run_area_plan
+from mjpatrol.sim.mujoco.calibrate import (
+    calibrate_area_costs,
+    calibrate_corner_delta,
+    cycle_corners,
+)
+from mjpatrol.sim.mujoco.robots.rv400 import WHEEL_RADIUS
+from mjpatrol.sim.mujoco.scenes.area import hill
+from mjpatrol.sim.mujoco.world import PhysicsParams
+
+pytestmark = pytest.mark.physics
+
+D = 0.5
+FREE = np.ones((6, 8), dtype=bool)
+FREE[2:4, 2:4] = False  # a 1 m pillar
+AREA = AreaMap(FREE, D, (0.0, 0.0), "test-room")
+SPEED = PhysicsParams().speed
+
+
+@pytest.fixture(scope="module")
+def flat_costs():
+    costs, info = calibrate_area_costs(AREA)
+    return costs
+
+
+@pytest.fixture(scope="module")
+def plan(flat_costs):
+    return plan_area(AREA, k=2, costs=flat_costs, seed=0)
+
+
+def test_flat_calibration_is_distance_over_speed(flat_costs):
+    used = np.isfinite(flat_costs)
+    assert used.sum() > 0
+    # every move between free cells was measured
+    from mjpatrol.area.terrain import move_mask
+
+    assert np.all(used[move_mask(FREE)])
+    np.testing.assert_allclose(flat_costs[used], D / SPEED, rtol=0.01)
+
+
+def test_hill_makes_costs_directional():
+    free = np.ones((6, 10), dtype=bool)
+    area = AreaMap(free, D, (0.0, 0.0), "hill")
+    height = hill(area, 0.08, center=(2.5, 4.5), radius=3.5)
+    costs, _ = calibrate_area_costs(area, height)
+    east, west = costs[1], costs[3]
+    # cells on the hill's west flank: going east is uphill, going west downhill
+    r, c = 2, 2
+    assert east[r, c] > D / SPEED * 1.02
+    assert west[r, c + 1] < D / SPEED * 0.98
+    # DC-motor model (docs/wheeled-robot.md): the wheel torque m g sin(theta) R / 2 costs
+    # omega = tau / kv of speed; check the uphill slowdown's size against the slope
+    slope = (height[r, c + 1] - height[r, c]) / D
+    m, g, kv, omega = 3.24, 9.81, 0.12, SPEED / WHEEL_RADIUS
+    predicted = 1.0 / (1.0 - m * g * slope * WHEEL_RADIUS / (2 * kv * omega))
+    assert east[r, c] / (D / SPEED) == pytest.approx(predicted, rel=0.03)
+    # flat far from the hill
+    assert east[5, 8] == pytest.approx(D / SPEED, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def patrol(plan):
+    return run_area_plan(plan, plan.bottleneck + 4 * plan.period, seed=0)
+
+
+def test_area_patrol_visits_every_cycle_cell(plan, patrol):
+    assert patrol.log.n_points == len(plan.cycle)
+    after = patrol.log.window(plan.bottleneck + plan.period)
+    assert np.all(after.counts() >= 3)
+
+
+def test_measured_period_matches_plan_from_calibrated_costs(plan, patrol):
+    measured = patrol.measured_period()
+    assert measured == pytest.approx(plan.period, rel=0.05)
+    # the remaining error is the corners: STP prices a move by direction only, the robot
+    # rounds corners; with the measured corner delta the prediction is much closer
+    delta = calibrate_corner_delta(D)
+    corrected = (plan.cycle.cost + cycle_corners(plan.cycle) * delta) / plan.k
+    assert abs(measured - corrected) < abs(measured - plan.period)
+    assert measured == pytest.approx(corrected, rel=0.015)
+
+
+def test_same_seed_same_metrics(plan):
+    a = run_area_plan(plan, 40.0, seed=3)
+    b = run_area_plan(plan, 40.0, seed=3)
+    np.testing.assert_array_equal(a.log.time, b.log.time)
+    np.testing.assert_array_equal(a.poses, b.poses)
+
+
+def test_death_removes_the_robot_and_the_survivor_covers_the_cycle(plan):
+    t_kill = plan.bottleneck + 0.5 * plan.period
+    horizon = t_kill + 6.5 * plan.period
+    run = run_area_plan(plan, horizon, kills=[Kill(1, t_kill)], seed=0)
+    log = run.log
+    assert np.all(log.time[log.robot == 1] < t_kill)
+    late = log.window(t_kill + 2.0 * plan.period)
+    assert np.all(late.counts() >= 1)  # the survivor alone still visits every cell
+    assert np.all(late.robot == 0)
+    # alone, it visits each cell once per lap: intervals ~ the whole cycle cost
+    gaps = np.concatenate([np.diff(late.times(i)) for i in range(late.n_points)])
+    assert gaps.size and np.median(gaps) == pytest.approx(plan.cycle.cost, rel=0.05)
+
+
+def test_dead_robot_as_obstacle_stays_put(plan):
+    t_kill = plan.bottleneck + 0.3 * plan.period
+    run = run_area_plan(plan, t_kill + 20.0, kills=[Kill(0, t_kill)], dead="obstacle")
+    k = np.searchsorted(run.times, t_kill)
+    p = run.poses[k + 3:, 0, :2]
+    assert np.ptp(p[:, 0]) < 0.02 and np.ptp(p[:, 1]) < 0.02
+
+
+def test_event_robot_stops_at_the_event_for_its_handling_time(plan):
+    cell = tuple(int(v) for v in plan.cycle.cells[len(plan.cycle) // 3])
+    ev = Event(cell=cell, duration=6.0, deadline=200.0, arrival=plan.bottleneck + 5.0)
+    run = run_area_plan(plan, plan.bottleneck + 2 * plan.period, events=[ev])
+    centre = AREA.cell_center(np.array(cell))
+    stays = [(t1 - t0) for _, xy, t0, t1 in run.holds
+             if np.hypot(*(np.array(xy) - centre)) < 1e-6 and t0 > ev.arrival - 1e-9]
+    assert stays and sum(stays) >= ev.duration - 0.15
+    # and the robot really stood on the cell centre during the hold
+    k = np.searchsorted(run.times, [t for _, xy, t, _ in run.holds
+                                    if np.hypot(*(np.array(xy) - centre)) < 1e-6][-1])
+    assert np.min(np.hypot(*(run.poses[k, :, :2] - centre).T)) < 0.03
