@@ -17,18 +17,19 @@ from mjpatrol.fence.events import (
     round_structure,
 )
 from mjpatrol.fence.fop import make_robots
-from mjpatrol.fence.motion import MotionModel
+from mjpatrol.fence.motion import LinearError, MotionModel, PowerError
 from mjpatrol.fence.polyline import FenceLayout, Polyline
 from mjpatrol.sim.fence_kinematic import run_fence
 
 V, TURN = 0.2, 2.0
 
 
-def _run(r: int, o: int, events, horizon: float = 1200.0):
+def _run(r: int, o: int, events, horizon: float = 1200.0, error=None):
     lay = FenceLayout(Polyline.straight(2.0 * r), V, r)
     bus = Bus(r)
     pts = np.linspace(0.005, lay.length - 0.005, 300)
-    run = run_fence(make_robots(lay, bus, "fop", o, turn_time=TURN), lay, MotionModel(V, TURN),
+    motion = MotionModel(V, TURN) if error is None else MotionModel(V, TURN, error)
+    run = run_fence(make_robots(lay, bus, "fop", o, turn_time=TURN, error=error), lay, motion,
                     pts, horizon, bus, injections=[(e.time, e.message()) for e in events])
     return lay, pts, run
 
@@ -140,3 +141,22 @@ def test_infeasible_event_is_refused() -> None:
     plan = plan_event(lay, 2, TURN, ev, 0.0, 0)
     assert plan.case == "infeasible" and not plan.feasible
     assert ev.deadline - ev.handling < plan.t_f
+
+
+@pytest.mark.parametrize("error", [LinearError(2.5), PowerError(2.0, 0.5), PowerError(0.05, 2.0)],
+                         ids=lambda e: e.spec())
+def test_event_with_motion_error(error) -> None:
+    """Robots that know their d(x) plan the holds with it (a hold is a halt: d restarts).
+    The event is still handled in full by its deadline and the team keeps its schedule;
+    with a nonlinear d the planned finish is approximate (the early-start bookkeeping is
+    in time, not distance)."""
+    ev = FenceEvent(2, 0.4, 20.0, 250.0, 105.0)
+    lay, pts, base = _run(5, 2, [], 1500.0, error)
+    _, _, run = _run(5, 2, [ev], 1500.0, error)
+    plan = plan_event(lay, 2, MotionModel(V, TURN, error), ev, 0.0, 0)
+    held, last = _held(run, plan.x, ev.time + ev.deadline + 1e-9)
+    assert held == pytest.approx(20.0, abs=1e-6) and last <= ev.time + ev.deadline
+    exact = isinstance(error, LinearError)
+    assert last == pytest.approx(plan.finish, abs=1e-6 if exact else 1.0)
+    period = float(base.turns[0][2] - base.turns[0][0])
+    assert _changed(base, run, pts, lay, after=last + period) == set()

@@ -180,18 +180,25 @@ class EventPlan:
         return self.case != "infeasible"
 
 
-def _nominal(layout: FenceLayout, o: int, turn_time: float):
+def _motion(layout: FenceLayout, motion: MotionModel | float) -> MotionModel:
+    """The robots' motion model, or just a turning time (error-free travel)."""
+    if isinstance(motion, MotionModel):
+        return MotionModel(layout.speed, motion.turn_time, motion.error, layout.robot_size)
+    return MotionModel(layout.speed, float(motion), robot_size=layout.robot_size)
+
+
+def _nominal(layout: FenceLayout, o: int, motion: MotionModel | float):
     from . import model  # lazy: model does not need events
 
-    mm = MotionModel(layout.speed, turn_time, robot_size=layout.robot_size)
+    mm = _motion(layout, motion)
     return mm, model._robot_schedule(layout, mm, o, True)
 
 
-def nominal_state(layout: FenceLayout, o: int, turn_time: float, j: int,
+def nominal_state(layout: FenceLayout, o: int, motion: MotionModel | float, j: int,
                   t_rel: float) -> tuple[float, int, bool]:
     """(position, heading, moving) of robot j at time ``t_rel`` after a common departure
     from the bases, on the error-free schedule."""
-    _, sch = _nominal(layout, o, turn_time)
+    mm, sch = _nominal(layout, o, motion)
     tm = layout.time
     P = float(sch["period"][j])
     u = t_rel % P
@@ -206,7 +213,7 @@ def nominal_state(layout: FenceLayout, o: int, turn_time: float, j: int,
     return float(a), -1, False
 
 
-def plan_event(layout: FenceLayout, o: int, turn_time: float, event: FenceEvent,
+def plan_event(layout: FenceLayout, o: int, motion: MotionModel | float, event: FenceEvent,
                cycle_start: float, cycle_phase: int, shares: str = "capped") -> EventPlan:
     """The whole team's plan for ``event``, given the departure time ``cycle_start`` of a
     rightward half-trip (phase ``cycle_phase``, even) of the common schedule.
@@ -221,7 +228,8 @@ def plan_event(layout: FenceLayout, o: int, turn_time: float, event: FenceEvent,
 
     tm = layout.time
     x = event.position(layout)
-    mm, sch = _nominal(layout, o, turn_time)
+    mm, sch = _nominal(layout, o, motion)
+    turn_time = mm.turn_time
     ser = model.series(layout, mm, o, np.array([x]))
     i = int(ser.segment[0])
     s_i = int(ser.s[0])
@@ -245,9 +253,9 @@ def plan_event(layout: FenceLayout, o: int, turn_time: float, event: FenceEvent,
     # (robots heading towards the event reach it on their regular pass, if at all)
     best_t, best_j = math.inf, None
     for j in range(layout.r):
-        pos, head, moving = nominal_state(layout, o, turn_time, j, t_ev - cycle_start)
+        pos, head, moving = nominal_state(layout, o, mm, j, t_ev - cycle_start)
         if moving and (x - pos) * head < 0:
-            arr = float(tm.travel_time(pos, x)) + turn_time
+            arr = float(tm.travel_time(pos, x) + mm.d(abs(x - pos))) + turn_time
             if arr < best_t:
                 best_t, best_j = arr, j
     t_f = min(best_t, t_p)
@@ -270,7 +278,7 @@ def plan_event(layout: FenceLayout, o: int, turn_time: float, event: FenceEvent,
     # rounds from the first regular pass to the deadline
     rnd = round_structure(P, s_i, deadline - start, handling)
     plan.rounds = rnd
-    sim = _Arrivals(sch, tm, o)
+    sim = _Arrivals(sch, tm, mm, x, o)
     used: list[Pass] = passes[: rnd.full * 2 * s_i]
     amount = [rnd.per_pass] * len(used)
     rest = handling - len(used) * rnd.per_pass
@@ -291,11 +299,20 @@ def plan_event(layout: FenceLayout, o: int, turn_time: float, event: FenceEvent,
         amount += [rest / nv] * nv
     if shares == "capped":
         cp = layout.edge_checkpoint() if o > 1 else math.inf
-        caps = [min(_capacity(sch, tm, x, ps, o, cp), deadline - ps.time) for ps in used]
-        amount = _waterfill(handling, caps)
-        if amount is None:                      # not enough slack: equal shares, and delay
+        slot = [_capacity(sch, tm, mm, x, ps, o, cp) for ps in used]
+        arr = sim.run(used, amount)
+        for _ in range(8):      # the deadline caps depend on the early starts: iterate
+            caps = [max(0.0, min(c, deadline - a)) for c, a in zip(slot, arr)]
+            new = _waterfill(handling, caps)
+            if new is None:
+                break
+            arr = sim.run(used, new)
+            if all(a + h <= deadline + 1e-9 for a, h in zip(arr, new) if h > 1e-12):
+                break
+        if new is None:                         # not enough slack: equal shares, and delay
             plan.case = "rounds-delayed"
-            amount = [handling / len(used)] * len(used)
+            new = [handling / len(used)] * len(used)
+        amount = new
     elif shares != "equal":
         raise UserError(f"unknown share rule {shares!r}", "use 'equal' or 'capped'")
     arr = sim.run(used, amount)
@@ -318,8 +335,8 @@ class _Arrivals:
     inherits that neighbour's early start on the way back.
     """
 
-    def __init__(self, sch: dict, tm, o: int) -> None:
-        self.sch, self.tm, self.o = sch, tm, o
+    def __init__(self, sch: dict, tm, mm: MotionModel, x: float, o: int) -> None:
+        self.sch, self.tm, self.mm, self.x, self.o = sch, tm, mm, x, o
         self.r = len(sch["a"])
 
     def run(self, passes: list[Pass], amount: list[float]) -> list[float]:
@@ -335,32 +352,46 @@ class _Arrivals:
                     dep_early = lead.get((j - 1, ps.phase), 0.0)
                 lead[(j, ps.phase)] = early + dep_early
             out.append(ps.time - early - dep_early)
-            shift[j] = max(0.0, h - early - _slack(self.sch, self.tm, ps))
+            shift[j] = max(0.0, h - early - _slack(self.sch, self.tm, self.mm, self.x, ps))
         return out
 
 
-def _slack(sch: dict, tm, ps: Pass) -> float:
-    """Wait at the barrier that ends pass ``ps`` on the error-free schedule: a rightward
-    trip shorter than the longest (cut short at the right end) waits the difference."""
-    if ps.phase % 2 == 1:
-        return 0.0
-    trips = tm.tau(sch["e"]) - tm.tau(sch["a"])
-    return float(trips.max() - trips[ps.robot])
+def _budget(sch: dict, tm, mm: MotionModel, x: float, ps: Pass) -> tuple[float, float, float]:
+    """(B, a, rem) of pass ``ps``: its half-trip's time budget from departure to the
+    barrier, the arrival at the event point after departure, and the time of a fresh move
+    (the hold is a halt) from the event point to the turning point."""
+    j = ps.robot
+    aj, ej = float(sch["a"][j]), float(sch["e"][j])
+
+    def move(u: float, w: float) -> float:
+        return float(tm.travel_time(u, w) + mm.d(abs(w - u)))
+
+    trips = [move(float(a_), float(e_)) for a_, e_ in zip(sch["a"], sch["e"])]
+    if ps.phase % 2 == 0:
+        return max(trips), move(aj, x), move(x, ej)
+    return trips[j], move(ej, x), move(x, aj)
 
 
-def _capacity(sch: dict, tm, x: float, ps: Pass, o: int, checkpoint: float) -> float:
-    """Longest hold on pass ``ps`` that still reaches the next barrier on time: the
-    nominal time left from the event point to the turning point, plus the wait a robot
-    cut short at the right end has there anyway. A robot that reports the steps 3-4
+def _slack(sch: dict, tm, mm: MotionModel, x: float, ps: Pass) -> float:
+    """What a pass can hold without ending its half-trip short: budget - arrival - rest
+    (the barrier wait of a trip cut short at the right end; negative if the restart after
+    a halt costs more than it saves, as with a concave d)."""
+    B, a, rem = _budget(sch, tm, mm, x, ps)
+    return B - a - rem
+
+
+def _capacity(sch: dict, tm, mm: MotionModel, x: float, ps: Pass, o: int,
+              checkpoint: float) -> float:
+    """Longest hold on pass ``ps`` that still reaches the next barrier on time (ending the
+    half-trip short if needed): budget - arrival. A robot that reports the steps 3-4
     checkpoint must not hold before reaching it on its way back (its right neighbour
     would leave late): capacity 0 there."""
     j = ps.robot
     r = len(sch["a"])
     if ps.phase % 2 == 1 and j + o >= r and j + 1 < r and x > checkpoint:
         return 0.0
-    if ps.phase % 2 == 0:
-        return float(tm.tau(sch["e"][j]) - tm.tau(x)) + _slack(sch, tm, ps)
-    return float(tm.tau(x) - tm.tau(sch["a"][j]))
+    B, a, _ = _budget(sch, tm, mm, x, ps)
+    return max(B - a, 0.0)
 
 
 def _waterfill(total: float, caps: list[float]) -> list[float] | None:
@@ -392,13 +423,13 @@ class OwnPart:
     pass_ahead: bool
 
 
-def own_part(layout: FenceLayout, o: int, turn_time: float, robot_id: int, msg: Message,
+def own_part(layout: FenceLayout, o: int, motion: MotionModel, robot_id: int, msg: Message,
              cycle_start: float, cycle_phase: int) -> OwnPart:
     """What robot ``robot_id`` must do for the event in ``msg`` (called by FopRobot)."""
     seg, p, handling, deadline, shares = msg.payload
     ev = FenceEvent(int(seg), float(p), float(handling), float(deadline), float(msg.sent),
                     shares)
-    plan = plan_event(layout, o, turn_time, ev, cycle_start, cycle_phase, shares)
+    plan = plan_event(layout, o, motion, ev, cycle_start, cycle_phase, shares)
     mine = plan.holds.get(robot_id, {})      # only passes after the event: all ahead
     brk = plan.break_until if plan.case == "break" and plan.breaker == robot_id else None
     return OwnPart(plan.x, dict(mine), brk, True)

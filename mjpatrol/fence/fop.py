@@ -120,7 +120,7 @@ class FopRobot(FenceRobot):
     """
 
     def __init__(self, robot_id: int, o: int, layout: FenceLayout, port: Port,
-                 turn_time: float = 0.0) -> None:
+                 turn_time: float = 0.0, error=None) -> None:
         r = layout.r
         if not 1 <= o <= r:
             raise UserError(f"overlap factor must be in 1..r={r}, got {o}",
@@ -139,7 +139,12 @@ class FopRobot(FenceRobot):
         # report the checkpoint iff my right neighbour waits for me
         self._reports = at_right_end and robot_id + 1 < r
         self._checkpoint = layout.edge_checkpoint() if o > 1 else float("nan")
-        self._right_budget = max(float(layout.time.travel_time(layout.base(j), layout.end(j, o)))
+        from .motion import MotionModel, NoError
+
+        # own (homogeneous) motion knowledge: events are planned with it (Chapter 7)
+        self.motion = MotionModel(layout.speed, float(turn_time), error or NoError(),
+                                  layout.robot_size)
+        self._right_budget = max(self._travel(layout.base(j), layout.end(j, o))
                                  for j in range(r))
         self.initial_position = self._base
         self.initial_heading = +1
@@ -149,7 +154,6 @@ class FopRobot(FenceRobot):
         self._passed: set[int] = set()
         self.holds: dict[int, float] = {}
         self.event_x = float("nan")
-        self.turn_time = float(turn_time)   # own (homogeneous) motion knowledge, for events
         self._pass_start = 0.0
         self._nominal = 0.0
         self.cycle_start = 0.0       # departure time of the last rightward half-trip
@@ -166,7 +170,6 @@ class FopRobot(FenceRobot):
     def _move(self, t: float, x: float) -> Move:
         """Start half-trip ``self.phase`` from x (possibly via an event hold)."""
         n = self.phase
-        tm = self._layout.time
         self._pass_start = t
         if n % 2 == 0:
             self.cycle_start, self.cycle_phase = t, n
@@ -174,7 +177,7 @@ class FopRobot(FenceRobot):
         # rightward barrier (the longest step-1 trip; shorter trips wait there anyway),
         # or my own way back (the left barrier comes when the longest way back ends)
         self._nominal = (self._right_budget if n % 2 == 0
-                         else float(tm.travel_time(self._end, self._base)))
+                         else self._travel(self._end, self._base))
         cps = (self._checkpoint,) if (self._reports and n % 2 == 1) else ()
         hold = self.holds.get(n, 0.0)
         if hold > 0 and self._ahead(x, self.event_x, n):
@@ -188,16 +191,25 @@ class FopRobot(FenceRobot):
         """y lies strictly ahead of x on half-trip n, or at x."""
         return (y - x) * (1 if n % 2 == 0 else -1) >= 0
 
+    def _travel(self, x0: float, x1: float) -> float:
+        """Expected time of a move from a halt at x0 to x1 (section 6.2)."""
+        return float(self._layout.time.travel_time(x0, x1) + self.motion.d(abs(x1 - x0)))
+
     def _after_hold_target(self, t: float, x: float) -> float:
-        """Rest of this half-trip's time budget after the hold (nominal time minus the time
-        since departure), not past the normal turning point."""
-        n = self.phase
-        tm = self._layout.time
+        """Rest of this half-trip's time budget after the hold (budget minus the time since
+        departure), not past the normal turning point: where a fresh move from x ends."""
         left = max(self._nominal - (t - self._pass_start), 0.0)
-        sign = 1 if n % 2 == 0 else -1
-        y = float(tm.s(tm.tau(x) + sign * left))
-        tgt = self._target(n)
-        return min(y, tgt) if sign > 0 else max(y, tgt)
+        tgt = self._target(self.phase)
+        if self._travel(x, tgt) <= left:
+            return tgt
+        lo, hi = x, tgt                  # the move time is monotone along the way: bisect
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            if self._travel(x, mid) <= left:
+                lo = mid
+            else:
+                hi = mid
+        return lo
 
     # -- executor interface -----------------------------------------------------------
     def start(self, t: float) -> Action:
@@ -257,7 +269,7 @@ class FopRobot(FenceRobot):
                 return self._move(t, self._end)
         elif msg.kind == "event":
             from .events import own_part  # lazy: events builds on this module
-            part = own_part(self._layout, self.o, self.turn_time, self.robot_id, msg,
+            part = own_part(self._layout, self.o, self.motion, self.robot_id, msg,
                             self.cycle_start, self.cycle_phase)
             self.event_x = part.x
             self.holds.update(part.holds)
@@ -347,11 +359,14 @@ class NonSyncRobot(FenceRobot):
 
 
 def make_robots(layout: FenceLayout, bus, strategy: str = "fop", o: int = 1,
-                seed: int | None = 0, turn_time: float = 0.0) -> list[FenceRobot]:
+                seed: int | None = 0, turn_time: float = 0.0,
+                error=None) -> list[FenceRobot]:
     """The team: ``strategy`` is ``"fop"`` (Algorithm 9 with overlap o; o = 1 is the
-    synchronized patrol) or ``"nonsync"`` (independent phases drawn from ``seed``)."""
+    synchronized patrol) or ``"nonsync"`` (independent phases drawn from ``seed``).
+    ``turn_time`` and ``error`` are what FOP robots know of their own motion (used only to
+    plan events)."""
     if strategy == "fop":
-        return [FopRobot(i, o, layout, bus.port(i), turn_time) for i in range(layout.r)]
+        return [FopRobot(i, o, layout, bus.port(i), turn_time, error) for i in range(layout.r)]
     if strategy == "nonsync":
         rng = np.random.default_rng(seed)
         return [NonSyncRobot(i, layout, float(rng.uniform(0, 1))) for i in range(layout.r)]

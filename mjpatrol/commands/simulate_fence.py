@@ -1,0 +1,153 @@
+"""``mjpatrol simulate fence``: run FOP (or the non-synchronized patrol) with the kinematic
+or the MuJoCo executor and print the *measured* visit criteria per sample point (with
+mjpatrol.metrics), events handled, and optional plots. JSON schema: docs/fence-schema.md."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from ..errors import UserError
+from .plan_fence import _f, add_fence_args, fence_from_args, fence_json, segments_json
+
+HELP = "simulate a fence patrol (kinematic or MuJoCo) and measure visit frequencies"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_fence_args(parser)
+    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
+    parser.add_argument("--strategy", choices=("fop", "nonsync"), default="fop",
+                        help="fop (Algorithm 9; o = 1 is synchronized) or nonsync")
+    parser.add_argument("--duration", type=float,
+                        help="simulated seconds (default: 12 periods of the plan)")
+    parser.add_argument("--warmup", type=float,
+                        help="seconds left out of the measurement (default: 2 periods)")
+    parser.add_argument("--event", action="append", default=[], metavar="i,p,t,T@tau",
+                        help="Chapter 7 event: segment i (1-based), point p in [0,1], "
+                             "handling t (s), deadline T (s), at time tau (s); repeatable")
+    parser.add_argument("--shares", choices=("capped", "equal"), default="capped",
+                        help="how passes share an event's handling (equal = section 7 as "
+                             "written)")
+    parser.add_argument("--latency", type=float, default=0.0, help="bus latency (s)")
+    parser.add_argument("--seed", type=int, default=0, help="seed (phases, bus, physics)")
+    parser.add_argument("--plot", metavar="PATH",
+                        help="save the space-time diagram to PATH and interval bars beside it")
+
+
+def parse_event(text: str, shares: str):
+    from ..fence.events import FenceEvent
+
+    try:
+        body, _, tau = text.partition("@")
+        i, p, t, T = (float(v) for v in body.split(","))
+        return FenceEvent(int(i) - 1, p, t, T, float(tau or 0.0), shares)
+    except ValueError as err:
+        raise UserError(f"cannot read --event {text!r}",
+                        "write i,p,t,T@tau, e.g. --event 2,0.5,20,200@100") from err
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import metrics
+    from ..fence import model
+    from ..fence.bus import Bus
+    from ..fence.events import plan_event
+    from ..fence.fop import make_robots
+
+    layout, motion, pts = fence_from_args(args)
+    o = args.overlap if args.strategy == "fop" else 1
+    sync = args.strategy == "fop"
+    ser = model.series(layout, motion, o, pts, synchronized=sync)
+    period = float(ser.period.max())
+    duration = args.duration if args.duration is not None else 12 * period
+    warmup = args.warmup if args.warmup is not None else 2 * period
+    if duration <= warmup:
+        raise UserError(f"--duration {duration:g} s leaves nothing after the warm-up "
+                        f"{warmup:g} s", "give a longer --duration or a shorter --warmup")
+    events = [parse_event(e, args.shares) for e in args.event]
+    for ev in events:
+        ev.position(layout)
+        if args.strategy != "fop":
+            raise UserError("events need the FOP strategy", "drop --event or use --strategy fop")
+    bus = Bus(layout.r, latency=args.latency, seed=args.seed)
+    robots = make_robots(layout, bus, args.strategy, o, seed=args.seed,
+                         turn_time=motion.turn_time, error=motion.error)
+    inj = [(ev.time, ev.message()) for ev in events]
+    if args.engine == "kinematic":
+        from ..sim.fence_kinematic import run_fence
+
+        sim = run_fence(robots, layout, motion, pts, duration, bus, injections=inj)
+        pieces = sim.pieces
+    else:
+        try:
+            from ..sim.mujoco.executor import run_fence as run_mujoco
+        except ImportError as err:
+            raise UserError("the mujoco engine is not available yet",
+                            "use --engine kinematic") from err
+        sim = run_mujoco(robots, layout, pts, duration, bus, injections=inj, seed=args.seed)
+        pieces = getattr(sim, "pieces", None)
+    log = sim.log
+    win = log.window(warmup, log.t_end)
+    st = metrics.interval_stats(win)
+    summ = metrics.summary(log, warmup=warmup)
+    points = [{"x": float(x), "segment": int(ser.segment[q]) + 1,
+               "interval_mean": _f(st["mean"][q]), "interval_max": _f(st["max"][q]),
+               "interval_std": _f(st["std"][q]), "interval_min": _f(np.nan),
+               "visits": int(win.counts()[q])} for q, x in enumerate(pts)]
+    for q in range(pts.size):
+        gaps = np.diff(win.times(q))
+        points[q]["interval_min"] = _f(gaps.min()) if gaps.size else None
+    ev_out = []
+    for ev in events:
+        plan = plan_event(layout, o, motion, ev, 0.0, 0, args.shares)
+        row = {"segment": ev.segment + 1, "p": ev.p, "x": plan.x, "handling": ev.handling,
+               "deadline": ev.deadline, "time": ev.time, "case": plan.case,
+               "t_f": plan.t_f, "t_p": plan.t_p, "planned_finish": _f(plan.finish)}
+        if pieces is not None:
+            holds = [pc for ps in pieces for pc in ps
+                     if pc.kind == "hold" and abs(pc.x0 - plan.x) < 1e-6 and pc.t0 >= ev.time]
+            done = sum(pc.t1 - pc.t0 for pc in holds if pc.t1 <= ev.time + ev.deadline + 1e-9)
+            row["handled_by_deadline"] = float(done)
+            row["finished"] = _f(max((pc.t1 for pc in holds), default=np.nan))
+        ev_out.append(row)
+    out = {"command": "simulate fence", "engine": args.engine, "strategy": args.strategy,
+           "robots": layout.r, "overlap": o, "seed": args.seed, "duration": duration,
+           "warmup": warmup, "fence": fence_json(layout, motion),
+           "segments": segments_json(layout, None, o), "points": points,
+           "summary": {k: (_f(v) if isinstance(v, float) else v) for k, v in summ.items()},
+           "events": ev_out}
+    if args.plot and pieces is not None:
+        from pathlib import Path
+
+        from ..plots.fence import interval_bars, space_time
+
+        p = Path(args.plot)
+        out["plot"] = str(space_time(pieces, layout, p, 0.0, min(duration, warmup + 2 * period),
+                                     title=f"{args.strategy} o = {o}, r = {layout.r}"))
+        lo = np.array([pt["interval_min"] or np.nan for pt in points])
+        out["plot_intervals"] = str(interval_bars(
+            pts, lo, st["mean"], st["max"], p.with_name(p.stem + "_intervals" + p.suffix)))
+    if args.json:
+        json.dump(out, sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"{args.engine} {args.strategy}: {layout.r} robots, overlap {o}, {duration:.1f} s "
+          f"(warm-up {warmup:.1f} s), {len(log)} visits")
+    def fmt(v: float | None) -> str:
+        return f"{v:8.2f}" if v is not None else "     n/a"
+
+    print("  point        mean      max      std (s, measured)")
+    for pt in points:
+        print(f"  {pt['x']:8.3f} {fmt(pt['interval_mean'])} {fmt(pt['interval_max'])} "
+              f"{fmt(pt['interval_std'])}")
+    print(f"fence: mean {summ['interval_mean']:.2f} s, max {summ['interval_max']:.2f} s, std "
+          f"{summ['interval_std']:.2f} s, std_within {summ['interval_std_within']:.2f} s")
+    for row in ev_out:
+        print(f"event seg {row['segment']} p={row['p']:g}: {row['case']}; handled "
+              f"{row.get('handled_by_deadline', float('nan')):.2f} of {row['handling']:g} s by "
+              f"the deadline {row['time'] + row['deadline']:g} s")
+    if "plot" in out:
+        print(f"plots: {out['plot']}, {out['plot_intervals']}")
+    return 0

@@ -1,0 +1,149 @@
+"""Fence pictures: space-time trajectories (as Figures 1.1 and 5.3), per-point interval bars
+(as Figure 8.8) and the best-overlap sweep of section 8.2.3. Matplotlib, Agg backend."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..fence import model
+from ..fence.motion import ErrorModel, LinearError, MotionModel
+from ..fence.polyline import FenceLayout, Polyline
+
+# Section 8.2.3 setting: RV-400-like robots, 3 robots on a 5.40 m mock fence, t ~ 6 s.
+# The text gives neither v nor d(x) in numbers: we take v = 0.1 m/s (the slow end of a
+# vacuum robot's 0.1-0.3 m/s; 1.80 m segments then take 18 s, close to the video's
+# intervals) and a monotone d(x) = 2.5 s/m (a 25 % slowdown), robot size 0.35 m.
+RV400_SPEED = 0.1
+RV400_TURN = 6.0
+RV400_ERROR: ErrorModel = LinearError(2.5)
+RV400_SIZE = 0.35
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def space_time(pieces, layout: FenceLayout, path: str | Path, t0: float = 0.0,
+               t1: float | None = None, title: str = "") -> Path:
+    """Each robot's fence coordinate against time (time downwards), segment boundaries
+    dashed: the picture of Figures 1.1 and 5.3. ``pieces`` as in FenceRun.pieces."""
+    plt = _plt()
+    t1 = max(p.t1 for ps in pieces for p in ps) if t1 is None else t1
+    fig, ax = plt.subplots(figsize=(7, 5), dpi=130)
+    for b in layout.boundaries:
+        ax.axvline(b, color="0.8", ls="--", lw=0.8)
+    cmap = plt.get_cmap("tab10")
+    for j, ps in enumerate(pieces):
+        for p in ps:
+            if p.t1 < t0 or p.t0 > t1:
+                continue
+            ls = "-" if p.kind == "move" else ":"
+            ax.plot([p.x0, p.x1], [p.t0, p.t1], ls, color=cmap(j % 10), lw=1.6,
+                    label=f"robot {j + 1}" if p is ps[0] else None)
+            if p.kind == "hold":
+                ax.plot([p.x0], [p.t0], "s", color=cmap(j % 10), ms=4)
+    ax.set_ylim(t1, t0)
+    ax.set_xlim(0, layout.length)
+    ax.set_xlabel("fence coordinate (m)")
+    ax.set_ylabel("time (s)")
+    ax.set_title(title or f"space-time trajectories, r = {layout.r}")
+    ax.legend(loc="lower right", fontsize=7, ncol=2)
+    return _save(fig, path)
+
+
+def interval_bars(x: np.ndarray, lo: np.ndarray, mean: np.ndarray, hi: np.ndarray,
+                  path: str | Path, title: str = "") -> Path:
+    """Minimum, average and maximum visit interval at each sample point (Figure 8.8)."""
+    plt = _plt()
+    x = np.asarray(x)
+    fig, ax = plt.subplots(figsize=(max(4, 0.9 * len(x) + 2), 3.6), dpi=130)
+    k = np.arange(len(x))
+    w = 0.27
+    ax.bar(k - w, lo, w, label="min", color="#8fbcd4")
+    ax.bar(k, mean, w, label="average", color="#3d7ea6")
+    ax.bar(k + w, hi, w, label="max", color="#1c3f5a")
+    ax.set_xticks(k, [f"{v * 100:.0f} cm" for v in x], rotation=45 if len(x) > 8 else 0)
+    ax.set_ylabel("time between visits (s)")
+    ax.set_title(title or "visit intervals per sample point")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    lengths: np.ndarray        # fence lengths (m)
+    robots: np.ndarray         # robot counts
+    best: np.ndarray           # (len(robots), len(lengths)) best o, 0 where not plannable
+    value: dict                # (r, l) -> {o: criterion}
+    criterion: str
+
+
+def best_o_sweep_data(lengths=None, robots=None, speed: float = RV400_SPEED,
+                      turn_time: float = RV400_TURN, error: ErrorModel = RV400_ERROR,
+                      robot_size: float = RV400_SIZE, criterion: str = "std_within") -> Sweep:
+    """Best overlap (by eq 6.13, ``std_within``, by default) for each fence length and robot
+    count. Cells whose segments are not longer than twice the robot are left 0."""
+    lengths = np.asarray(lengths if lengths is not None else
+                         [2.7, 3.6, 5.4, 7.2, 9.0, 12.6, 18.0, 27.0, 36.0], dtype=float)
+    robots = np.asarray(robots if robots is not None else range(2, 11), dtype=int)
+    mm = MotionModel(speed, turn_time, error, robot_size)
+    best = np.zeros((robots.size, lengths.size), dtype=int)
+    value = {}
+    for a, r in enumerate(robots):
+        for b, length in enumerate(lengths):
+            if length / r <= 2 * robot_size:
+                continue
+            lay = FenceLayout(Polyline.straight(float(length)), speed, int(r), robot_size)
+            best[a, b], value[(int(r), float(length))] = model.best_overlap(lay, mm, criterion)
+    return Sweep(lengths, robots, best, value, criterion)
+
+
+def best_o_sweep(path: str | Path = "renders/fence_best_o.png", sweep: Sweep | None = None,
+                 **kwargs) -> Path:
+    """The section 8.2.3 sweep as one figure: best o over (fence length, robot count), and
+    the criterion against o for 3 robots on 5.40 m and 5 robots on 5.40 m and on 9.0 m."""
+    sw = sweep or best_o_sweep_data(**kwargs)
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6), dpi=130,
+                                 gridspec_kw={"width_ratios": [1.4, 1]})
+    img = np.where(sw.best > 0, sw.best, np.nan)
+    im = ax.imshow(img, origin="lower", aspect="auto", cmap="viridis",
+                   vmin=1, vmax=max(2, np.nanmax(img)))
+    for a in range(sw.robots.size):
+        for b in range(sw.lengths.size):
+            if sw.best[a, b]:
+                ax.text(b, a, str(sw.best[a, b]), ha="center", va="center", fontsize=8,
+                        color="w" if sw.best[a, b] < np.nanmax(img) * 0.6 else "k")
+    ax.set_xticks(range(sw.lengths.size), [f"{v:g}" for v in sw.lengths])
+    ax.set_yticks(range(sw.robots.size), [str(v) for v in sw.robots])
+    ax.set_xlabel("fence length (m)")
+    ax.set_ylabel("robots r")
+    ax.set_title(f"best overlap o by {sw.criterion} (eq 6.13)")
+    fig.colorbar(im, ax=ax, label="best o")
+    for (r, length), lab in (((3, 5.4), "3 robots, 5.40 m"), ((5, 5.4), "5 robots, 5.40 m"),
+                             ((5, 9.0), "5 robots, 9.0 m")):
+        vals = sw.value.get((r, length))
+        if vals:
+            os_ = sorted(vals)
+            bx.plot(os_, [vals[o] for o in os_], "o-", label=lab)
+    bx.set_xlabel("overlap o")
+    bx.set_ylabel(f"fence-level {sw.criterion} (s)")
+    bx.set_title("uniformity against o")
+    bx.legend(fontsize=8)
+    return _save(fig, path)
