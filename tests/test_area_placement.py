@@ -151,7 +151,7 @@ def test_initialization_equals_brute_force(seed):
     k = int(rng.integers(1, 6))
     starts = pl.random_starts(decomp.covered | decomp.uncovered, k, seed)
     try:
-        init = pl.initialization(free, costs, cycle, starts)
+        init = pl.initialization(free, costs, cycle, starts, bw="exact")
     except UserError:
         pytest.skip("a start outside the patrolled component")
     graph = pl.grid_graph(free, costs)
@@ -165,11 +165,13 @@ def test_initialization_equals_brute_force(seed):
                                       np.mod(offsets, period)]))
     want = brute_initialization(dist, offsets, length, k, dense)
     assert (init.bottleneck, init.total) == pytest.approx(want)
-    if seed % 2 == 0:  # integer costs: the dissertation's BW = 1 gives the same optimum
-        bw1 = pl.initialization(free, costs, cycle, starts, bw=1.0)
-        want1 = brute_initialization(dist, offsets, length, k, np.arange(0, period, 1.0))
-        assert (bw1.bottleneck, bw1.total) == pytest.approx(want1)
-        assert init.bottleneck <= bw1.bottleneck
+    # the default BW grid (1 for integer costs, else the mean step): brute force on it
+    grid = pl.initialization(free, costs, cycle, starts)
+    bw = pl.default_bw(cycle.edge_cost)
+    assert bw == (1.0 if seed % 2 == 0 else pytest.approx(length / len(cycle)))
+    want_grid = brute_initialization(dist, offsets, length, k, np.arange(0, period - 1e-9, bw))
+    assert (grid.bottleneck, grid.total) == pytest.approx(want_grid)
+    assert init.bottleneck <= grid.bottleneck
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -208,6 +210,8 @@ def test_uniform_costs_k_divides_positions_are_cells():
     idx = np.sort([r.cycle_index for r in plan.robots])
     assert np.array_equal(np.diff(idx), [16, 16, 16])
     assert plan.info["phases_tried"] == 16
+    exact = plan_area(AreaMap(free), k=4, seed=3, bw="exact")
+    assert exact.info["phases_tried"] == 16 and exact.bottleneck == plan.bottleneck
 
 
 def test_bad_robot_inputs():

@@ -9,12 +9,12 @@ cell* is the first cycle cell reached at or after tau (``Cycle.offsets``). The r
 to the goal cell (shortest directed path, Dijkstra) and, at the common patrol start, waits
 ``start_wait = cycle_time - tau`` there before following the cycle: then the k robots are
 exactly P apart, whatever the costs. The dissertation splits HC into units of BW (its HC')
-and tries the phases 0, BW, 2BW, ... < P; as the phase moves, goal cells change only when
-a position passes a cell, i.e. at the phases ``offset(cell) mod P``. So by default
-(``bw=None``) we try exactly those phases: this is the finest BW possible and exact over
-*all* real phases, for real-valued costs too. For integer costs and BW = 1 the
-dissertation's phase set contains them (with uniform costs and k | L they coincide, and
-every position is a cell). ``bw`` > 0 reproduces the dissertation's phase grid.
+and tries the phases 0, BW, 2BW, ... < P. BW (:func:`default_bw`): 1 when every step cost
+is an integer (the dissertation's default; with uniform costs and k | L every position is
+then a cell and all waits are 0), otherwise the mean step cost len(HC) / L, which gives
+L / k rotations as in the uniform case. ``bw="exact"`` tries every phase at which a
+position meets a cell (``offset mod P``): as the phase moves, goal cells change only
+there, so this is exact over *all* real phases (up to L rotations: slower).
 
 **Assignment.** Each phase is an exact bottleneck assignment: a threshold search over the
 sorted distinct weights with Hopcroft–Karp (:func:`scipy.sparse.csgraph.maximum_bipartite_matching`)
@@ -179,15 +179,26 @@ def bottleneck_assignment(weights: np.ndarray) -> Assignment:
 # --------------------------------------------------------------------------- positions
 
 
-def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | None = None
+def default_bw(edge_cost: np.ndarray) -> float:
+    """The dissertation's BW when none is given: 1 if every step cost is an integer
+    (its default), else the mean step cost len(HC) / L, which gives L / k rotations as in
+    the uniform case."""
+    edge_cost = np.asarray(edge_cost, dtype=float)
+    if np.allclose(edge_cost, np.round(edge_cost), rtol=0, atol=1e-9):
+        return 1.0
+    return float(edge_cost.sum() / edge_cost.size)
+
+
+def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | str
                      ) -> np.ndarray:
-    """Phases (in [0, P), P = length / k) to try. ``bw=None``: every ``offset mod P`` (exact
-    over all real phases); else the dissertation's grid 0, bw, 2 bw, ..."""
+    """Phases (in [0, P), P = length / k) to try: the grid 0, bw, 2 bw, ... < P, or for
+    ``bw="exact"`` every distinct ``offset mod P`` (exact over all real phases)."""
     period = length / k
     tol = 1e-9 * max(length, 1.0)
-    if bw is not None:
+    if bw != "exact":
+        bw = float(bw)
         if not bw > 0:
-            raise UserError(f"BW {bw} is not > 0", "give a positive time unit")
+            raise UserError(f"BW {bw} is not > 0", "give a positive time unit or 'exact'")
         return np.arange(0.0, period - tol, bw) if period > tol else np.zeros(1)
     phase = np.mod(np.asarray(offsets, dtype=float), period)
     phase[phase > period - tol] = 0.0
@@ -222,11 +233,11 @@ class Initialization:
     total: float
     n_phases: int
     n_evaluated: int
-    bw: float | None
+    bw: float | str
 
 
 def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
-                   bw: float | None = None) -> tuple[int, np.ndarray, Assignment, np.ndarray,
+                   bw: float | str) -> tuple[int, np.ndarray, Assignment, np.ndarray,
                                                       np.ndarray, int, int]:
     """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
 
@@ -245,10 +256,20 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
             break  # sorted: every later phase is worse
         Wp = dist[:, goals[p]]
         lb = max(Wp.min(axis=1).max(), Wp.min(axis=0).max())
-        if lb > best[0] or (best_assign is not None and not perfect_below(Wp, best[0])):
+        if lb > best[0]:
+            continue
+        if best_assign is None or _perfect(*np.nonzero(Wp < best[0]), k):
+            a = bottleneck_assignment(Wp)  # strictly better bottleneck
+        elif perfect_below(Wp, best[0]):  # same bottleneck: only a smaller total can win
+            M = np.where(Wp <= best[0], Wp, np.inf)
+            if max(M.min(axis=1).sum(), M.min(axis=0).sum()) > best[1]:
+                continue
+            cols = min_total_below(Wp, best[0])
+            vals = Wp[np.arange(k), cols]
+            a = Assignment(cols=cols, bottleneck=float(vals.max()), total=float(vals.sum()))
+        else:
             continue
         evaluated += 1
-        a = bottleneck_assignment(Wp)
         key = (a.bottleneck, a.total, int(p))
         if key < best:
             best, best_assign = key, a
@@ -257,7 +278,8 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
 
 
 def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
-                   starts: np.ndarray, bw: float | None = None, graph=None) -> Initialization:
+                   starts: np.ndarray, bw: float | str | None = None, graph=None
+                   ) -> Initialization:
     """Initialization (Algorithm 2): equidistant positions and the robots' paths to them.
 
     Args:
@@ -265,7 +287,8 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
         costs: ``(4, H, W)`` directional move times.
         cycle: the patrol cycle.
         starts: ``(k, 2)`` fine [row, col] start cells, robot ids in this order.
-        bw: None (exact phases, see the module docstring) or the dissertation's BW.
+        bw: the dissertation's BW (phase step); None: :func:`default_bw`; ``"exact"``:
+            every phase at which a position meets a cell (exact over all real phases).
         graph: the directed grid from :func:`grid_graph` (built if None).
     """
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
@@ -296,6 +319,7 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
                         "start every robot in the free space connected to the patrolled blocks")
     offsets = cycle.offsets[:L]
     length = cycle.cost
+    bw = default_bw(cycle.edge_cost) if bw is None else bw
     p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw)
     tau, wait = tw
     placements = []

@@ -84,15 +84,15 @@ def block_base_cost(costs: np.ndarray, direction: str) -> np.ndarray:
 def coarse_edges(blocks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Edges between 4-adjacent patrolled blocks: (u, v, kind), u < v linear block ids
     ``R * (W/2) + C``, kind 0 horizontal (v = u + 1), 1 vertical (v = u + W/2).
-    Order: horizontal edges in raster order, then vertical ones."""
+    Sorted by (u, kind), so (u, v) is already in CSR order."""
     hb, wb = blocks.shape
-    ids = np.arange(hb * wb).reshape(hb, wb)
-    uh = ids[:, :-1][blocks[:, :-1] & blocks[:, 1:]]
-    uv = ids[:-1, :][blocks[:-1, :] & blocks[1:, :]]
-    u = np.concatenate([uh, uv])
-    v = np.concatenate([uh + 1, uv + wb])
-    kind = np.concatenate([np.zeros(uh.size, np.int8), np.ones(uv.size, np.int8)])
-    return u, v, kind
+    ok = np.zeros((hb, wb, 2), dtype=bool)
+    ok[:, :-1, 0] = blocks[:, :-1] & blocks[:, 1:]
+    ok[:-1, :, 1] = blocks[:-1, :] & blocks[1:, :]
+    flat = np.flatnonzero(ok.ravel())
+    u, kind = np.divmod(flat, 2)
+    v = u + np.where(kind == 0, 1, wb)
+    return u, v, kind.astype(np.int8)
 
 
 def edge_weights(costs: np.ndarray, direction: str, u: np.ndarray, kind: np.ndarray,
@@ -131,9 +131,14 @@ def kruskal_mst(n_nodes: int, u: np.ndarray, v: np.ndarray, weights: np.ndarray)
     if u.size == 0:
         return np.zeros(0, dtype=np.int64)
     order, ranks = tie_broken_order(weights)
-    graph = csr_matrix((ranks, (u, v)), shape=(n_nodes, n_nodes))
+    if np.all(u[1:] >= u[:-1]):  # CSR order already (coarse_edges): no COO conversion
+        indptr = np.zeros(n_nodes + 1, dtype=np.int64)
+        np.cumsum(np.bincount(u, minlength=n_nodes), out=indptr[1:])
+        graph = csr_matrix((ranks, v, indptr), shape=(n_nodes, n_nodes))
+    else:
+        graph = csr_matrix((ranks, (u, v)), shape=(n_nodes, n_nodes))
     tree = minimum_spanning_tree(graph, overwrite=True)
-    return np.sort(order[tree.data.astype(np.int64) - 1])
+    return order[tree.data.astype(np.int64) - 1]
 
 
 def tree_successor(blocks: np.ndarray, u: np.ndarray, kind: np.ndarray

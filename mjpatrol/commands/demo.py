@@ -1,0 +1,58 @@
+"""``mjpatrol demo``: the main job. For now: plan an area patrol on a bundled real floor plan,
+save a picture under renders/ and print the plan's key figures.
+
+Each step is a small function so later issues can add runs (kinematic, MuJoCo) after
+:func:`plan_step`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "plan a patrol on a bundled floor plan (DIAG_labs) and write pictures to renders/"
+
+DEFAULT_MAP = "DIAG_labs"
+DEFAULT_TOOL_SIZE = 0.25  # metres: corridors of DIAG_labs are ~2 m wide -> 4 blocks across
+DEFAULT_ROBOTS = 4
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--map", default=DEFAULT_MAP, help=f"map (default {DEFAULT_MAP})")
+    parser.add_argument("--tool-size", "-D", type=float, default=DEFAULT_TOOL_SIZE,
+                        help=f"tool size D in metres (default {DEFAULT_TOOL_SIZE})")
+    parser.add_argument("--robots", "-k", type=int, default=DEFAULT_ROBOTS,
+                        help=f"number of robots (default {DEFAULT_ROBOTS})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the robots' start cells")
+    parser.add_argument("--out", default="renders", help="folder for pictures (default renders)")
+
+
+def plan_step(args: argparse.Namespace):
+    """Load the map and plan the patrol (Chapter 3)."""
+    from ..area.grid import load_map
+    from ..area.plan import plan_area
+
+    amap = load_map(args.map, args.tool_size)
+    return plan_area(amap, k=args.robots, seed=args.seed)
+
+
+def picture_step(plan, out: Path) -> Path:
+    """Save the plan's picture."""
+    from ..plots.area import plot_plan
+
+    return plot_plan(plan, out / "demo_area_plan.png")
+
+
+def report_step(plan, picture: Path) -> None:
+    """Print the plan's key figures."""
+    from .plan_area import summary
+
+    print(summary(plan))
+    print(f"picture: {picture}")
+
+
+def run(args: argparse.Namespace) -> int:
+    plan = plan_step(args)
+    picture = picture_step(plan, Path(args.out))
+    report_step(plan, picture)
+    return 0
