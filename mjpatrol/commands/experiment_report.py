@@ -12,11 +12,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", type=Path, help="the --out directory of `experiment run`")
     parser.add_argument("--figures", type=Path, default=None, metavar="DIR",
                         help="where to write the figures (default: DIR/figures)")
+    parser.add_argument("--spec", type=Path, default=None, metavar="SPEC",
+                        help="report with this spec's figures and tests instead of the "
+                             "copy saved in DIR (runs are matched by their ids)")
 
 
 def run(args: argparse.Namespace) -> int:
     from mjpatrol.runner.report import write_report
 
-    path = write_report(args.dir, args.figures)
+    path = write_report(args.dir, args.figures, args.spec)
     print(f"summary: {path}")
     return 0

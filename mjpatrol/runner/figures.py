@@ -6,12 +6,15 @@
 - ``scatter``: metric ``x`` against metric ``y``, one point per run, coloured by
   ``series``; ``diagonal`` draws y = x (model vs measurement).
 
-Grid params that a figure does not name get one panel per combination of their values.
+``where`` keeps only some grid values; ``panels`` names the grid params that get one panel
+per combination of values (default: for line and bar every grid param the figure does not
+name, for scatter none); the rest are pooled. ``hline`` draws a reference level.
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +25,16 @@ from .spec import Spec
 from .stats import mean_std_ci
 
 
-def _panels(spec: Spec, cells: list[Any], used: set[str]) -> list[tuple[str, list[Any]]]:
-    rest = [k for k in spec.grid if k not in used]
+def _panels(spec: Spec, cells: list[Any], fig: dict[str, Any]) -> list[tuple[str, list[Any]]]:
+    """Cells grouped into panels: by ``panels`` if given, else (line, bar) by every grid
+    param the figure does not name, else (scatter) one panel. Others are pooled."""
+    if "panels" in fig:
+        rest = list(fig["panels"])
+    elif fig["kind"] == "scatter":
+        rest = []
+    else:
+        used = {fig["x"], fig.get("series")}
+        rest = [k for k in spec.grid if k not in used and k not in fig.get("where", {})]
     groups: dict[str, tuple[str, list[Any]]] = {}
     for cell in cells:
         key = {k: cell.values[k] for k in rest}
@@ -33,7 +44,9 @@ def _panels(spec: Spec, cells: list[Any], used: set[str]) -> list[tuple[str, lis
 
 
 def _series(fig: dict[str, Any], spec: Spec) -> list[Any]:
-    return spec.grid[fig["series"]] if "series" in fig else [None]
+    if "series" not in fig:
+        return [None]
+    return fig.get("where", {}).get(fig["series"], spec.grid[fig["series"]])
 
 
 def _errbars(means: list[float], los: list[float], his: list[float]) -> np.ndarray:
@@ -60,7 +73,7 @@ def _draw(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any]) -> None:
             a, b = min(lo, lo2), max(hi, hi2)
             ax.plot([a, b], [a, b], "k--", lw=0.8, label="y = x")
         return
-    xs = spec.grid[fig["x"]]
+    xs = fig.get("where", {}).get(fig["x"], spec.grid[fig["x"]])
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
     width = 0.8 / len(series)
     for j, s in enumerate(series):
@@ -97,12 +110,12 @@ def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
     fig_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for figspec in spec.figures:
-        used = {figspec["x"], figspec.get("series")} if figspec["kind"] != "scatter" else \
-            {figspec.get("series")}
-        panels = _panels(spec, cells, used)
-        ncols = min(3, len(panels))
+        from .report import select
+
+        panels = _panels(spec, select(cells, figspec.get("where")), figspec)
+        ncols = min(3, math.ceil(math.sqrt(len(panels))))
         nrows = math.ceil(len(panels) / ncols)
-        fig, axes = plt.subplots(nrows, ncols, figsize=(5 * ncols, 3.8 * nrows),
+        fig, axes = plt.subplots(nrows, ncols, figsize=(5.5 * ncols, 4 * nrows),
                                  squeeze=False)
         for ax, (label, pcells) in zip(axes.flat, panels):
             _draw(ax, figspec, spec, pcells)
@@ -112,6 +125,8 @@ def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
                 ax.set_xscale("log")
             if figspec.get("logy"):
                 ax.set_yscale("log")
+            if "hline" in figspec:
+                ax.axhline(figspec["hline"], color="k", ls=":", lw=1)
             if label:
                 ax.set_title(label, fontsize=9)
             if ax.get_legend_handles_labels()[0]:
@@ -121,8 +136,8 @@ def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
             ax.set_visible(False)
         title = figspec.get("title", f"{spec.name}: {figspec['y']}")
         note = "" if figspec["kind"] == "scatter" else \
-            f" (bars: {spec.confidence:.0%} CI of the mean)"
-        fig.suptitle(title + note, fontsize=10)
+            f"\n(bars: {spec.confidence:.0%} CI of the mean)"
+        fig.suptitle(textwrap.fill(title, 60 * ncols) + note, fontsize=10)
         fig.tight_layout()
         for ext in ("png", "svg"):
             path = fig_dir / f"{figspec['file']}.{ext}"

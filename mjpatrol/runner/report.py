@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .seeds import canonical_json
 from .spec import Spec, spec_from_dict
 from .stats import TestResult, mean_std_ci, t_test, z_test
@@ -37,16 +39,21 @@ class Cell:
                 if r["metrics"].get(metric) is not None]
 
 
-def load(out_dir: str | Path) -> tuple[Spec, list[Cell]]:
-    """The spec saved in ``out_dir`` and its cells with their stored rows."""
+def load(out_dir: str | Path, spec_file: str | Path | None = None
+         ) -> tuple[Spec, list[Cell]]:
+    """The spec saved in ``out_dir`` (or ``spec_file``: e.g. the same sweep with other
+    figures or tests) and its cells with their stored rows."""
+    from ..errors import UserError
+    from .spec import load_spec
+
     out = Path(out_dir)
     spec_path = out / SPEC_COPY
-    if not spec_path.exists():
-        from ..errors import UserError
-
-        raise UserError(f"{out} holds no sweep ({SPEC_COPY} is missing)",
+    if not spec_path.exists() or not (out / RESULTS).exists():
+        raise UserError(f"{out} holds no sweep ({SPEC_COPY} or {RESULTS} is missing)",
                         "give the --out directory of `mjpatrol experiment run`")
     spec = spec_from_dict(json.loads(spec_path.read_text()), source=str(spec_path))
+    if spec_file is not None:
+        spec = load_spec(spec_file)
     latest = ResultStore(out / RESULTS).latest()
     tasks = spec.tasks()
     cells, per_cell = [], spec.repetitions
@@ -54,6 +61,15 @@ def load(out_dir: str | Path) -> tuple[Spec, list[Cell]]:
         ids = [t.run_id for t in tasks[i * per_cell:(i + 1) * per_cell]]
         cells.append(Cell(values=values, rows=[latest[r] for r in ids if r in latest]))
     return spec, cells
+
+
+def select(cells: list[Cell], where: Mapping[str, list[Any]] | None) -> list[Cell]:
+    """The cells whose grid values satisfy ``where`` ({param: allowed values})."""
+    if not where:
+        return cells
+    allowed = {p: {canonical_json(v) for v in vals} for p, vals in where.items()}
+    return [c for c in cells
+            if all(canonical_json(c.values[p]) in ok for p, ok in allowed.items())]
 
 
 def cell_label(values: Mapping[str, Any]) -> str:
@@ -82,15 +98,24 @@ def run_tests(spec: Spec, cells: list[Cell]) -> list[tuple[dict[str, Any], str, 
     """Each test of the spec in each cell (for ``by`` tests: each cell of the other grid
     params). Returns (test, cell label, result)."""
     out = []
+    all_cells = cells
     for test in spec.tests:
+        cells = select(all_cells, test.get("where"))
         fn = z_test if test["kind"] == "z" else t_test
         kw = {} if test["kind"] == "z" else {"equal_var": test.get("equal_var", False)}
         alt = test["alternative"]
+        res = test.get("resolution")
+
+        def measured(xs, res=res):
+            # A measurement resolution: floating-point noise below it is not a difference.
+            return xs if res is None else [round(x / res) * res for x in np.atleast_1d(xs)]
+
         if "by" not in test:
             for cell in cells:
                 a = cell.sample(test["metric"])
-                b = cell.sample(test["against"]) if "against" in test else test["value"]
-                out.append((test, cell_label(cell.values), fn(a, b, alt, **kw)))
+                b = cell.sample(test["against"]) if "against" in test else [test["value"]]
+                out.append((test, cell_label(cell.values),
+                            fn(measured(a), measured(b), alt, **kw)))
             continue
         by, (g0, g1) = test["by"], test["groups"]
         contexts: dict[str, dict[str, Cell]] = {}
@@ -106,7 +131,7 @@ def run_tests(spec: Spec, cells: list[Cell]) -> list[tuple[dict[str, Any], str, 
             label = f"{by}: {_fmt_value(g0)} vs {_fmt_value(g1)}"
             if rest:
                 label += f" ({cell_label(rest)})"
-            out.append((test, label, fn(a, b, alt, **kw)))
+            out.append((test, label, fn(measured(a), measured(b), alt, **kw)))
     return out
 
 
@@ -130,17 +155,20 @@ def summary_markdown(spec: Spec, cells: list[Cell], figures: list[Path] | None =
               f"- code: mjpatrol {rows[0]['version'] if rows else '?'}, "
               f"commit {', '.join(c[:12] for c in commits) or '?'}", ""]
     keys = list(spec.grid)
-    lines += [f"## Results per cell (mean, sample std, {conf} t-interval of the mean)", ""]
+    lines += [f"## Results per cell (mean, sample std, {conf} t-interval of the mean, "
+              "min, max)", ""]
     for metric in spec.metrics:
         lines += [f"### {metric}", "",
-                  "| " + " | ".join([*keys, "n", "mean", "std", f"{conf} CI"]) + " |",
-                  "|" + "---|" * (len(keys) + 4)]
+                  "| " + " | ".join([*keys, "n", "mean", "std", f"{conf} CI", "min", "max"])
+                  + " |", "|" + "---|" * (len(keys) + 6)]
         for cell in cells:
-            mean, std, lo, hi = mean_std_ci(cell.sample(metric), spec.confidence)
+            sample = cell.sample(metric)
+            mean, std, lo, hi = mean_std_ci(sample, spec.confidence)
             ci = "–" if math.isnan(lo) else f"[{_fmt(lo)}, {_fmt(hi)}]"
+            lo_hi = [_fmt(min(sample)), _fmt(max(sample))] if sample else ["–", "–"]
             lines.append("| " + " | ".join([*(_fmt_value(cell.values[k]) for k in keys),
-                                            str(len(cell.sample(metric))), _fmt(mean),
-                                            _fmt(std), ci]) + " |")
+                                            str(len(sample)), _fmt(mean), _fmt(std), ci,
+                                            *lo_hi]) + " |")
         lines.append("")
     results = run_tests(spec, cells)
     if results:
@@ -179,12 +207,13 @@ def summary_markdown(spec: Spec, cells: list[Cell], figures: list[Path] | None =
     return "\n".join(lines)
 
 
-def write_report(out_dir: str | Path, fig_dir: str | Path | None = None) -> Path:
+def write_report(out_dir: str | Path, fig_dir: str | Path | None = None,
+                 spec_file: str | Path | None = None) -> Path:
     """Write summary.md, results.csv and the figures of the sweep in ``out_dir``."""
     from .figures import draw_figures
 
     out = Path(out_dir)
-    spec, cells = load(out)
+    spec, cells = load(out, spec_file)
     export_results(spec, out)
     figs = draw_figures(spec, cells, Path(fig_dir) if fig_dir else out / "figures")
     path = out / "summary.md"

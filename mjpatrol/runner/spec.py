@@ -36,13 +36,14 @@ _FIGURE = {
     "kind": (str, True), "x": (str, True), "y": (str, True), "series": (str, False),
     "title": (str, False), "file": (str, False), "xlabel": (str, False),
     "ylabel": (str, False), "logx": (bool, False), "logy": (bool, False),
-    "diagonal": (bool, False),
+    "diagonal": (bool, False), "hline": (float, False), "panels": (list, False),
+    "where": (dict, False),
 }
 _TEST = {
     "kind": (str, True), "metric": (str, True), "against": (str, False),
     "value": ((int, float), False), "by": (str, False), "groups": (list, False),
     "alternative": (str, False), "equal_var": (bool, False), "alpha": (float, False),
-    "name": (str, False),
+    "name": (str, False), "resolution": (float, False), "where": (dict, False),
 }
 
 
@@ -180,8 +181,7 @@ def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experim
     for i, m in enumerate(metrics):
         _check_metric(scen, m, source, f"metrics[{i}]")
     metrics = tuple(metrics)
-    swept = set(grid)
-    figures = tuple(_figure(f, i, scen, metrics, swept, source)
+    figures = tuple(_figure(f, i, scen, metrics, grid, source)
                     for i, f in enumerate(data.get("figures", [])))
     tests = tuple(_test(t, i, scen, metrics, grid, source)
                   for i, t in enumerate(data.get("tests", [])))
@@ -283,7 +283,8 @@ def _check_swept(param: str, swept: set[str], source: str, where: str) -> None:
 
 
 def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
-            swept: set[str], source: str) -> dict[str, Any]:
+            grid: dict[str, list[Any]], source: str) -> dict[str, Any]:
+    swept = set(grid)
     where = f"figures[{i}]"
     if not isinstance(fig, dict):
         raise UserError(f"{source}: key '{where}' must be a table", "see docs/experiments.md")
@@ -298,7 +299,30 @@ def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
         _check_swept(fig["series"], swept, source, f"{where}.series")
         if fig["series"] == fig["x"]:
             raise UserError(f"{source}: key '{where}.series' equals x", "choose another param")
+    for j, p in enumerate(fig.get("panels", [])):
+        _check_swept(p, swept, source, f"{where}.panels[{j}]")
+    fig = _where(fig, scen, grid, source, where)
     return {"file": f"fig{i}_{fig['kind']}_{fig['y']}", **fig}
+
+
+def _where(table: dict[str, Any], scen: registry.Scenario, grid: dict[str, list[Any]],
+           source: str, where: str) -> dict[str, Any]:
+    """Validate a ``where`` filter {param: value or [values]} on grid params; normalise
+    it to lists of param-typed values."""
+    if "where" not in table:
+        return table
+    norm = {}
+    for p, vals in table["where"].items():
+        _check_swept(p, set(grid), source, f"{where}.where.{p}")
+        vals = vals if isinstance(vals, list) else [vals]
+        vals = [_param_value(scen, p, v, source, f"{where}.where.{p}") for v in vals]
+        known = {canonical_json(v) for v in grid[p]}
+        for v in vals:
+            if canonical_json(v) not in known:
+                raise UserError(f"{source}: key '{where}.where.{p}' has {v!r}, not a value "
+                                f"of grid.{p}", f"use values from {grid[p]}")
+        norm[p] = vals
+    return {**table, "where": norm}
 
 
 def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
@@ -333,6 +357,9 @@ def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
                                 f"grid.{test['by']}", f"use values from {grid[test['by']]}")
     elif "groups" in test:
         raise UserError(f"{source}: key '{where}.groups' needs 'by'", "add by = PARAM")
+    test = _where(test, scen, grid, source, where)
+    if "resolution" in test and not test["resolution"] > 0:
+        raise UserError(f"{source}: key '{where}.resolution' must be positive", "e.g. 1e-6")
     alpha = test.get("alpha", 0.05)
     if not 0 < alpha < 1:
         raise UserError(f"{source}: key '{where}.alpha' must lie in (0, 1)", "e.g. 0.05")

@@ -11,6 +11,7 @@ from the prediction? Two-tailed ``p = 2 * (1 - Phi(|z|))``. The t-tests are scip
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -91,11 +92,13 @@ def t_test(a: Sequence[float], b: Sequence[float] | float, alternative: str = "t
         z = 0.0 if diff == 0 else math.copysign(math.inf, diff)
         return TestResult(z, _degenerate(diff, alternative), int(a.size), float(a.mean()),
                           float(b_arr.mean()), "zero variance")
-    if b_arr.size == 1 or (spread_b == 0 and not equal_var):
-        # Welch's test against a constant sample is exactly the one-sample test.
-        res = stats.ttest_1samp(a, float(b_arr.mean()), alternative=alternative)
-    else:
-        res = stats.ttest_ind(a, b_arr, equal_var=equal_var, alternative=alternative)
+    with warnings.catch_warnings():  # near-constant samples: the statistic says it all
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if b_arr.size == 1 or (spread_b == 0 and not equal_var):
+            # Welch's test against a constant sample is exactly the one-sample test.
+            res = stats.ttest_1samp(a, float(b_arr.mean()), alternative=alternative)
+        else:
+            res = stats.ttest_ind(a, b_arr, equal_var=equal_var, alternative=alternative)
     return TestResult(float(res.statistic), float(res.pvalue), int(a.size), float(a.mean()),
                       float(b_arr.mean()))
 

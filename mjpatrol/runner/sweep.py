@@ -94,7 +94,7 @@ def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2, sort_keys=True) + "\n")
+    (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2) + "\n")  # keeps grid order
     store = ResultStore(out / RESULTS)
     store.repair()
     todo, done = pending_tasks(spec, store, retry_failed)
