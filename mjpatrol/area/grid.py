@@ -349,9 +349,11 @@ def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
                  name: str | None = None) -> AreaMap:
     """A polygon in metres, JSON ``{"outer": [[x, y], ...], "obstacles": [[[x, y], ...], ...]}``.
 
-    A fine cell is free when all ``(samples + 1)^2`` points of a lattice over its closed
-    square (corners and edges included) are inside ``outer`` and outside every obstacle,
-    and no polygon vertex lies strictly inside it (so thin spikes are not missed).
+    A fine cell is free when all ``(samples + 1)^2`` points of a lattice over its square
+    (corners and edges included, pulled 1e-6 cells inwards so that touching the outline or
+    an obstacle along an edge is allowed) are inside ``outer`` and outside every obstacle,
+    and no polygon vertex lies strictly inside it (so thin spikes are not missed). Features
+    thinner than D / samples between lattice points can be missed.
     """
     tool_size = _check_tool_size(tool_size)
     label = name or "polygon"
@@ -383,7 +385,8 @@ def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
     wf += wf % 2
     oy = hi[1] - hf * tool_size  # row 0 is at the top of the polygon
     # lattice over every cell: (hf, wf, s+1, s+1) points
-    t = np.linspace(0.0, 1.0, samples + 1)
+    # a hair inside the square: a cell may touch the outline or an obstacle along an edge
+    t = np.linspace(1e-6, 1.0 - 1e-6, samples + 1)
     cols, rows = np.arange(wf), np.arange(hf)
     xs = lo[0] + (cols[:, None] + t[None, :]) * tool_size  # (wf, s+1)
     ys = oy + (hf - rows[:, None] - t[None, :]) * tool_size  # (hf, s+1), top edge first

@@ -75,8 +75,9 @@ def bench_init(n: int, k: int, seed: int, repeats: int) -> list[str]:
         graph = pl.grid_graph(free, costs)
         src = starts[:, 0] * n + starts[:, 1]
         base = best_time(lambda g=graph, s=src: pl.shortest_paths(g, s), repeats)
-        ours = best_time(lambda c=costs, cy=cycle, g=graph, s=starts: pl.initialization(
-            free, c, cy, s, graph=g), repeats)
+        # ours builds its own directed grid graph: timed in full
+        ours = best_time(lambda c=costs, cy=cycle, s=starts: pl.initialization(free, c, cy, s),
+                         repeats)
         out.append(row(f"Initialization K={k} {n}x{n} {label} costs", ours, base,
                        f"bare {k}-source Dijkstra", "<= 2 s", ours <= 2.0))
     return out
