@@ -161,3 +161,32 @@ def test_event_holds_the_robot_for_the_handling_time():
     assert np.ptp(x) < 0.005  # stopped at the event for the handling time
     assert run.poses[-1, 0, 0] > x[-1] + 1.0  # then the robot went on
     assert a.done  # and reached its goal
+
+
+def test_fop_event_message_makes_the_segment_robot_hold_at_the_event():
+    """Chapter 7 end to end in physics: an event message, the FOP machines' own plan,
+    the physical robot standing at the event for each planned share of the handling;
+    the same holds as the kinematic executor makes from the same messages."""
+    from mjpatrol.fence.events import FenceEvent
+
+    ev = FenceEvent(segment=1, p=0.5, handling=4.0, deadline=60.0, time=8.0)
+    inj = [(ev.time, ev.message())]
+    bus = Bus(3)
+    run = run_fence(make_robots(LAYOUT, bus, "fop", 1, turn_time=3.9), LAYOUT, POINTS,
+                    90.0, bus, injections=inj)
+    bus = Bus(3)
+    kin = fence_kinematic.run_fence(make_robots(LAYOUT, bus, "fop", 1, turn_time=3.9),
+                                    LAYOUT, MotionModel(SPEED, 3.9, robot_size=W), POINTS,
+                                    90.0, bus, injections=inj)
+    planned = [(j, p.t1 - p.t0) for j, ps in enumerate(kin.pieces) for p in ps
+               if p.kind == "hold"]
+    x = ev.position(LAYOUT)
+    held = [(i, until - t) for i, t, s, until in run.holds]
+    assert len(held) == len(planned) > 0
+    for (i, dur), (j, dur_k) in zip(held, planned):
+        assert i == j == 1 and dur == pytest.approx(dur_k, abs=1e-9)
+    assert sum(d for _, d in held) == pytest.approx(ev.handling)
+    for _i, t, s, until in run.holds:  # the physical robot stood still at the event
+        assert abs(s - x) < 0.02
+        k0, k1 = np.searchsorted(run.times, [t + 0.5, until - 0.05])
+        assert np.ptp(run.poses[k0:k1, 1, 0]) < 0.005

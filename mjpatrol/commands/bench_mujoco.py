@@ -8,20 +8,26 @@ Rows (all measured in this run, on this machine):
 - bare mj_step: the same model, replaying the executor's recorded wheel commands with one
   ``mj_step(m, d, nstep)`` call per control tick and sensors on every step (the model as
   compiled); overhead = executor loop time / bare time (target <= 1.5x).
+
+The machine is shared, so executor and bare runs alternate ``--repeat`` times and the
+fastest of each counts (the usual timeit practice: the minimum is the least disturbed).
 - render: ms per frame, "nice" (video) and "fast" (sensor camera) presets.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 HELP = "benchmark the MuJoCo executor against bare mj_step, and rendering per frame"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--duration", type=float, default=300.0,
-                        help="simulated seconds of fence patrol (default 300)")
+    parser.add_argument("--duration", type=float, default=120.0,
+                        help="simulated seconds of fence patrol per repeat (default 120)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="alternating executor / bare runs; the fastest counts (3)")
     parser.add_argument("--overlap", type=int, default=1, help="FOP overlap factor o")
     parser.add_argument("--frames", type=int, default=20,
                         help="frames per rendering measurement (default 20)")
@@ -86,31 +92,38 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration <= 0 or args.frames <= 0:
         raise UserError("duration and frames must be positive", "e.g. --duration 300")
-    machines, layout, bus = _fence_team(args.overlap, args.seed)
-    t0 = time.perf_counter()
-    fr = run_fence(machines, layout, None, args.duration, bus, seed=args.seed)
-    total = time.perf_counter() - t0
+    spec = None
+    loops, totals, bares, bares_ns = [], [], [], []
+    for _ in range(max(1, args.repeat)):
+        machines, layout, bus = _fence_team(args.overlap, args.seed)
+        t0 = time.perf_counter()
+        fr = run_fence(machines, layout, None, args.duration, bus, seed=args.seed)
+        totals.append(time.perf_counter() - t0)
+        loops.append(fr.wall_time)
+        spec = fence_spec_for(layout)
+        bare, bare_sim = bare_replay(fr, spec, True)
+        bares.append(bare)
+        bares_ns.append(bare_replay(fr, spec, False)[0])
     sim = float(fr.times[-1])
-    spec = fence_spec_for(layout)
-    bare, bare_sim = bare_replay(fr, spec, True)
-    bare_ns, _ = bare_replay(fr, spec, False)
-    rtf = sim / fr.wall_time
-    overhead = fr.wall_time / bare
+    loop, total, bare, bare_ns = min(loops), min(totals), min(bares), min(bares_ns)
+    rtf = sim / loop
+    overhead = loop / bare
     steps = fr.physics_steps
     print(f"3 RV-400 robots, FOP o={args.overlap}, {sim:.0f} s simulated, {steps} physics "
           f"steps of {fr.log.meta['timestep'] * 1000:.0f} ms, control every "
-          f"{fr.log.meta['control_dt'] * 1000:.0f} ms")
+          f"{fr.log.meta['control_dt'] * 1000:.0f} ms; fastest of {len(loops)} alternating "
+          f"runs; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(_row("row", "absolute", "ratio", "target", None))
-    print(_row("executor loop: real-time factor", f"{fr.wall_time:.2f} s wall",
+    print(_row("executor loop: real-time factor", f"{loop:.2f} s wall",
                f"{rtf:.0f}x", ">= 100x", rtf >= 100))
     print(_row("executor total (scene build + visits)", f"{total:.2f} s wall",
                f"{sim / total:.0f}x", "", None))
     print(_row("bare mj_step replay (sensors every step)", f"{bare:.2f} s wall",
                f"{bare_sim / bare:.0f}x", "", None))
-    print(_row("executor loop / bare mj_step", f"{fr.wall_time / steps * 1e6:.1f} us/step",
+    print(_row("executor loop / bare mj_step", f"{loop / steps * 1e6:.1f} us/step",
                f"{overhead:.2f}x", "<= 1.5x", overhead <= 1.5))
     print(_row("(bare mj_step, sensors off)", f"{bare_ns:.2f} s wall",
-               f"{fr.wall_time / bare_ns:.2f}x", "", None))
+               f"{loop / bare_ns:.2f}x", "", None))
     for quality, w, h in (("nice", 640, 360), ("fast", 640, 360), ("fast", 320, 240)):
         ms = render_cost(quality, w, h, args.frames)
         print(_row(f"render {quality} {w}x{h} (top view)", f"{ms:.1f} ms/frame", "", "",

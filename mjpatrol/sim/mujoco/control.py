@@ -33,7 +33,7 @@ from .robots.rv400 import (
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     """Angle in (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def wheel_speeds(v: np.ndarray, omega: np.ndarray,
@@ -44,11 +44,14 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray,
     curvature v / omega is kept.
     """
     v = np.asarray(v, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    half = 0.5 * WHEEL_TRACK * omega
-    w = np.stack([(v - half) / WHEEL_RADIUS, (v + half) / WHEEL_RADIUS], axis=-1)
-    peak = np.max(np.abs(w), axis=-1, keepdims=True)
-    return w * np.minimum(1.0, max_speed / np.maximum(peak, 1e-12))
+    half = (0.5 * WHEEL_TRACK) * np.asarray(omega, dtype=float)
+    w = np.empty((*v.shape, 2))
+    w[..., 0] = (v - half) * (1.0 / WHEEL_RADIUS)
+    w[..., 1] = (v + half) * (1.0 / WHEEL_RADIUS)
+    peak = np.abs(w).max(axis=-1, keepdims=True)
+    if peak.max() > max_speed:
+        w *= np.minimum(1.0, max_speed / np.maximum(peak, 1e-12))
+    return w
 
 
 def line_pursuit(pose: np.ndarray, line_y: float | np.ndarray, direction: np.ndarray,
@@ -218,6 +221,8 @@ class Odometry:
 
 #: Indices of the (90 deg, 60 deg) sonars on the left (side +1) and on the right (side -1).
 _SIDE_BEAMS = {1: (0, 1), -1: (7, 6)}
+_BEAM_TABLE = np.array([_SIDE_BEAMS[1], _SIDE_BEAMS[-1]])
+_ROWS = np.arange(4096)[:, None]
 
 
 def wall_from_sonars(ranges: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, np.ndarray,
@@ -238,9 +243,8 @@ def wall_from_sonars(ranges: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, 
     ``(SONAR_MOUNT_RADIUS + r) (cos a, sin a)`` in the robot frame; the wall is the line
     through the two points.
     """
-    side = np.asarray(side)
-    idx = np.where(side[:, None] > 0, np.array(_SIDE_BEAMS[1]), np.array(_SIDE_BEAMS[-1]))
-    r = np.take_along_axis(ranges, idx, axis=1)
+    idx = _BEAM_TABLE[(np.asarray(side) < 0).astype(np.intp)]
+    r = ranges[_ROWS[:len(idx)], idx]
     a = SONAR_ANGLES[idx]
     valid = np.all(r < SONAR_MAX_RANGE - 1e-6, axis=1)
     rho = SONAR_MOUNT_RADIUS + r

@@ -3,8 +3,8 @@
 - :func:`run_fence` drives the per-robot fence machines of :mod:`mjpatrol.fence.fop`
   (FOP, Algorithm 9; non-synchronized patrol) with RV-400-like robots along the mock
   fence of Chapter 8, following the executor contract in the fop module docstring.
-- :func:`run_area_plan` (in :mod:`mjpatrol.sim.mujoco.area_executor`) follows an
-  :class:`~mjpatrol.area.types.AreaPlan`'s timelines on an area scene.
+- :func:`run_area_plan` (defined in :mod:`mjpatrol.sim.mujoco.area_executor`, re-exported
+  here) follows an :class:`~mjpatrol.area.types.AreaPlan`'s timelines on an area scene.
 
 A *visit* is detected on the ground truth, never on what the robots believe: a sample
 point is visited when a robot's footprint (a disc of radius ``BODY_RADIUS``) starts to
@@ -23,6 +23,7 @@ import numpy as np
 
 from ...errors import UserError
 from ...visits import VisitLog
+from .area_executor import AreaRun, run_area_plan  # noqa: F401  (one entry point)
 from .fence_drive import HOLD, FenceDriver
 from .robots.rv400 import BODY_RADIUS
 from .scenes.fence import FenceSpec, build_fence_scene
@@ -44,6 +45,7 @@ class FenceRun:
         turns: (robot, start, end) of every turn in place.
         moves: (robot, t_start, s_start_est, t_arrive, s_target) of every finished move.
         halts: (robot, t, s_est) of every move stopped short (preempted or blocked).
+        holds: (robot, t, s_true, until) of every Hold (event handling).
         wall_time: seconds of wall clock the run took; physics_steps: mj_step calls.
         controls: (ticks, N, 2) wheel commands of every tick (to replay the run bare).
         starts: the robots' initial (s, heading) on the fence.
@@ -56,6 +58,7 @@ class FenceRun:
     turns: np.ndarray
     moves: np.ndarray
     halts: list = field(default_factory=list)
+    holds: list = field(default_factory=list)
     wall_time: float = 0.0
     physics_steps: int = 0
     controls: np.ndarray | None = None
@@ -147,6 +150,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     alive = np.ones(n, dtype=bool)
     stall = [(0.0, 0.0)] * n
     halts: list = []
+    holds: list = []
 
     def apply(i: int, a, t: float) -> None:
         """Start action ``a`` for robot i at time t."""
@@ -165,6 +169,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
         elif isinstance(a, Hold):
             driver.hold(i)
             hold_until[i] = a.until
+            holds.append((i, t, float(driver.true_s[i]), float(a.until)))
         elif isinstance(a, Wait):
             driver.halt(i)
         else:  # pragma: no cover - a machine bug
@@ -267,7 +272,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     turns = np.array(driver.log.turns, dtype=float).reshape(-1, 3)
     moves = np.array(driver.log.moves, dtype=float).reshape(-1, 5)
     return FenceRun(log, times.copy(), poses.copy(), spec.follow_y, turns, moves, halts,
-                    wall, world.ticks * world.n_sub, world.controls.copy(), starts)
+                    holds, wall, world.ticks * world.n_sub, world.controls.copy(), starts)
 
 
 def fence_visits(times: np.ndarray, poses: np.ndarray, points: np.ndarray, follow_y: float,

@@ -1,0 +1,53 @@
+"""Offscreen rendering: presets, cameras, the coloured markers, a short video."""
+
+import os
+
+import numpy as np
+import pytest
+
+from mjpatrol.sim.mujoco.render import SceneRenderer, VideoRecorder
+from mjpatrol.sim.mujoco.robots.rv400 import MARKER_COLORS
+from mjpatrol.sim.mujoco.scenes.fence import FenceSpec, build_fence_scene
+
+pytestmark = pytest.mark.physics
+
+
+@pytest.fixture(scope="module")
+def scene():
+    assert os.environ.get("MUJOCO_GL") in ("egl", "osmesa", "glfw")
+    return build_fence_scene(FenceSpec(), [(0.5, 1), (2.7, 1), (4.9, -1)]).compiled
+
+
+@pytest.mark.parametrize("quality", ["nice", "fast"])
+def test_top_view_shows_every_robot_marker(scene, quality):
+    with SceneRenderer(scene.model, 320, 180, quality) as r:
+        cam = r.top_camera((2.7, -0.3), (6.2, 1.6))
+        img = r.render(scene.data, cam)
+    assert img.shape == (180, 320, 3) and img.dtype == np.uint8
+    import cv2
+
+    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV).astype(int)  # the renderer returns RGB
+    for rgba in MARKER_COLORS[:3]:
+        target = np.uint8([[np.array(rgba[:3]) * 255]])
+        h = int(cv2.cvtColor(target, cv2.COLOR_RGB2HSV)[0, 0, 0])
+        dh = np.minimum(np.abs(hsv[..., 0] - h), 180 - np.abs(hsv[..., 0] - h))
+        hit = (dh < 8) & (hsv[..., 1] > 120) & (hsv[..., 2] > 80)
+        assert hit.sum() >= 4, f"marker {rgba} not visible ({quality})"
+
+
+def test_follow_camera_and_video(scene, tmp_path):
+    import mujoco
+
+    with SceneRenderer(scene.model, 160, 120, "fast") as r:
+        cam = r.follow_camera(scene.robots[1].body)
+        rec = VideoRecorder(r, cam, fps=10, speedup=1.0)
+        d = scene.data
+        d.ctrl[scene.fleet.ctrl[1]] = 5.0
+        for _ in range(10):
+            mujoco.mj_step(scene.model, d, 25)
+            rec.maybe_capture(d)
+        path = rec.write(tmp_path / "clip.mp4")
+    assert len(rec.frames) == 10
+    assert path.stat().st_size > 1000
+    # the tracking camera keeps the moving robot in view: frames are not all identical
+    assert np.abs(rec.frames[0].astype(int) - rec.frames[-1].astype(int)).mean() > 0.5
