@@ -106,3 +106,27 @@ def test_nonsync_series_equals_executor(err) -> None:
         best = min(np.abs(gaps[: (gaps.size // n) * n].reshape(-1, n) - np.roll(series, -s)).max()
                    for s in range(n))
         assert best < 1e-9
+
+
+@pytest.mark.parametrize("o", [1, 2, 3])
+def test_fence_level_criteria_equal_dense_measurement(o: int) -> None:
+    """Segment/fence criteria (quadrature over p) against mjpatrol.metrics on a dense,
+    uniform sample of the executor's visits over whole periods."""
+    motion = MotionModel(0.1, 6.0, LinearError(2.5), robot_size=0.35)
+    layout = FenceLayout(Polyline.straight(9.0), motion.speed, 5, 0.35)
+    n = 3000
+    pts = (np.arange(n) + 0.5) / n * layout.length          # midpoint rule
+    period = float(model.series(layout, motion, o, pts[:1]).period[0])
+    bus = Bus(5)
+    run = run_fence(make_robots(layout, bus, "fop", o), layout, motion, pts, 5 * period, bus)
+    win = periodic_window(run.log, period, period, 3)
+    meas = metrics.summary(win)
+    crit = model.criteria(layout, motion, o)["fence"]
+    assert meas["interval_mean"] == pytest.approx(crit["mean"], rel=2e-3)
+    assert meas["interval_std"] == pytest.approx(crit["std"], rel=2e-3)
+    # eq 6.13 weighs each point by its 2 s intervals: the interval-weighted mean variance
+    st = metrics.interval_stats(win)
+    within = np.sqrt((st["count"] * st["std"] ** 2).sum() / st["count"].sum())
+    assert within == pytest.approx(crit["std_within"], rel=2e-3)
+    assert meas["interval_max"] <= crit["max"] + 1e-9
+    assert meas["interval_max"] == pytest.approx(crit["max"], rel=2e-3)

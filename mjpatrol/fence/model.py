@@ -95,10 +95,9 @@ def _robot_schedule(layout: FenceLayout, motion: MotionModel, o: int,
     return {"a": a, "e": e, "dep": dep, "period": period}
 
 
-def series(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
-           synchronized: bool = True) -> Series:
-    """Interval series of FOP with overlap ``o`` (``synchronized=False``: the
-    non-synchronized patrol, o ignored) at fence coordinates ``x``."""
+def _visit_parts(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
+                 synchronized: bool) -> dict[str, np.ndarray]:
+    """Unordered per-robot visit times R_k, L_k (k = 0..o-1, invalid entries 0) of points x."""
     r = layout.r
     if not 1 <= o <= r:
         raise UserError(f"overlap factor must be in 1..{r}, got {o}")
@@ -109,33 +108,81 @@ def series(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
         raise UserError(f"sample points must lie on the fence, in [0, {layout.length:g}] m")
     tm, d = layout.time, motion.d
     sch = _robot_schedule(layout, motion, o, synchronized)
-    seg, p = layout.segment_of(x)
+    tau_x = np.interp(x, tm.s_knots, tm.tau_knots)
+    b = layout.boundaries
+    seg = np.clip(np.searchsorted(b, x, side="right") - 1, 0, r - 1)
+    p = (tau_x - tm.tau(b)[seg]) / layout.segment_time
     oo = o if synchronized else 1
     s = np.minimum(seg + 1, oo)
     k = np.arange(oo)
     valid = k[None, :] < s[:, None]
-    j = np.where(valid, seg[:, None] - k[None, :], 0)
-    a, e, dep = sch["a"][j], sch["e"][j], sch["dep"][j]
-    xj = np.clip(x[:, None], a, e)
-    rv = tm.tau(xj) - tm.tau(a) + d(xj - a)
-    lv = dep + tm.tau(e) - tm.tau(xj) + d(e - xj)
-    rv = np.where(valid, rv, np.nan)
-    lv = np.where(valid, lv, np.nan)
-    period = sch["period"][seg]
+    # columns k >= s repeat robot k = s - 1: their gaps are 0, which point_stats corrects
+    j = seg[:, None] - np.minimum(k[None, :], (s - 1)[:, None])
+    ta, te = tm.tau(sch["a"]), tm.tau(sch["e"])
+    a, e = sch["a"][j], sch["e"][j]
+    xj = np.minimum(np.maximum(x[:, None], a), e)
+    # tau is increasing, so tau(clip(x, a, e)) = clip(tau(x), tau(a), tau(e))
+    taj, tej = ta[j], te[j]
+    txj = np.minimum(np.maximum(tau_x[:, None], taj), tej)
+    dd = d(np.stack([xj - a, e - xj]))
+    rv = txj - taj + dd[0]
+    lv = sch["dep"][j] + tej - txj + dd[1]
+    return {"x": x, "seg": seg, "p": p, "s": s, "valid": valid, "rv": rv, "lv": lv,
+            "period": sch["period"][seg]}
+
+
+def series(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
+           synchronized: bool = True) -> Series:
+    """Interval series of FOP with overlap ``o`` (``synchronized=False``: the
+    non-synchronized patrol, o ignored) at fence coordinates ``x``."""
+    v = _visit_parts(layout, motion, o, x, synchronized)
+    s, valid, period = v["s"], v["valid"], v["period"]
+    rv = np.where(valid, v["rv"], np.nan)
+    lv = np.where(valid, v["lv"], np.nan)
+    oo = rv.shape[1]
+    n = rv.shape[0]
     # order of visits in a period: R_0 .. R_{s-1}, then L_{s-1} .. L_0
     q = np.arange(2 * oo)[None, :]
     two_s = 2 * s[:, None]
     inside = q < two_s
     is_r = q < s[:, None]
     src = np.clip(np.where(is_r, q, two_s - 1 - q), 0, oo - 1)
-    rows = np.arange(x.size)[:, None]
+    rows = np.arange(n)[:, None]
     vis = np.where(is_r, rv[rows, src], lv[rows, src])
     vis = np.where(inside, vis, np.nan)
     iv = np.full_like(vis, np.nan)
     iv[:, 1:] = np.diff(vis, axis=1)
-    last = vis[np.arange(x.size), 2 * s - 1]
+    last = vis[np.arange(n), 2 * s - 1]
     iv[:, 0] = vis[:, 0] + period - last
-    return Series(x, seg, p, s, period, iv, vis)
+    return Series(v["x"], v["seg"], v["p"], s, period, iv, vis)
+
+
+def point_stats(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
+                synchronized: bool = True) -> dict[str, np.ndarray]:
+    """Per-point mean, max, min and std of the series without ordering it (fast path of
+    ``series(...).stats()``): the 2 s_i intervals are the first (left turn) and right-turn
+    gaps plus the gaps between consecutive rightward and consecutive leftward visits."""
+    v = _visit_parts(layout, motion, o, x, synchronized)
+    s, valid, rv, lv, period = v["s"], v["valid"], v["rv"], v["lv"], v["period"]
+    n = rv.shape[0]
+    rows = np.arange(n)
+    first = rv[:, 0] + period - lv[:, 0]
+    turn = lv[rows, s - 1] - rv[rows, s - 1]
+    mean = period / (2 * s)                       # the 2 s intervals add up to the period
+    dev2 = (first - mean) ** 2 + (turn - mean) ** 2
+    mx = np.maximum(first, turn)
+    mn = np.minimum(first, turn)
+    oo = rv.shape[1]
+    if oo > 1:
+        m = valid[:, 1:]
+        for g in (rv[:, 1:] - rv[:, :-1], lv[:, :-1] - lv[:, 1:]):
+            g -= mean[:, None]
+            dev2 += np.einsum("ij,ij->i", g, g)
+            mx = np.maximum(mx, g.max(axis=1) + mean)     # padded gaps are 0 <= any gap
+            mn = np.minimum(mn, np.where(m, g, np.inf).min(axis=1) + mean)
+        dev2 -= 2 * (oo - s) * mean**2                    # the 2 (o - s) padded zero gaps
+        dev2 = np.maximum(dev2, 0.0)
+    return {"mean": mean, "max": mx, "min": mn, "std": np.sqrt(dev2 / (2 * s))}
 
 
 def _quadrature(layout: FenceLayout, nodes: int = 16) -> tuple[np.ndarray, np.ndarray]:
@@ -161,35 +208,31 @@ def criteria(layout: FenceLayout, motion: MotionModel, o: int, synchronized: boo
     variance; ``max`` the sup over the segment (under-bounded frequency 1/max).
     """
     x, w = _quadrature(layout, nodes)
-    ser = series(layout, motion, o, x, synchronized)
-    st = ser.stats()
-    cnt = 2.0 * ser.s
-    wi = w * cnt                                   # each interval weighs the same
-    s1 = np.nansum(ser.intervals, axis=1) * w
+    st = point_stats(layout, motion, o, x, synchronized)
+    seg = np.clip(np.searchsorted(layout.boundaries, x, side="right") - 1, 0, layout.r - 1)
+    s = np.minimum(seg + 1, o if synchronized else 1)
+    wi = w * 2.0 * s                               # each interval weighs the same
     r = layout.r
-    seg = ser.segment
+    # pooled over a set of points: mean M = sum wi mu / sum wi and, by the parallel-axis
+    # rule, variance = sum wi (sigma^2 + (mu - M)^2) / sum wi
+    wsum = np.bincount(seg, weights=wi, minlength=r)
+    var_w = np.bincount(seg, weights=wi * st["std"] ** 2, minlength=r)
+    mean_seg = np.bincount(seg, weights=wi * st["mean"], minlength=r) / wsum
+    between = np.bincount(seg, weights=wi * (st["mean"] - mean_seg[seg]) ** 2, minlength=r)
     # sup of the max interval: it is reached at a segment end (p -> 0 or p -> 1)
     b = layout.boundaries
-    ends = np.r_[b[:-1], np.nextafter(b[1:], -np.inf)]
-    ends = np.clip(ends, 0, layout.length)
-    sup = series(layout, motion, o, ends, synchronized).stats()["max"]
-    out_seg: dict[str, np.ndarray] = {}
-    wsum = np.bincount(seg, weights=wi, minlength=r)
-    mean_seg = np.bincount(seg, weights=s1, minlength=r) / wsum
-    dev2 = np.nansum((ser.intervals - mean_seg[seg][:, None]) ** 2, axis=1) * w
-    out_seg["mean"] = mean_seg
-    out_seg["std"] = np.sqrt(np.bincount(seg, weights=dev2, minlength=r) / wsum)
-    out_seg["std_within"] = np.sqrt(np.bincount(seg, weights=st["std"] ** 2 * wi,
-                                                minlength=r) / wsum)
+    ends = np.clip(np.r_[b[:-1], np.nextafter(b[1:], -np.inf)], 0, layout.length)
+    sup = point_stats(layout, motion, o, ends, synchronized)["max"]
     mx = np.full(r, -np.inf)
     np.maximum.at(mx, seg, st["max"])
     np.maximum.at(mx, np.r_[np.arange(r), np.arange(r)], sup)
-    out_seg["max"] = mx
-    fmean = float(s1.sum() / wi.sum())
-    fdev2 = np.nansum((ser.intervals - fmean) ** 2, axis=1) * w
-    fence = {"mean": fmean, "std": float(np.sqrt(fdev2.sum() / wi.sum())),
-             "std_within": float(np.sqrt((st["std"] ** 2 * wi).sum() / wi.sum())),
-             "max": float(mx.max())}
+    out_seg = {"mean": mean_seg, "std": np.sqrt((var_w + between) / wsum),
+               "std_within": np.sqrt(var_w / wsum), "max": mx}
+    fmean = float((wi * st["mean"]).sum() / wi.sum())
+    fvar_w = float((wi * st["std"] ** 2).sum())
+    fbetween = float((wi * (st["mean"] - fmean) ** 2).sum())
+    fence = {"mean": fmean, "std": float(np.sqrt((fvar_w + fbetween) / wi.sum())),
+             "std_within": float(np.sqrt(fvar_w / wi.sum())), "max": float(mx.max())}
     return {"segments": out_seg, "fence": fence}
 
 

@@ -1,0 +1,128 @@
+"""``mjpatrol bench fence``: the analytic fence model and the kinematic fence executor.
+
+Rows (all measured in this run):
+
+- model: visit-interval series and per-point criteria (mean, max, std) for 10^5 sample
+  points and every o in 1..r (r = 8), with turning time and a power-law d(x); target
+  <= 1 s. Baselines: the bare numpy closed form of the turning model (no d, no robot
+  size: the least any evaluation can cost) and a per-point Python loop over the series
+  (timed on a subset and scaled).
+- executor: the event-driven kinematic executor, 8 robots, FOP o = 2, 1000 periods, with
+  100 sample points; against the bare analytic answer (the model's visit times repeated
+  over the same horizon), and the number of machine events per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+HELP = "benchmark the analytic fence model (10^5 points, every o) and the kinematic executor"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--points", type=int, default=100_000, help="sample points (10^5)")
+    parser.add_argument("--robots", type=int, default=8, help="robots r (8)")
+    parser.add_argument("--periods", type=int, default=1000, help="executor periods (1000)")
+    parser.add_argument("--repeat", type=int, default=3, help="best of N timings (3)")
+
+
+def _best(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
+    verdict = "" if ok is None else ("PASS" if ok else "MISS")
+    return f"{name:<46} {value:>12} {ratio:>12} {target:>10} {verdict:>5}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..fence import model
+    from ..fence.bus import Bus
+    from ..fence.fop import make_robots
+    from ..fence.motion import MotionModel, PowerError
+    from ..fence.polyline import FenceLayout, Polyline
+    from ..sim.fence_kinematic import run_fence
+
+    r = args.robots
+    layout = FenceLayout(Polyline.straight(1.8 * r), 0.2, r)
+    motion = MotionModel(0.2, 6.0, PowerError(1.5, 0.5))
+    turning = MotionModel(0.2, 6.0)
+    x = np.linspace(0.0, layout.length, args.points, endpoint=False) + 1e-7
+    overlaps = range(1, r + 1)
+
+    def ours():
+        for o in overlaps:
+            model.point_stats(layout, motion, o, x)
+
+    def bare():
+        T = layout.segment_time
+        seg, p = layout.segment_of(x)
+        for o in overlaps:
+            model.closed_form_point(T, turning.turn_time, o, np.minimum(seg + 1, o), p)
+
+    n_sub = min(1000, args.points)
+
+    def loop():
+        for o in overlaps:
+            for q in range(n_sub):
+                iv = model.series(layout, motion, o, x[q:q + 1]).intervals[0]
+                iv = iv[~np.isnan(iv)]
+                iv.mean(), iv.max(), iv.std()
+
+    t_ours = _best(ours, args.repeat)
+    t_bare = _best(bare, args.repeat)
+    t_loop = _best(loop, 1) * args.points / n_sub
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"fence model: {args.points} points x o = 1..{r}, t = 6 s, d = 1.5 x^0.5 "
+          f"(load average {load:.1f} on {os.cpu_count()} cores)")
+    print(_row("row", "time", "ratio", "target", None))
+    print(_row("model series + criteria (ours)", f"{t_ours:.3f} s", "1.00x", "<= 1 s",
+               t_ours <= 1.0))
+    print(_row("bare numpy closed form (turning model)", f"{t_bare:.3f} s",
+               f"{t_ours / t_bare:.2f}x", "-", None))
+    print(_row(f"per-point python loop (scaled from {n_sub})", f"{t_loop:.1f} s",
+               f"{t_loop / t_ours:.0f}x slower", "-", None))
+
+    o = 2
+    ser = model.series(layout, motion, o, np.linspace(0.01, layout.length - 0.01, 100))
+    P = float(ser.period[0])
+    horizon = args.periods * P
+    pts = ser.x
+    bus = Bus(r)
+    robots = make_robots(layout, bus, "fop", o)
+    bar = tqdm(total=1, desc="kinematic executor", leave=False)
+    t0 = time.perf_counter()
+    sim = run_fence(robots, layout, motion, pts, horizon, bus)
+    t_exec = time.perf_counter() - t0
+    bar.update(1)
+    bar.close()
+
+    def analytic():
+        k = np.arange(args.periods + 1)[:, None, None] * P
+        v = ser.visits[None, :, :] + k
+        return np.sort(v[~np.isnan(v)])
+
+    t_an = _best(analytic, args.repeat)
+    n_turns = sum(len(t) for t in sim.turns)
+    events = n_turns * 2 + sim.messages * (r - 1)
+    print(f"kinematic executor: {r} robots, o = {o}, {args.periods} periods "
+          f"({horizon:.0f} s simulated), {pts.size} points, {len(sim.log)} visits")
+    print(_row("executor (ours)", f"{t_exec:.2f} s", "1.00x", "-", None))
+    print(_row("bare analytic visit times (model)", f"{t_an:.4f} s", f"{t_exec / t_an:.0f}x",
+               "-", None))
+    print(_row("simulated / wall time", f"{horizon / t_exec:.0f}x", "", "-", None))
+    print(_row("machine events + deliveries per second", f"{events / t_exec:.0f}", "", "-",
+               None))
+    return 0

@@ -1,0 +1,108 @@
+"""plan/simulate/bench fence commands, their JSON (docs/fence-schema.md), the plots, and the
+section 8.2.3 claims as one sweep."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from mjpatrol.cli import main
+from mjpatrol.plots import fence as fplots
+
+RV = ["--speed", "0.1", "--turn-time", "6", "--error", "linear:2.5", "--robot-size", "0.35"]
+PTS = ["--points", "0.45,2.25,2.55,2.85"]
+
+
+def _json(capsys, argv) -> dict:
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_plan_and_simulate_agree_on_every_point(capsys) -> None:
+    base = ["--length", "5.4", "--robots", "3", "--overlap", "2", *RV, *PTS, "--json"]
+    plan = _json(capsys, ["plan", "fence", *base])
+    sim = _json(capsys, ["simulate", "fence", *base, "--duration", "3000", "--warmup", "0"])
+    assert [p["x"] for p in plan["points"]] == [0.45, 2.25, 2.55, 2.85]
+    for a, b in zip(plan["points"], sim["points"]):
+        for k in ("interval_mean", "interval_max", "interval_std"):
+            assert k in a and k in b
+        assert b["interval_max"] == pytest.approx(a["interval_max"], abs=1e-9)
+        # a finite window cuts the cyclic series: means agree to a fraction of a period
+        assert b["interval_mean"] == pytest.approx(a["interval_mean"], rel=0.05)
+    assert len(plan["segments"]) == 3 and len(plan["trajectories"]) == 3
+    assert plan["trajectories"][2]["waits_at_right_end"] is True
+    assert plan["best_overlap"]["o"] == 1                      # 8.2.3: o = 1 for 3 robots
+    assert set(plan["best_overlap"]["values"]) == {"1", "2", "3"}
+
+
+def test_simulate_with_event_and_plots(capsys, tmp_path) -> None:
+    out = tmp_path / "st.png"
+    sim = _json(capsys, ["simulate", "fence", "--length", "10", "--robots", "5", "--overlap",
+                         "2", "--turn-time", "2", "--event", "3,0.4,20,200@105", "--plot",
+                         str(out), "--json"])
+    ev = sim["events"][0]
+    assert ev["case"] == "rounds" and ev["handled_by_deadline"] == pytest.approx(20.0)
+    assert out.is_file() and (tmp_path / "st_intervals.png").is_file()
+
+
+def test_simulate_nonsync_and_errors(capsys) -> None:
+    a = _json(capsys, ["simulate", "fence", "--length", "6", "--robots", "3", "--strategy",
+                       "nonsync", "--seed", "4", "--json"])
+    b = _json(capsys, ["simulate", "fence", "--length", "6", "--robots", "3", "--strategy",
+                       "nonsync", "--seed", "4", "--json"])
+    assert a["points"] == b["points"]                          # seeded: same numbers
+    for argv in (["plan", "fence", "--length", "5", "--robots", "3", "--overlap", "4"],
+                 ["plan", "fence", "--length", "5", "--robots", "3", "--error", "cubic:1"],
+                 ["plan", "fence", "--length", "5", "--robots", "3", "--points", "9"],
+                 ["simulate", "fence", "--length", "5", "--robots", "3", "--event", "x"],
+                 ["plan", "fence", "--vertices", "/nonexistent.txt", "--robots", "2"]):
+        assert main(argv) == 2
+        assert capsys.readouterr().err.count("\n") == 1        # one line, no traceback
+
+
+def test_mujoco_engine_is_wired_or_says_so(capsys) -> None:
+    rc = main(["simulate", "fence", "--length", "5.4", "--robots", "3", "--engine", "mujoco",
+               "--duration", "1", "--warmup", "0.5", "--json"])
+    err = capsys.readouterr().err
+    assert rc == 0 or "mujoco engine is not available yet" in err
+
+
+def test_vertices_file(tmp_path, capsys) -> None:
+    f = tmp_path / "fence.txt"
+    f.write_text("0 0 0.1\n2 0\n2 2\n")
+    plan = _json(capsys, ["plan", "fence", "--vertices", str(f), "--robots", "2", "--json"])
+    seg = plan["segments"]
+    assert seg[0]["time"] == pytest.approx(seg[1]["time"])     # equal time, unequal length
+    assert seg[0]["end"] - seg[0]["start"] < seg[1]["end"] - seg[1]["start"]
+
+
+def test_section_8_2_3_claims_as_one_sweep(tmp_path) -> None:
+    """3 robots, 5.40 m, t = 6 s, monotone d (v = 0.1 m/s, d = 2.5 s/m, w = 0.35 m):
+    o = 1 beats o = 2 by eq 6.13 (holds). 5 robots: o = 2 is better on a 9.0 m fence (same
+    1.80 m segments) but NOT on the 5.40 m fence (6.76 s vs 7.04 s). Longer fences favour
+    larger o for r >= 5 (best o goes 1 -> 2), never for r <= 4 in this range."""
+    sw = fplots.best_o_sweep_data(lengths=[5.4, 7.2, 9.0, 18.0], robots=[3, 4, 5, 6])
+    v3 = sw.value[(3, 5.4)]
+    assert v3[1] < v3[2]
+    assert sw.value[(5, 9.0)][2] < sw.value[(5, 9.0)][1]
+    v5 = sw.value[(5, 5.4)]
+    assert v5[1] < v5[2] and v5[2] == pytest.approx(7.04, abs=0.01)
+    for a, r in enumerate(sw.robots):
+        row = sw.best[a][sw.best[a] > 0]
+        assert np.all(np.diff(row) >= 0)                       # never smaller when longer
+        assert (row.max() > 1) == (r >= 5)
+    # the pooled std (all intervals about one fence mean) prefers o = 1 even more
+    pooled = fplots.best_o_sweep_data(lengths=[5.4, 9.0], robots=[3, 5], criterion="std")
+    assert (pooled.best == 1).all()
+    png = fplots.best_o_sweep(tmp_path / "fence_best_o.png", sweep=sw)
+    assert png.is_file() and png.stat().st_size > 10_000
+
+
+def test_bench_fence_runs_small(capsys) -> None:
+    assert main(["bench", "fence", "--points", "2000", "--robots", "3", "--periods", "20",
+                 "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "PASS" in out or "MISS" in out
+    assert "bare numpy closed form" in out and "executor (ours)" in out
