@@ -70,7 +70,7 @@ def test_summary_means_are_the_csv_means(sweep):
         for fx in (-5.0, -6.0):
             ys = [float(r["y"]) for r in rows if float(r["x"]) == x and float(r["fail_x"]) == fx]
             assert len(ys) == 6
-            line = f"| {fx:g} | {x:g} | 6 | {np.mean(ys):.4g} | {np.std(ys, ddof=1):.4g} |"
+            line = f"| {x:g} | {fx:g} | 6 | {np.mean(ys):.4g} | {np.std(ys, ddof=1):.4g} |"
             assert line in summary
 
 
@@ -114,3 +114,32 @@ def test_report_of_a_non_sweep_is_one_line_exit_2(tmp_path):
                           str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2
     assert len(res.stderr.strip().splitlines()) == 1 and "spec.json" in res.stderr
+
+
+def test_where_panels_and_an_edited_spec(sweep, tmp_path):
+    """`report --spec` redraws a stored sweep with other figures and tests."""
+    edited = tmp_path / "e.toml"
+    edited.write_text(SPEC.split("[[figures]]")[0] + """
+[[figures]]
+kind = "line"
+x = "x"
+y = "y"
+where = { fail_x = -5.0 }
+panels = []
+hline = 0.0
+file = "only_one"
+[[tests]]
+kind = "z"
+metric = "y_true"
+value = 4.0
+where = { x = 2 }
+resolution = 0.5
+""")
+    summary = write_report(sweep, tmp_path / "figs", spec_file=edited).read_text()
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == ["only_one.png",
+                                                                      "only_one.svg"]
+    spec, cells = load(sweep, edited)
+    results = run_tests(spec, cells)
+    assert len(results) == 2  # x = 2 only, for both values of fail_x
+    assert all(r.p == 1.0 and r.note == "zero variance" for _, _, r in results)
+    assert "y_true vs 4" in summary

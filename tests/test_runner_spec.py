@@ -86,6 +86,14 @@ def test_toml_and_yaml_give_the_same_spec(tmp_path):
      "tests[0].alternative"),
     ({"tests": [{"kind": "z", "metric": "y", "value": 1, "equal_var": True}]},
      "tests[0].equal_var"),
+    ({"tests": [{"kind": "z", "metric": "y", "value": 1, "resolution": -1.0}]},
+     "tests[0].resolution"),
+    ({"tests": [{"kind": "z", "metric": "y", "value": 1, "where": {"x": [5.0]}}]},
+     "tests[0].where.x"),
+    ({"figures": [{"kind": "line", "x": "x", "y": "y", "where": {"noise": 1.0}}]},
+     "figures[0].where.noise"),
+    ({"figures": [{"kind": "line", "x": "x", "y": "y", "panels": ["nope"]}]},
+     "figures[0].panels[0]"),
 ])
 def test_bad_spec_names_the_key(change, key):
     data = {**good(), **change}

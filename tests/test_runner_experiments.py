@@ -1,0 +1,45 @@
+"""The real experiment wired into the runner (area.theorem5_death), and every spec in
+experiments/ validates."""
+
+from pathlib import Path
+
+import pytest
+
+from mjpatrol.runner import load_spec, run_sweep, spec_from_dict
+from mjpatrol.runner.store import ResultStore
+
+EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.*ml"))
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=lambda p: p.name)
+def test_every_experiment_spec_validates(path):
+    spec = load_spec(path)
+    assert spec.tasks(), "a spec without runs"
+
+
+def test_theorem5_and_lemma6_hold_on_a_real_map(tmp_path):
+    spec = spec_from_dict({
+        "name": "t5", "scenario": "area.theorem5_death", "base_seed": 3, "repetitions": 2,
+        "timeout_s": 30, "params": {"map": "DIAG_labs", "tool_size": 0.5},
+        "grid": {"k": [3, 4], "deaths": [0, 1], "reorganize": [True, False]}})
+    res = run_sweep(spec, tmp_path, workers=2, progress=False)
+    rows = list(ResultStore(tmp_path / "results.jsonl").latest().values())
+    assert res.failed == 0 and len(rows) == 16
+    for r in rows:
+        p, m = r["params"], r["metrics"]
+        k, d = p["k"], p["deaths"]
+        C = m["cycle_cost"]
+        assert m["survivors"] == k - d
+        assert m["collisions_after_start"] == 0
+        if d == 0 or p["reorganize"]:
+            # Theorem 5 for the k' survivors: every interval is len(HC) / k'
+            assert m["interval_max"] == pytest.approx(C / (k - d), rel=1e-9)
+            assert m["interval_std"] == pytest.approx(0.0, abs=1e-9 * C)
+        else:
+            # one dead robot, nobody re-plans: its gap doubles, nothing else changes
+            assert m["interval_max"] == pytest.approx(2 * C / k, rel=1e-9)
+            assert m["interval_std"] > 0
+        if d == 1 and p["reorganize"]:
+            assert 0 < m["reorg_time"] <= C / 6 + 2 * 1.0  # Lemma 6 (+2 unit edges)
+        else:
+            assert m["reorg_time"] == 0
