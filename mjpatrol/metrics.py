@@ -202,3 +202,28 @@ def summary(log: VisitLog, warmup: float = 0.0) -> dict[str, float]:
         "idleness_time_avg": _f(inst["mean"].mean()) if n else nan,
         "idleness_time_max": _f(inst["max"].max()) if n else nan,
     }
+
+
+def intervals_ending_in(log: VisitLog, t0: float, t1: float) -> dict[str, float]:
+    """Interval statistics of the visits made in [t0, t1], each measured from the point's
+    previous visit (which may be earlier): how a disturbance (a death, an event) shows in
+    the frequencies while it lasts. Keys: n, interval_mean, interval_max, frequency_min
+    (1 / interval_max), idleness_time_max (largest instantaneous idleness on [t0, t1]).
+    """
+    pid = _point_ids(log)
+    nan = float("nan")
+    if pid.size >= 2:
+        same = pid[1:] == pid[:-1]
+        end = log.time[1:]
+        sel = same & (end >= t0) & (end <= t1)
+        gaps = np.diff(log.time)[sel]
+    else:
+        gaps = np.zeros(0)
+    out = {"n": int(gaps.size),
+           "interval_mean": float(gaps.mean()) if gaps.size else nan,
+           "interval_max": float(gaps.max()) if gaps.size else nan}
+    out["frequency_min"] = 1.0 / out["interval_max"] if gaps.size and out["interval_max"] > 0 \
+        else nan
+    out["idleness_time_max"] = float(instantaneous_idleness(log, t0, t1)["max"].max()) \
+        if t1 > t0 and log.n_points else nan
+    return out

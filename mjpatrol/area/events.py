@@ -98,7 +98,8 @@ def single_round_robots(t: float, deadline: float, d_nmin: float, k: int, spacin
 
 
 def patrol_event(event: Event, k: int, length: float, c_l: float, cycle_eta: np.ndarray,
-                 direct_eta: np.ndarray, overlap: np.ndarray | None = None) -> EventDecision:
+                 direct_eta: np.ndarray, overlap: np.ndarray | None = None,
+                 horizon: float | None = None) -> EventDecision:
     """PatrolEvent (Algorithm 8) with the derived procedures (module docstring).
 
     Args:
@@ -109,6 +110,8 @@ def patrol_event(event: Event, k: int, length: float, c_l: float, cycle_eta: np.
         direct_eta: ``(k,)`` seconds after τ of its fastest (Dijkstra) arrival at l.
         overlap: ``(k,)`` how many cells of each robot's shortest path lie on its own
             cycle route (IsolatedEvent's tie-break); default 0.
+        horizon: if given (< T), CooperateEvent's rounds must also end within it (the
+            end of the simulated run); the decision itself still uses T.
     Robot ids are the positions in these arrays.
     """
     t, T = float(event.duration), float(event.deadline)
@@ -134,11 +137,14 @@ def patrol_event(event: Event, k: int, length: float, c_l: float, cycle_eta: np.
                              numbers=nums)
     cyc_order = tuple(int(i) for i in order)
     if nums["no_break"]:
-        if r_max >= 1 and t / (r_max * k) <= x_cap + TOL:
-            x = t / (r_max * k)
-            finish = d_nmin + (k - 1) * s + (r_max - 1) * length + t / k
+        r = r_max
+        if horizon is not None and horizon < T:
+            r = max(1, min(r_max, cooperate_rounds(t, horizon, d_nmin, k, length)))
+        if r >= 1 and t / (r * k) <= x_cap + TOL:
+            x = t / (r * k)
+            finish = d_nmin + (k - 1) * s + (r - 1) * length + t / k
             return EventDecision("cooperate", f"all {k} robots stand {x:.6g} s at each of "
-                                 f"{r_max} visits", cyc_order, r_max, x, k, finish, nums)
+                                 f"{r} visits", cyc_order, r, x, k, finish, nums)
         n = single_round_robots(t, T, d_nmin, k, s, x_cap)
         if n >= 1:
             x = t / n

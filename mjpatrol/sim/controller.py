@@ -82,6 +82,7 @@ class EventReport:
     dispatched_at: float = math.nan
     finished_at: float = math.nan
     recovery_time: float = math.nan
+    recovery_wait: float = math.nan
     on_time: bool = False
     handlers: list = field(default_factory=list)
     decisions: list = field(default_factory=list)
@@ -95,6 +96,7 @@ class EventReport:
             "handled": self.handled, "dispatched_at": self.dispatched_at,
             "finished_at": self.finished_at, "deadline_at": e.arrival + e.deadline,
             "on_time": self.on_time, "recovery_time": self.recovery_time,
+            "recovery_wait": self.recovery_wait,
             "handlers": [{"robot": r, "start": s, "amount": a} for r, s, a in self.handlers],
             "interruptions": self.interruptions, "decisions": self.decisions,
         }
@@ -345,7 +347,11 @@ class Controller:
                 route = set(self.flat[(m + np.arange(len(path))) % self.L].tolist())
                 overlap[j] = sum((r * self.w + c) in route for r, c in path.tolist())
         sub = Event(ev.cell, remaining, ev.deadline - (t - ev.arrival), t)
-        d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap)
+        # rounds after the end of the run are not planned: the division spreads over the
+        # rounds that fit in the deadline *and* in the run (a horizon of 1e9 s is legal)
+        horizon = min(sub.deadline, self.t_end - t)
+        d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap,
+                         horizon=horizon)
         rep.decisions.append({"at": t, **_decision_dict(d)})
         rep.outcome, rep.reason = d.outcome, d.reason
         if d.outcome == "cannot_handle":
@@ -374,25 +380,63 @@ class Controller:
             else:
                 cur = first
                 cur_step, cur_t = nv[d.order[0]]
+            saved = self._save()
             handlers = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l)
+            if max(s + a for _, s, a in handlers) > t + sub.deadline + 1e-9 * self.C:
+                # sharing would be late: criterion (a) first, one robot stands it all out
+                self._restore(saved)
+                handlers = self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l)
+                rep.outcome = d.outcome + "_hold"
+                rep.reason = d.reason + "; a relay would finish late, so one robot handles " \
+                    "the rest and its followers wait behind it"
         finish = max(s + a for _, s, a in handlers) if handlers else t
         self._first_handler = len(rep.handlers)
         rep.handlers = rep.handlers + handlers
         rep.finished_at = finish
         self._active, self._active_until = rep, finish
-        end, _ = self.respace(finish)
+        end, d_star = self.respace(finish)
         # respace() committed at finish: handling waits before it are in the pasts
         rep.recovery_time = end - finish
+        rep.recovery_wait = d_star
         rep.handled += sum(a for _, _, a in handlers)
         rep.on_time = finish <= ev.arrival + ev.deadline + 1e-9 * max(self.C, 1.0)
         self.stable_at = end
+
+    def _save(self) -> list:
+        return [(r.past, dict(r.waits)) for r in self.robots]
+
+    def _restore(self, saved: list) -> None:
+        for r, (past, waits) in zip(self.robots, saved):
+            r.past, r.waits = past, waits
+
+    def _hold(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
+              c_l: float) -> list[tuple[int, float, float]]:
+        """One robot stands ``remaining`` at l; followers wait (at their current cells) so
+        that each enters l only after the one before has left: arrival >= previous + g,
+        g the largest edge cost (a safe following distance on any stretch)."""
+        w = self.robots[cur].waits
+        w[cur_step] = w.get(cur_step, 0.0) + remaining
+        prev = cur_t + remaining                  # the handler leaves l then
+        g = max(float(np.max(self.cycle.edge_cost)), c_l)
+        others = sorted((self.next_visit(j, l_idx, cur_t)[1], j) for j in self.alive()
+                        if j != cur)
+        for natural, j in others:
+            need = prev + g - natural
+            if need > 0:
+                m, _, _ = self.state(j)
+                self.robots[j].waits[m] = self.robots[j].waits.get(m, 0.0) + need
+                natural += need
+            prev = natural
+        return [(cur, cur_t, remaining)]
 
     def _relay(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
                c_l: float) -> list[tuple[int, float, float]]:
         """Each robot at l stands until the next one is due (minus c_l to vacate l)."""
         out = []
         tol = 1e-9 * max(self.C, 1.0)
+        g = max(float(np.max(self.cycle.edge_cost)), c_l)
         guard = 0
+        left_prev = -math.inf       # when the previous handler left l
         while remaining > tol and guard < 100000:
             guard += 1
             nxt = [(self.next_visit(j, l_idx, cur_t + tol), j) for j in self.alive()
@@ -403,9 +447,14 @@ class Controller:
             else:
                 amount = remaining
             w = self.robots[cur].waits
-            w[cur_step] = w.get(cur_step, 0.0) + amount
+            # a handler that finishes early must still leave l a safe distance (one
+            # largest edge) behind the previous one, or it catches up with it
+            extra = max(0.0, left_prev + g - (cur_t + amount)) if remaining - amount <= tol \
+                else 0.0
+            w[cur_step] = w.get(cur_step, 0.0) + amount + extra
             out.append((cur, cur_t, amount))
             remaining -= amount
+            left_prev = cur_t + amount
             if remaining <= tol or not nxt:
                 break
             cur, cur_step, cur_t = j_n, s_n, t_n
