@@ -20,6 +20,18 @@ def parse_cell(text: str) -> tuple[int, int]:
     return r, c
 
 
+def parse_bw(text: str) -> float | str:
+    if text == "exact":
+        return text
+    try:
+        value = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'exact'") from err
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"BW {text} is not > 0")
+    return value
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("map", metavar="MAP",
                         help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
@@ -42,8 +54,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="flat speed in m/s for --heightmap (default 1)")
     parser.add_argument("--slope-alpha", type=float, default=2.0,
                         help="uphill slow-down exponent for --heightmap (default 2)")
-    parser.add_argument("--bw", type=float, default=None,
-                        help="Initialization's BW time unit (default: exact over all phases)")
+    parser.add_argument("--bw", type=parse_bw, default=None, metavar="BW|exact",
+                        help="Initialization's phase step BW in seconds (default: 1 for integer "
+                        "costs, else the mean step cost); 'exact' tries every phase where a "
+                        "position meets a cell")
     parser.add_argument("--cell-size", type=float, default=None,
                         help="ASCII maps: metres per character (default: D)")
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
