@@ -69,6 +69,39 @@ class FenceRun:
         return self.poses[..., 1] - self.follow_y
 
     @property
+    def pieces(self) -> list:
+        """Per robot, time-ordered :class:`~mjpatrol.sim.fence_kinematic.Piece` objects
+        (moves, turns, holds, with the waits between them) at ground-truth positions: the
+        same shape as the kinematic FenceRun's, for its plots and event accounting."""
+        from ..fence_kinematic import Piece
+
+        def s_at(i: int, t: float) -> float:
+            return float(np.interp(t, self.times, self.poses[:, i, 0]))
+
+        n = self.poses.shape[1]
+        spans: list[list[tuple[float, float, str]]] = [[] for _ in range(n)]
+        for i, t0, _s0, t1, _tg in self.moves:
+            spans[int(i)].append((t0, t1, "move"))
+        for i, t0, t1 in self.turns:
+            spans[int(i)].append((t0, t1, "turn"))
+        for i, t0, _s, t1 in self.holds:
+            spans[int(i)].append((t0, min(t1, float(self.times[-1])), "hold"))
+        out = []
+        for i in range(n):
+            ps, t_prev = [], float(self.times[0])
+            for t0, t1, kind in sorted(spans[i]):
+                if t0 > t_prev + 1e-9:
+                    ps.append(Piece(t_prev, t0, s_at(i, t_prev), s_at(i, t0), "wait"))
+                x0 = s_at(i, t0)
+                ps.append(Piece(t0, t1, x0, s_at(i, t1) if kind == "move" else x0, kind))
+                t_prev = t1
+            if t_prev < self.times[-1]:
+                ps.append(Piece(t_prev, float(self.times[-1]), s_at(i, t_prev),
+                                s_at(i, float(self.times[-1])), "wait"))
+            out.append(ps)
+        return out
+
+    @property
     def turn_durations(self) -> np.ndarray:
         return self.turns[:, 2] - self.turns[:, 1] if len(self.turns) else np.zeros(0)
 
