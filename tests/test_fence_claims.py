@@ -61,7 +61,7 @@ def test_printed_lemma22_sigma_is_not_the_std() -> None:
     printed = np.sqrt(1 / s * T * np.sqrt(2 * (o - s) ** 2 + (1 - 2 * p) ** 2
                                           + (3 - 4 * p) * (o - s) + o * (1 - 1 / s)))
     true = _point_stats(3, o, 0.0, 1, np.array([p]))["std"][0] * (T / 10.0)
-    assert abs(printed - true) > 1.0          # 3.23 s printed vs 12.75 s derived
+    assert abs(printed - true) > 1.0          # 3.46 s printed vs 11.73 s derived
 
 
 # ---------------------------------------------------------------- naive model, Lemmas 16-22
