@@ -98,6 +98,15 @@ def foot_targets(phases: np.ndarray, duty: float, stride: np.ndarray, landing: n
     return np.column_stack([xy, z]), stance
 
 
+def attitude_heights(tilt: np.ndarray, limit: float,
+                     feet_xy: np.ndarray = NOMINAL_FOOT[:, :2]) -> np.ndarray:
+    """Foot height changes (4,) in the body frame that level a torso tilted by
+    (roll, pitch): a foot at (x, y) sits y·tan(roll) - x·tan(pitch) too high, so it
+    moves by that much (small angles), clipped to ``limit``."""
+    roll, pitch = tilt
+    return np.clip(roll * feet_xy[:, 1] - pitch * feet_xy[:, 0], -limit, limit)
+
+
 @dataclass(frozen=True)
 class GaitParams:
     """Trot parameters (docs/quadruped.md explains each choice)."""
@@ -121,11 +130,16 @@ class GaitParams:
     # foot is still settling just after touch-down and unloading just before lift-off.
     planted_window: tuple[float, float] = (0.2, 0.9)
     speed_ki: float = 0.5  # 1/s: integral speed correction from odometry
+    # Attitude: stance heights levelling the torso on the IMU roll/pitch. Without it the
+    # trot settles into a limit cycle leaning ~3.7° to one side that yaws and crabs.
+    attitude_kp: float = 0.0  # m/m/rad; proportional levelling (1.0 topples it at 0.3 m/s)
+    attitude_ki: float = 2.0  # 1/s: slow trim that removes the mean lean
+    attitude_limit: float = 0.015  # m, per-foot height correction
     # Forward speed the body actually reaches per commanded speed (open loop), measured
     # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
     calibration: tuple[tuple[float, float], ...] = (
-        (0.0, 0.69), (0.05, 0.687), (0.1, 0.751), (0.15, 0.822), (0.2, 0.854), (0.25, 0.882),
-        (0.3, 0.9))
+        (0.0, 0.595), (0.05, 0.595), (0.1, 0.765), (0.15, 0.867), (0.2, 0.918), (0.25, 0.952),
+        (0.3, 1.018))
 
 
 @dataclass
@@ -136,6 +150,7 @@ class GaitState:
     yaw_ref: float | None = None
     speed_bias: float = 0.0  # integral of (command - odometry speed)
     yaw_int: float = 0.0  # integral heading correction (rad/s)
+    tilt_int: np.ndarray = field(default_factory=lambda: np.zeros(2))  # roll, pitch (rad)
     turn_target: float | None = None
     stance: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
     planted: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
@@ -186,11 +201,13 @@ class TrotController:
         return vx / max(ratio, 0.2)
 
     # --- control step ---------------------------------------------------------------
-    def step(self, dt: float, yaw: float, v_odo: float = float("nan")) -> np.ndarray:
+    def step(self, dt: float, yaw: float, v_odo: float = float("nan"),
+             roll: float = 0.0, pitch: float = 0.0) -> np.ndarray:
         """Advance the gait by ``dt`` and return leg joint targets (4, 3).
 
-        ``yaw``: IMU heading (rad). ``v_odo``: forward speed estimated by odometry (m/s),
-        averaged over a gait cycle; NaN disables speed feedback and foot-placement correction.
+        ``yaw``, ``roll``, ``pitch``: IMU attitude (rad; roll + lifts the left side, pitch +
+        lowers the nose). ``v_odo``: forward speed estimated by odometry (m/s), averaged
+        over a gait cycle; NaN disables speed feedback and foot-placement correction.
         """
         p, s = self.params, self.state
         if s.yaw_ref is None:
@@ -244,6 +261,10 @@ class TrotController:
             landing = np.zeros(2)
         feet, s.stance = foot_targets(leg_phases(s.phase), p.duty, stride, landing,
                                       a * p.swing_height)
+        tilt = np.array([roll, pitch])
+        if a > 0:
+            s.tilt_int = np.clip(s.tilt_int + p.attitude_ki * tilt * dt, -0.1, 0.1)
+        feet[:, 2] += attitude_heights(p.attitude_kp * tilt + s.tilt_int, p.attitude_limit)
         u = leg_phases(s.phase) / p.duty
         lo, hi = p.planted_window
         s.planted = (u >= lo) & (u <= hi) if a > 0 else np.ones(4, dtype=bool)

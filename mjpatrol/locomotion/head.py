@@ -14,7 +14,7 @@ import numpy as np
 
 PAN_LIMIT = 1.55  # rad, the head_pan joint range in aibo.xml
 TILT_RANGE = (-0.3, 0.8)  # rad, head_tilt joint range
-NECK_RANGE = (-1.4, 0.1)
+NECK_RANGE = (-0.1, 1.4)
 
 
 def scan_pattern(t: float, amplitude: float, period: float) -> float:

@@ -48,6 +48,14 @@ def planar_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     return d, dth
 
 
+def level(points: np.ndarray, roll: float, pitch: float) -> np.ndarray:
+    """Body-frame points (n, 3) in the yaw-only frame: Ry(pitch) Rx(roll) p (Z-Y-X Euler)."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    return points @ (ry @ rx).T
+
+
 class Odometry:
     """Dead-reckoned planar pose (x, y, yaw) of one robot.
 
@@ -71,8 +79,8 @@ class Odometry:
         self.slip_table = (np.array([v for v, _ in slip]), np.array([r for _, r in slip]))
         self._feet: np.ndarray | None = None
         self._stance: np.ndarray | None = None
-        self._hist: deque[tuple[float, float]] = deque()
-        self._hist_sum = [0.0, 0.0]
+        self._hist: deque[tuple[float, float, float]] = deque()
+        self._hist_sum = [0.0, 0.0, 0.0]
         self._scale = (1.0, 1.0)
 
     def new_segment(self) -> None:
@@ -84,17 +92,20 @@ class Odometry:
             self._scale = (1.0, 1.0)
 
     def update(self, dt: float, leg_angles: np.ndarray, stance: np.ndarray,
-               twist: tuple[float, float], yaw_rate: float | None = None) -> None:
+               twist: tuple[float, float], yaw_rate: float | None = None,
+               tilt: tuple[float, float] = (0.0, 0.0)) -> None:
         """One control step: measured leg angles (4, 3), trusted-stance mask, driven twist.
 
         ``stance`` marks the legs taken as planted (the gait's settled stance window);
         with none planted the step falls back on the driven twist. ``yaw_rate`` (the
         gyro, rad/s) replaces the kinematic rotation when given: two diagonal contacts
-        pivot and slip in yaw, so their rotation is far worse than a gyro's.
+        pivot and slip in yaw, so their rotation is far worse than a gyro's. ``tilt``
+        (IMU roll, pitch) levels the feet before projecting them on the ground plane: a
+        rolling torso otherwise looks like a sideways step (0.12 m × roll).
         """
         d, dth = np.array([twist[0] * dt, 0.0]), twist[1] * dt
         if self.source == "kinematic":
-            feet = foot_in_body(leg_angles)[:, :2]
+            feet = level(foot_in_body(leg_angles), *tilt)[:, :2]
             if self._feet is not None:
                 both = stance & self._stance
                 if both.sum() >= 2:
@@ -109,16 +120,23 @@ class Odometry:
         c, s = math.cos(th), math.sin(th)
         self.pose = np.array([x + c * d[0] - s * d[1], y + s * d[0] + c * d[1],
                               (th + dth + math.pi) % (2 * math.pi) - math.pi])
-        self._hist.append((dt, float(d[0])))
-        self._hist_sum[0] += dt
-        self._hist_sum[1] += float(d[0])
+        step = (dt, float(d[0]), float(d[1]))
+        self._hist.append(step)
+        for i in range(3):
+            self._hist_sum[i] += step[i]
         while self._hist_sum[0] - self._hist[0][0] >= self.window:
-            odt, odx = self._hist.popleft()
-            self._hist_sum[0] -= odt
-            self._hist_sum[1] -= odx
+            old = self._hist.popleft()
+            for i in range(3):
+                self._hist_sum[i] -= old[i]
 
     @property
     def forward_speed(self) -> float:
         """Forward speed (m/s) averaged over the last ``window`` s; NaN until it fills."""
-        t, dx = self._hist_sum
+        t, dx, _ = self._hist_sum
         return dx / t if t >= 0.99 * self.window else float("nan")
+
+    @property
+    def lateral_speed(self) -> float:
+        """Sideways speed (m/s, + left) averaged like :attr:`forward_speed`."""
+        t, _, dy = self._hist_sum
+        return dy / t if t >= 0.99 * self.window else float("nan")

@@ -27,7 +27,7 @@
         <joint axis="0 1 0" range="-0.3 2.2"/>
       </default>
       <default class="neck_tilt">
-        <joint axis="0 1 0" range="-1.4 0.1"/>
+        <joint axis="0 1 0" range="-0.1 1.4"/>
         <position kp="4" kv="0.05" forcerange="-1.5 1.5"/>
       </default>
       <default class="head_pan">

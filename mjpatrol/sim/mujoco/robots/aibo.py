@@ -19,6 +19,7 @@ Example::
 from __future__ import annotations
 
 import functools
+import math
 import os
 from dataclasses import dataclass
 
@@ -255,6 +256,14 @@ class AiboHandles:
 
     def imu_yaw(self, physics: mjcf.Physics) -> float:
         return _yaw_of(self.imu_quat(physics))
+
+    def imu_attitude(self, physics: mjcf.Physics) -> tuple[float, float, float]:
+        """(yaw, roll, pitch) of the IMU, Z-Y-X Euler angles (rad)."""
+        w, x, y, z = self.imu_quat(physics)
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        return yaw, roll, pitch
 
     def imu_gyro(self, physics: mjcf.Physics, rng: np.random.Generator | None = None,
                  noise: float = 0.005) -> np.ndarray:

@@ -38,8 +38,8 @@ class LocomotionConfig:
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 0.75), (0.05, 0.754), (0.1, 0.788), (0.15, 0.839), (0.2, 0.863), (0.25, 0.884),
-        (0.3, 0.9))
+        (0.0, 0.827), (0.05, 0.827), (0.1, 0.941), (0.15, 0.976), (0.2, 0.994), (0.25, 1.006),
+        (0.3, 1.053))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
@@ -88,13 +88,13 @@ class AiboDriver:
     # --- one control tick ----------------------------------------------------------
     def control(self) -> None:
         ph, h, dt = self.physics, self.h, self.config.control_dt
-        yaw = h.imu_yaw(ph)
+        yaw, roll, pitch = h.imu_attitude(ph)
         v_odo = self.odometry.forward_speed if self._speed_feedback else float("nan")
-        q = self.gait.step(dt, yaw, v_odo)
+        q = self.gait.step(dt, yaw, v_odo, roll, pitch)
         h.set_leg_targets(ph, q)
         gyro_z = float(h.imu_gyro(ph, self._rng)[2])
         self.odometry.update(dt, h.leg_angles(ph), self.gait.state.planted,
-                             self.gait.state.twist, yaw_rate=gyro_z)
+                             self.gait.state.twist, yaw_rate=gyro_z, tilt=(roll, pitch))
         h.set_head_targets(ph, self.head.step(dt, yaw))
         if self.config.mode == "assisted":
             self._assist(yaw)
