@@ -1,0 +1,235 @@
+"""``mjpatrol simulate area``: execute an area patrol plan, with deaths and events, and
+measure visit frequencies (JSON keys: docs/simulate-schema.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
+
+SCHEMA_VERSION = 1
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("map", metavar="MAP",
+                        help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
+                        " or a bundled map name, e.g. DIAG_labs")
+    parser.add_argument("--tool-size", "-D", type=float, required=True, metavar="D",
+                        help="tool size D in metres (fine cells DxD)")
+    parser.add_argument("--robots", "-k", type=int, metavar="K",
+                        help="number of robots (default: the number of --starts)")
+    parser.add_argument("--starts", nargs="+", metavar="R,C", help="fine start cells row,col")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed for the default starts and the physics (default 0)")
+    costs = parser.add_mutually_exclusive_group()
+    costs.add_argument("--costs", metavar="FILE", help=".npz with arrays N, E, S, W")
+    costs.add_argument("--heightmap", metavar="FILE", help=".npy heights (m) per fine cell")
+    parser.add_argument("--speed", type=float, default=1.0, help="flat speed for --heightmap")
+    parser.add_argument("--slope-alpha", type=float, default=2.0,
+                        help="uphill slow-down exponent for --heightmap")
+    parser.add_argument("--cell-size", type=float, default=None,
+                        help="ASCII maps: metres per character (default: D)")
+    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic",
+                        help="executor (default kinematic)")
+    parser.add_argument("--duration", type=float, required=True, metavar="T",
+                        help="simulated seconds from t = 0 (placement included)")
+    parser.add_argument("--kill", action="append", default=[], metavar="ID@T",
+                        help="robot ID dies at time T (repeatable)")
+    parser.add_argument("--event", action="append", default=[], metavar="r,c,t,T@tau",
+                        help="event at fine cell (r, c) needing t s of handling within T s "
+                        "of its arrival tau (repeatable)")
+    parser.add_argument("--strategy", choices=("a", "b"), default="b",
+                        help="death reorganization: a = re-run Initialization, b = wait-only "
+                        "along-cycle respacing (default)")
+    parser.add_argument("--warmup", type=float, default=None,
+                        help="seconds left out of the metrics (default: until every robot "
+                        "follows the cycle)")
+    parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
+                        help="write the results as JSON to PATH or stdout")
+    parser.add_argument("--plot", metavar="PATH", help="save the execution picture (PNG)")
+
+
+def parse_kill(text: str, k: int, duration: float):
+    from ..errors import UserError
+    from ..sim.controller import Kill
+
+    try:
+        rid, t = text.split("@")
+        robot, time = int(rid), float(t)
+    except ValueError as err:
+        raise UserError(f"--kill {text!r} is not ID@T", "write e.g. --kill 2@150") from err
+    if not 0 <= robot < k:
+        raise UserError(f"--kill {text}: unknown robot {robot}", f"robot ids are 0..{k - 1}")
+    if not (0.0 <= time <= duration) or not math.isfinite(time):
+        raise UserError(f"--kill {text}: time {time:g} is outside the run [0, {duration:g}]",
+                        "kill within the run's --duration")
+    return Kill(robot, time)
+
+
+def parse_event(text: str, plan, duration: float):
+    from ..area.events import Event
+    from ..errors import UserError
+
+    try:
+        head, tau = text.split("@")
+        r, c, t, T = head.split(",")
+        r, c, t, T, tau = int(r), int(c), float(t), float(T), float(tau)
+    except ValueError as err:
+        raise UserError(f"--event {text!r} is not r,c,t,T@tau",
+                        "write e.g. --event 4,7,20,300@100") from err
+    h, w = plan.area.shape
+    if not (0 <= r < h and 0 <= c < w):
+        raise UserError(f"--event {text}: cell ({r}, {c}) is outside the {h}x{w} fine grid",
+                        "give a cell of the map")
+    if not plan.area.free[r, c]:
+        raise UserError(f"--event {text}: cell ({r}, {c}) is an obstacle",
+                        "put events on patrolled cells")
+    if not plan.covered[r, c]:
+        raise UserError(f"--event {text}: cell ({r}, {c}) is free but not on the patrol cycle",
+                        "put events on patrolled cells (see `mjpatrol plan area --plot`)")
+    if not (t >= 0 and math.isfinite(t)):
+        raise UserError(f"--event {text}: negative handling duration t = {t:g}",
+                        "give t >= 0")
+    if not (T >= 0 and math.isfinite(T)):
+        raise UserError(f"--event {text}: deadline T = {T:g} s is before its arrival",
+                        "T counts from the arrival tau: give T >= 0")
+    if not (0.0 <= tau <= duration):
+        raise UserError(f"--event {text}: arrival {tau:g} is outside the run [0, {duration:g}]",
+                        "let events arrive within --duration")
+    return Event((r, c), t, T, tau)
+
+
+def _clean(obj):
+    """JSON without NaN/Infinity: those become null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        return _clean(obj.item())
+    return obj
+
+
+def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
+             engine: str = "kinematic", seed: int = 0, warmup: float | None = None) -> dict:
+    """Run and measure; returns (results dict, run plan, execution log)."""
+    from .. import metrics
+    from ..errors import UserError
+    from ..sim import controller, kinematic
+
+    if not (duration > 0 and math.isfinite(duration)):
+        raise UserError(f"negative or zero --duration {duration:g}", "give --duration T > 0")
+    kinematic.check_spacing(plan)
+    rp = controller.plan_run(plan, duration, list(kills), list(events), strategy)
+    collisions = []
+    if engine == "kinematic":
+        ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, duration,
+                               on_collision="record", meta={"engine": "kinematic"})
+        log, collisions = ex.log, [c.as_dict() for c in ex.collisions]
+    else:
+        try:
+            from ..sim.mujoco.executor import run_area_plan
+        except ImportError as err:
+            raise UserError("the mujoco engine is not available yet",
+                            "use --engine kinematic") from err
+        run = run_area_plan(plan, duration, kills=list(kills), events=list(events),
+                            strategy=strategy, seed=seed, timelines=rp.timelines)
+        log = run.log
+    start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
+    warm = start if warmup is None else float(warmup)
+    if warm >= duration:
+        raise UserError(f"the patrol only starts at {start:.6g} s but the run lasts "
+                        f"{duration:g} s", f"give --duration > {start:.6g}")
+    out = {
+        "schema": "mjpatrol.simulate-area", "version": SCHEMA_VERSION, "engine": engine,
+        "map": plan.area.name, "shape": list(plan.area.shape), "k": plan.k,
+        "cycle_cost": plan.cycle.cost, "period": plan.period,
+        "patrol_start": rp.t_start_patrol, "duration": duration, "warmup": warm,
+        "strategy": strategy, "seed": seed,
+        "metrics": metrics.summary(log, warmup=warm),
+        "reorganizations": [], "events": [], "collisions": collisions,
+    }
+    for ro in rp.reorganizations:
+        d = ro.as_dict()
+        d["within_lemma6"] = ro.duration <= ro.bound + 1e-9 * plan.cycle.cost
+        d["period_after"] = plan.cycle.cost / ro.survivors if ro.survivors else None
+        d["during"] = metrics.intervals_ending_in(log, ro.time, max(ro.end, ro.time) +
+                                                  (d["period_after"] or 0.0))
+        out["reorganizations"].append(d)
+    k_now = plan.k
+    for ev in rp.events:
+        d = ev.as_dict()
+        if math.isfinite(ev.finished_at) and math.isfinite(ev.dispatched_at):
+            d["during"] = metrics.intervals_ending_in(log, ev.dispatched_at, ev.finished_at)
+        d["bound_recovery"] = plan.cycle.cost / k_now
+        out["events"].append(d)
+    last = max([ro.end for ro in rp.reorganizations]
+               + [e.finished_at + e.recovery_time for e in rp.events
+                  if math.isfinite(e.finished_at)] + [warm])
+    if last < duration:
+        out["metrics_after_last_disturbance"] = metrics.summary(log, warmup=last)
+    return _clean(out), rp, log
+
+
+def _text(res: dict) -> str:
+    m = res["metrics"]
+    lines = [
+        f"{res['engine']}: {res['k']} robots, cycle {res['cycle_cost']:.6g} s, period "
+        f"{res['period']:.6g} s, patrol starts {res['patrol_start']:.6g} s, run "
+        f"{res['duration']:g} s (metrics after {res['warmup']:.6g} s)",
+        f"  intervals: mean {m['interval_mean']} max {m['interval_max']} std "
+        f"{m['interval_std']}; frequency avg {m['frequency_avg']} min {m['frequency_min']}",
+        f"  idleness: at visits avg {m['idleness_avg']} worst-avg {m['idleness_worst_avg']}; "
+        f"over time avg {m['idleness_time_avg']} max {m['idleness_time_max']}",
+    ]
+    for r in res["reorganizations"]:
+        lines.append(f"  death of robot {r['robot']} at {r['time']:.6g} s ({r['strategy']}): "
+                     f"{r['survivors']} left, equidistant after {r['duration']:.6g} s "
+                     f"(Lemma 6 bound {r['bound']:.6g} s)")
+    for e in res["events"]:
+        lines.append(f"  event {tuple(e['cell'])} t={e['duration']:g} T={e['deadline']:g} "
+                     f"@{e['arrival']:g}: {e['outcome']}, handled {e['handled']:.6g} s, "
+                     f"finished {e['finished_at']}, recovery {e['recovery_time']}; "
+                     f"{e['reason']}")
+    if res["collisions"]:
+        lines.append(f"  collisions: {len(res['collisions'])} (first: {res['collisions'][0]})")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..area.plan import plan_area
+    from ..errors import UserError
+    from .plan_area import load_inputs, parse_cell
+
+    if not (args.duration > 0):
+        raise UserError(f"negative or zero --duration {args.duration:g}",
+                        "give --duration T > 0")
+    amap, costs = load_inputs(args)
+    starts = [parse_cell(s) for s in args.starts] if args.starts else None
+    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
+    kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
+    events = [parse_event(s, plan, args.duration) for s in args.event]
+    res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,
+                            args.seed, args.warmup)
+    if args.json:
+        text = json.dumps(res)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            with open(args.json, "w") as fh:
+                fh.write(text + "\n")
+    if args.json != "-":
+        print(_text(res))
+    if args.plot:
+        from ..plots.execution import plot_execution
+
+        plot_execution(plan, log, rp.timelines, args.plot, rp.reorganizations, rp.events,
+                       title=f"{plan.area.name}: {plan.k} robots, {args.engine}")
+        if args.json != "-":
+            print(f"plot: {args.plot}")
+    return 0
