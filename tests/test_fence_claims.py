@@ -234,9 +234,8 @@ def test_theorem15_sync_has_only_the_two_ends(r: int) -> None:
     at_ts = np.isclose(worst, ts, atol=1e-9)
     assert at_ts.sum() == 2 and set(pts[at_ts]) == {0.0, lay.length}
     inner = lay.boundaries[1:-1]
-    # the worst case between two robots is met between sampled times: allow one sample step
-    dt = 200.0 / 4000
-    assert np.allclose(worst[np.isin(pts, inner)], ts / 2, atol=dt)
+    # the worst case between two robots is met between sampled times: refined to ~1e-6
+    assert np.allclose(worst[np.isin(pts, inner)], ts / 2, atol=1e-5)
     # middle segments never worse than t_s / 2 (edge segments up to t_s only at the ends)
     mid = (pts >= lay.boundaries[1]) & (pts <= lay.boundaries[-2])
     assert worst[mid].max() <= ts / 2 + 1e-9

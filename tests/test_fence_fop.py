@@ -216,3 +216,29 @@ def test_motion_error_models() -> None:
             parse_error(bad)
     with pytest.raises(UserError):
         MotionModel(speed=0.0)
+
+
+def test_halted_move_resumes_to_the_same_target() -> None:
+    """on_halted (a MuJoCo executor stopping a robot short): the machine goes on to the
+    target it had, with the checkpoints still ahead, and keeps its place in the protocol."""
+    layout = FenceLayout(Polyline.straight(8.0), 0.2, 4)
+    bus = Bus(4)
+    m = FopRobot(2, 2, layout, bus.port(2))        # ends at the right end, reports for 3
+    first = m.start(0.0)
+    again = m.on_halted(3.0, 4.6)
+    assert again == first == Move(8.0)
+    # leftward half-trip: it carries the checkpoint for its right neighbour
+    m.on_done(10.0, 8.0)
+    for k in (0, 1, 3):
+        m.on_message(10.0, _msg(k, "arrived", 0))
+    assert isinstance(m.on_done(12.0, 8.0), Move)
+    left = m._last_move
+    assert left.checkpoints == (layout.edge_checkpoint(),)
+    assert m.on_halted(13.0, 7.0).checkpoints == left.checkpoints
+    assert m.on_halted(20.0, 5.0).checkpoints == ()     # already past it
+
+
+def _msg(sender: int, kind: str, phase: int):
+    from mjpatrol.fence.bus import Message
+
+    return Message(sender, kind, phase)

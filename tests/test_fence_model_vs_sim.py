@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mjpatrol import metrics
 from mjpatrol.fence import model
@@ -130,3 +132,25 @@ def test_fence_level_criteria_equal_dense_measurement(o: int) -> None:
     assert within == pytest.approx(crit["std_within"], rel=2e-3)
     assert meas["interval_max"] <= crit["max"] + 1e-9
     assert meas["interval_max"] == pytest.approx(crit["max"], rel=2e-3)
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(1, 6), st.data(), st.floats(0.0, 8.0), st.floats(0.05, 0.3),
+       st.sampled_from(ERRORS), st.floats(0.0, 0.2))
+def test_series_equals_executor_random(r, data, t, v, err, w) -> None:
+    o = data.draw(st.integers(1, r))
+    motion = MotionModel(speed=v, turn_time=t, error=err, robot_size=w)
+    layout = FenceLayout(Polyline.straight(data.draw(st.floats(0.5, 3.0)) * r), v, r, w)
+    pts = np.array(data.draw(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6)))
+    pts = pts * layout.length
+    # stay off the segment boundaries, where both neighbouring trajectories meet
+    b = layout.boundaries
+    pts = pts[np.min(np.abs(pts[:, None] - b[None, :]), axis=1) > 1e-6]
+    if pts.size == 0:
+        return
+    ser = model.series(layout, motion, o, pts)
+    period = float(ser.period[0])
+    bus = Bus(r)
+    run = run_fence(make_robots(layout, bus, "fop", o), layout, motion, pts, 5 * period, bus)
+    for q in range(pts.size):
+        assert _match(run.log.times(q), ser.visits[q], period, 5 * period) < 1e-9

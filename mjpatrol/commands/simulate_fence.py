@@ -33,6 +33,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "written)")
     parser.add_argument("--latency", type=float, default=0.0, help="bus latency (s)")
     parser.add_argument("--seed", type=int, default=0, help="seed (phases, bus, physics)")
+    parser.add_argument("--response", action="store_true",
+                        help="also measure each point's worst-case response time (kinematic)")
     parser.add_argument("--plot", metavar="PATH",
                         help="save the space-time diagram to PATH and interval bars beside it")
 
@@ -99,6 +101,12 @@ def run(args: argparse.Namespace) -> int:
     for q in range(pts.size):
         gaps = np.diff(win.times(q))
         points[q]["interval_min"] = _f(gaps.min()) if gaps.size else None
+    if args.response:
+        if args.engine != "kinematic":
+            raise UserError("--response needs the kinematic engine", "drop --response")
+        resp = sim.response_times(pts, warmup, duration)
+        for q in range(pts.size):
+            points[q]["response_time"] = float(resp[q])
     ev_out = []
     for ev in events:
         plan = plan_event(layout, o, motion, ev, 0.0, 0, args.shares)

@@ -159,6 +159,7 @@ class FopRobot(FenceRobot):
         self.cycle_start = 0.0       # departure time of the last rightward half-trip
         self.cycle_phase = 0         # ... and its phase
         self._break: dict | None = None
+        self._last_move: Move | None = None
 
     # -- geometry of my half-trips --------------------------------------------------
     def _target(self, n: int) -> float:
@@ -214,9 +215,15 @@ class FopRobot(FenceRobot):
     # -- executor interface -----------------------------------------------------------
     def start(self, t: float) -> Action:
         self.phase = 0
-        return self._move(t, self._base)
+        return self._remember(self._move(t, self._base))
 
     def on_done(self, t: float, x: float) -> Action:
+        return self._remember(self._on_done(t, x))
+
+    def on_message(self, t: float, msg: Message) -> Action | None:
+        return self._remember(self._on_message(t, msg))
+
+    def _on_done(self, t: float, x: float) -> Action:
         if self._mode.startswith("break"):
             return self._break_step(t, x)
         if self._mode == "to_event":
@@ -256,7 +263,7 @@ class FopRobot(FenceRobot):
     def on_checkpoint(self, t: float, x: float) -> None:
         self._port.send(t, "passed", phase=self.phase, x=x)
 
-    def on_message(self, t: float, msg: Message) -> Action | None:
+    def _on_message(self, t: float, msg: Message) -> Action | None:
         if msg.kind == "arrived":
             self._arrived.setdefault(msg.phase, set()).add(msg.sender)
             if self._mode == "barrier" and msg.phase == self.phase:
@@ -306,11 +313,17 @@ class FopRobot(FenceRobot):
         return Move(self._target(self.phase))
 
     def _resume(self, t: float, x: float) -> Action:
-        if self._mode in ("moving", "to_event"):
-            if self._mode == "to_event":
-                return Move(self.event_x)
-            return Move(self._target(self.phase))
-        return Wait()
+        """A Move stopped short (on_halted): go on to the same target from x."""
+        m = self._last_move
+        if m is None or self._mode not in ("moving", "to_event", "break_go"):
+            return Wait()
+        return self._remember(Move(m.target, tuple(c for c in m.checkpoints
+                                                   if (c - x) * (m.target - x) > 0)))
+
+    def _remember(self, a: Action | None) -> Action | None:
+        if isinstance(a, Move):
+            self._last_move = a
+        return a
 
 
 class NonSyncRobot(FenceRobot):

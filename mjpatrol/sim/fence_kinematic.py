@@ -97,25 +97,50 @@ class FenceRun:
             pos[sel] = np.interp(t[sel], tt, y)
         return pos, head
 
+    def arrival_times(self, points: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """(len(ts), len(points)): earliest arrival of any robot at each point, from where
+        the robots are at each time in ``ts`` (a fresh move: turning first if facing away,
+        then travel time plus d of the distance)."""
+        points = np.asarray(points, dtype=float)
+        ts = np.asarray(ts, dtype=float)
+        tm, m = self.layout.time, self.motion
+        tau_p = tm.tau(points)
+        best = np.full((ts.size, points.size), np.inf)
+        for j in range(len(self.pieces)):
+            pos, head = self.position(j, ts)
+            dx = points[None, :] - pos[:, None]
+            arr = np.abs(tau_p[None, :] - tm.tau(pos)[:, None]) + m.d(np.abs(dx))
+            arr += np.where(np.sign(dx) * head[:, None] < 0, m.turn_time, 0.0)
+            np.minimum(best, arr, out=best)
+        return best
+
     def response_times(self, points: np.ndarray, t0: float, t1: float,
-                       n_samples: int = 2000) -> np.ndarray:
-        """Worst case over sampled times in [t0, t1] (plus every trajectory breakpoint)
-        of the earliest arrival time of any robot at each point."""
+                       n_samples: int = 2000, refine: int = 3) -> np.ndarray:
+        """Worst case over [t0, t1] of the earliest arrival at each point (Theorems 13-15).
+
+        Samples ``n_samples`` times plus every trajectory breakpoint, then ``refine``
+        times zooms in around each point's worst sample (64 samples over +-1 step): the
+        worst case between two breakpoints, where two robots' arrival times cross, is
+        found to about step / 32**refine."""
         points = np.asarray(points, dtype=float)
         br = [p.t0 for ps in self.pieces for p in ps if t0 <= p.t0 <= t1]
         ts = np.unique(np.r_[np.linspace(t0, t1, n_samples), br])
-        tm, m = self.layout.time, self.motion
         worst = np.zeros(points.size)
+        at = np.full(points.size, t0)
         for chunk in np.array_split(ts, max(1, ts.size // 256)):
-            best = np.full((chunk.size, points.size), np.inf)
-            for j in range(len(self.pieces)):
-                pos, head = self.position(j, chunk)
-                dx = points[None, :] - pos[:, None]
-                arr = np.abs(tm.tau(points)[None, :] - tm.tau(pos)[:, None]) + m.d(np.abs(dx))
-                away = (np.sign(dx) * head[:, None] < 0)
-                arr = arr + np.where(away, m.turn_time, 0.0)
-                np.minimum(best, arr, out=best)
-            np.maximum(worst, best.max(axis=0), out=worst)
+            arr = self.arrival_times(points, chunk)
+            k = arr.argmax(axis=0)
+            better = arr[k, np.arange(points.size)] > worst
+            worst = np.where(better, arr[k, np.arange(points.size)], worst)
+            at = np.where(better, chunk[k], at)
+        step = (t1 - t0) / max(n_samples - 1, 1)
+        for _ in range(refine):
+            for q in range(points.size):
+                tt = np.clip(np.linspace(at[q] - step, at[q] + step, 65), t0, t1)
+                a = self.arrival_times(points[q:q + 1], tt)[:, 0]
+                if a.max() > worst[q]:
+                    worst[q], at[q] = a.max(), tt[a.argmax()]
+            step /= 32
         return worst
 
 
@@ -202,8 +227,9 @@ def run_fence(robots: Sequence[FenceRobot], layout: FenceLayout, motion: MotionM
                 emit(j, fp, np.full(fp.size, t))
             s.turned = False
             s.t_done = t + float(tm.travel_time(s.x, y)) + float(d(abs(step)))
+            lo, hi = sorted((s.x, y))       # checkpoints on the way, ends included
             cps = [(float(crossing_time(s, c)), float(c)) for c in a.checkpoints
-                   if (c - s.x) * np.sign(step) > 0 and (y - c) * np.sign(step) >= 0]
+                   if lo - _EPS <= c <= hi + _EPS]
             s.checkpoints = sorted(cps)
         elif isinstance(a, Turn):
             s.t_done = t + motion.turn_time
