@@ -99,7 +99,12 @@ def test_sigkill_part_way_then_resume_gives_the_uninterrupted_table(tmp_path):
     spec = load_spec(path)
     run_sweep(spec, whole, workers=1, progress=False)
     assert table(killed) == table(whole)
-    assert summary_markdown(*load(killed)) == summary_markdown(*load(whole))
+
+    def tables(out):  # the summary minus its provenance line (commits move during a test)
+        return [ln for ln in summary_markdown(*load(out)).splitlines()
+                if not ln.startswith("- code:")]
+
+    assert tables(killed) == tables(whole)
 
 
 def test_a_raising_run_is_recorded_and_the_sweep_goes_on(tmp_path):
