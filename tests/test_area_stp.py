@@ -110,8 +110,9 @@ def canonical(cells) -> frozenset:
 
 
 def ordered(wc: stp.WorldCycle, w: int) -> np.ndarray:
-    start = int(np.flatnonzero(wc.succ >= 0)[0])
-    order = stp.order_cycle(wc.succ, start)
+    succ, _ = wc.successor()
+    start = int(np.flatnonzero(succ >= 0)[0])
+    order = stp.order_cycle(succ, start)
     return np.stack(np.divmod(order, w), axis=1)
 
 

@@ -99,12 +99,10 @@ def edge_weights(costs: np.ndarray, direction: str, u: np.ndarray, kind: np.ndar
                  wb: int) -> np.ndarray:
     """Assign_Opt weight of each coarse edge (u, kind) from :func:`assign_opt`."""
     wh, wv = assign_opt(costs, direction)
-    R, C = np.divmod(u, wb)
-    out = np.empty(u.size)
-    hz = kind == 0
-    out[hz] = wh[R[hz], C[hz]]
-    out[~hz] = wv[R[~hz], C[~hz]]
-    return out
+    full = np.zeros((wh.shape[0], wb, 2))  # the (block, kind) layout of coarse_edges
+    full[:, :-1, 0] = wh
+    full[:-1, :, 1] = wv
+    return full.ravel()[2 * u + kind]
 
 
 def tie_broken_order(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -187,13 +185,16 @@ def reverse_successor(succ: np.ndarray, move: np.ndarray) -> tuple[np.ndarray, n
     return rsucc, rmove
 
 
-def successor_cost(succ: np.ndarray, move: np.ndarray, costs: np.ndarray) -> np.ndarray:
-    """Per-cell cost of the step to the successor (0 off the cycle)."""
+def successor_cost(succ: np.ndarray, move: np.ndarray, costs: np.ndarray,
+                   reverse: bool = False) -> np.ndarray:
+    """Cost of each step x -> succ[x] of the cycle (``reverse``: of the reversed step
+    succ[x] -> x), one entry per cell on the cycle."""
     flat = costs.reshape(4, -1)
-    on = succ >= 0
-    out = np.zeros(succ.size)
-    out[on] = flat[move[on].astype(np.int64), np.flatnonzero(on)]
-    return out
+    on = np.flatnonzero(succ >= 0)
+    m = move[on].astype(np.int64)
+    if reverse:
+        return flat[(m + 2) % 4, succ[on]]
+    return flat[m, on]
 
 
 def order_cycle(succ: np.ndarray, start: int) -> np.ndarray:
@@ -212,34 +213,45 @@ def order_cycle(succ: np.ndarray, start: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class WorldCycle:
-    """The MST cycle of one world, before ordering: successor array, tree, true cost."""
+    """The tree cycle of one world before ordering: the tree, and the cycle's true cost
+    (the sum of its directional step costs). The successor array is built on demand."""
 
     direction: str
-    succ: np.ndarray
-    move: np.ndarray
+    blocks: np.ndarray
     tree_u: np.ndarray
     tree_kind: np.ndarray
     cost: float
+
+    def successor(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(succ, move)`` in this world's direction (CCW: the reversed CW cycle)."""
+        succ, move = tree_successor(self.blocks, self.tree_u, self.tree_kind)
+        if self.direction == "ccw":
+            return reverse_successor(succ, move)
+        return succ, move
 
 
 def tree_cycle(blocks: np.ndarray, u: np.ndarray, kind: np.ndarray, costs: np.ndarray,
                direction: str) -> WorldCycle:
     """The fine cycle around any given spanning tree (edges ``(u, kind)``) in one world,
-    with its true cost summed from the directional costs."""
+    its cost summed step by step from the traced successor array."""
+    if direction not in WORLDS:
+        raise ValueError(f"direction must be 'cw' or 'ccw', not {direction!r}")
     succ, move = tree_successor(blocks, u, kind)
-    if direction == "ccw":
-        succ, move = reverse_successor(succ, move)
-    cost = float(successor_cost(succ, move, costs).sum())
-    return WorldCycle(direction, succ, move, u, kind, cost)
+    cost = float(successor_cost(succ, move, costs, reverse=direction == "ccw").sum())
+    return WorldCycle(direction, blocks, u, kind, cost)
 
 
 def world_cycle(decomp: Decomposition, costs: np.ndarray, direction: str) -> WorldCycle:
-    """Assign_Opt + Kruskal MST + trace, in one world."""
+    """Assign_Opt + Kruskal MST in one world. The cycle's cost is summed from the
+    directional costs grouped by block and tree edge (the blocks' own loops plus each tree
+    edge's added minus removed moves: the same step costs as tracing, in another order;
+    :func:`to_cycle` re-sums them along the traced cycle and checks)."""
     blocks = decomp.blocks
     u, v, kind = coarse_edges(blocks)
     weights = edge_weights(costs, direction, u, kind, blocks.shape[1])
     keep = kruskal_mst(blocks.size, u, v, weights)
-    return tree_cycle(blocks, u[keep], kind[keep], costs, direction)
+    cost = float(block_base_cost(costs, direction)[blocks].sum() + weights[keep].sum())
+    return WorldCycle(direction, blocks, u[keep], kind[keep], cost)
 
 
 def _as_decomposition(area: AreaMap | Decomposition | np.ndarray) -> Decomposition:
@@ -262,7 +274,8 @@ def generate_cycle(area: AreaMap | Decomposition | np.ndarray, costs: np.ndarray
         worlds: which worlds to try (both by default).
 
     Returns:
-        The :class:`Cycle` of the cheaper world (ties: CW), starting at the patrolled cell
+        The :class:`Cycle` of the cheaper world (ties: CW; the cost of each world is the
+        sum of its cycle's directional step costs), starting at the patrolled cell
         with the smallest (row, col), with its coarse tree in ``Cycle.tree``. Optimal among
         spanning-tree cycles, not among all Hamiltonian cycles (see the module docstring).
     """
@@ -283,12 +296,15 @@ def generate_cycles(area: AreaMap | Decomposition | np.ndarray, costs: np.ndarra
 def to_cycle(wc: WorldCycle, decomp: Decomposition, costs: np.ndarray) -> Cycle:
     """Order a world's successor array into a :class:`Cycle`."""
     h, w = decomp.area.free.shape
-    start = int(np.flatnonzero(wc.succ >= 0)[0])
-    order = order_cycle(wc.succ, start)
+    succ, move = wc.successor()
+    start = int(np.flatnonzero(succ >= 0)[0])
+    order = order_cycle(succ, start)
     if order.size != decomp.n_covered:  # a tree cycle is Hamiltonian; this guards the code
         raise AssertionError(f"traced cycle has {order.size} of {decomp.n_covered} cells")
     cells = np.stack(np.divmod(order, w), axis=1).astype(np.int64)
-    edge_cost = costs.reshape(4, -1)[wc.move[order].astype(np.int64), order]
+    edge_cost = costs.reshape(4, -1)[move[order].astype(np.int64), order]
+    if not np.isclose(edge_cost.sum(), wc.cost, rtol=1e-9, atol=1e-9):  # guards the code
+        raise AssertionError(f"traced cost {edge_cost.sum()} != tree cost {wc.cost}")
     R, C = np.divmod(wc.tree_u, w // 2)
     dR, dC = np.where(wc.tree_kind == 1, 1, 0), np.where(wc.tree_kind == 0, 1, 0)
     tree = np.stack([R, C, R + dR, C + dC], axis=1).astype(np.int64)
