@@ -154,3 +154,17 @@ def test_series_equals_executor_random(r, data, t, v, err, w) -> None:
     run = run_fence(make_robots(layout, bus, "fop", o), layout, motion, pts, 5 * period, bus)
     for q in range(pts.size):
         assert _match(run.log.times(q), ser.visits[q], period, 5 * period) < 1e-9
+
+
+@pytest.mark.parametrize("w", [0.0, 0.1])
+def test_fast_point_stats_equal_the_series(w: float) -> None:
+    motion = MotionModel(0.2, 6.0, PowerError(1.5, 0.5), robot_size=w)
+    layout = FenceLayout(Polyline.straight(14.4), 0.2, 8, w)
+    x = np.linspace(0, layout.length, 5000)
+    for o in range(1, 9):
+        a = model.series(layout, motion, o, x).stats()
+        b = model.point_stats(layout, motion, o, x)
+        for k in ("mean", "max", "min", "std"):
+            np.testing.assert_allclose(b[k], a[k], atol=1e-8)
+        fast = model.point_stats(layout, motion, o, x, with_min=False)
+        np.testing.assert_allclose(fast["std"], a["std"], atol=1e-8)

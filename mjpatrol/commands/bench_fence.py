@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
     def ours():
         for o in overlaps:
-            model.point_stats(layout, motion, o, x)
+            model.point_stats(layout, motion, o, x, with_min=False)
 
     def bare():
         T = layout.segment_time

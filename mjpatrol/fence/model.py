@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import UserError
-from .motion import MotionModel
+from .motion import MotionModel, NoError
 from .polyline import FenceLayout
 
 CRITERIA = ("std", "mean", "max", "std_within")
@@ -120,13 +120,19 @@ def _visit_parts(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray
     j = seg[:, None] - np.minimum(k[None, :], (s - 1)[:, None])
     ta, te = tm.tau(sch["a"]), tm.tau(sch["e"])
     a, e = sch["a"][j], sch["e"][j]
-    xj = np.minimum(np.maximum(x[:, None], a), e)
-    # tau is increasing, so tau(clip(x, a, e)) = clip(tau(x), tau(a), tau(e))
     taj, tej = ta[j], te[j]
-    txj = np.minimum(np.maximum(tau_x[:, None], taj), tej)
-    dd = d(np.stack([xj - a, e - xj]))
-    rv = txj - taj + dd[0]
-    lv = sch["dep"][j] + tej - txj + dd[1]
+    if layout.robot_size > 0:
+        xj = np.minimum(np.maximum(x[:, None], a), e)
+        # tau is increasing, so tau(clip(x, a, e)) = clip(tau(x), tau(a), tau(e))
+        txj = np.minimum(np.maximum(tau_x[:, None], taj), tej)
+    else:                       # a point robot's trajectory covers all of its segments
+        xj, txj = x[:, None], tau_x[:, None]
+    if isinstance(motion.error, NoError):
+        rv = txj - taj
+        lv = sch["dep"][j] + tej - txj
+    else:
+        rv = txj - taj + d(xj - a)
+        lv = sch["dep"][j] + tej - txj + d(e - xj)
     return {"x": x, "seg": seg, "p": p, "s": s, "valid": valid, "rv": rv, "lv": lv,
             "period": sch["period"][seg]}
 
@@ -158,10 +164,11 @@ def series(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
 
 
 def point_stats(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
-                synchronized: bool = True) -> dict[str, np.ndarray]:
+                synchronized: bool = True, with_min: bool = True) -> dict[str, np.ndarray]:
     """Per-point mean, max, min and std of the series without ordering it (fast path of
     ``series(...).stats()``): the 2 s_i intervals are the first (left turn) and right-turn
-    gaps plus the gaps between consecutive rightward and consecutive leftward visits."""
+    gaps plus the gaps between consecutive rightward and consecutive leftward visits.
+    ``with_min=False`` skips the exact min (then "min" only covers the two turn gaps)."""
     v = _visit_parts(layout, motion, o, x, synchronized)
     s, valid, rv, lv, period = v["s"], v["valid"], v["rv"], v["lv"], v["period"]
     n = rv.shape[0]
@@ -179,7 +186,8 @@ def point_stats(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray,
             g -= mean[:, None]
             dev2 += np.einsum("ij,ij->i", g, g)
             mx = np.maximum(mx, g.max(axis=1) + mean)     # padded gaps are 0 <= any gap
-            mn = np.minimum(mn, np.where(m, g, np.inf).min(axis=1) + mean)
+            if with_min:
+                mn = np.minimum(mn, np.where(m, g, np.inf).min(axis=1) + mean)
         dev2 -= 2 * (oo - s) * mean**2                    # the 2 (o - s) padded zero gaps
         dev2 = np.maximum(dev2, 0.0)
     return {"mean": mean, "max": mx, "min": mn, "std": np.sqrt(dev2 / (2 * s))}
