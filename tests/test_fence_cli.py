@@ -106,3 +106,26 @@ def test_bench_fence_runs_small(capsys) -> None:
     out = capsys.readouterr().out
     assert "PASS" in out or "MISS" in out
     assert "bare numpy closed form" in out and "executor (ours)" in out
+
+
+def test_figure_plots(tmp_path) -> None:
+    a = fplots.overlap_panels(tmp_path / "o.png", r=3, overlaps=(1, 2))
+    b = fplots.figure_8_8(tmp_path / "f.png")
+    assert a.stat().st_size > 10_000 and b.stat().st_size > 10_000
+
+
+def test_figure_8_8_shape_of_the_claim() -> None:
+    """Section 8.2.3: with o = 2 the longest gap at 45 cm is 'almost 3 times' the others;
+    the model (our RV-400-like parameters) gives 2.3-2.9 times; with o = 1 it is not."""
+    from mjpatrol.fence import model
+    from mjpatrol.fence.motion import MotionModel
+    from mjpatrol.fence.polyline import FenceLayout, Polyline
+
+    mm = MotionModel(fplots.RV400_SPEED, fplots.RV400_TURN, fplots.RV400_ERROR,
+                     fplots.RV400_SIZE)
+    lay = FenceLayout(Polyline.straight(5.4), mm.speed, 3, mm.robot_size)
+    x = np.array([0.45, 2.25, 2.55, 2.85])
+    mx2 = model.series(lay, mm, 2, x).stats()["max"]
+    mx1 = model.series(lay, mm, 1, x).stats()["max"]
+    assert 2.2 < mx2[0] / mx2[1:].max() and mx2[0] / mx2[1:].min() < 3.0
+    assert mx1[0] / mx1[1:].max() < 1.01

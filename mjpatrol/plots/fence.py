@@ -147,3 +147,62 @@ def best_o_sweep(path: str | Path = "renders/fence_best_o.png", sweep: Sweep | N
     bx.set_title("uniformity against o")
     bx.legend(fontsize=8)
     return _save(fig, path)
+
+
+def overlap_panels(path: str | Path = "renders/fence_overlaps.png", r: int = 4,
+                   overlaps=(1, 2, 3), length: float = 8.0, speed: float = 0.2,
+                   turn_time: float = 2.0) -> Path:
+    """Figure 5.3: the same team's space-time trajectories for several overlap factors
+    (kinematic executor, two periods each)."""
+    from ..fence.bus import Bus
+    from ..fence.fop import make_robots
+    from ..sim.fence_kinematic import run_fence
+
+    plt = _plt()
+    layout = FenceLayout(Polyline.straight(length), speed, r)
+    motion = MotionModel(speed, turn_time)
+    fig, axes = plt.subplots(1, len(overlaps), figsize=(4 * len(overlaps), 4.5), dpi=130,
+                             sharey=False)
+    cmap = plt.get_cmap("tab10")
+    for ax, o in zip(np.atleast_1d(axes), overlaps):
+        bus = Bus(r)
+        period = float(model.series(layout, motion, o, np.array([0.1])).period[0])
+        run = run_fence(make_robots(layout, bus, "fop", o, turn_time=turn_time), layout,
+                        motion, np.array([0.1]), 2 * period, bus)
+        for b in layout.boundaries:
+            ax.axvline(b, color="0.85", ls="--", lw=0.8)
+        for j, ps in enumerate(run.pieces):
+            for p in ps:
+                ax.plot([p.x0, p.x1], [p.t0, p.t1], "-" if p.kind == "move" else ":",
+                        color=cmap(j % 10), lw=1.6)
+        ax.set_ylim(2 * period, 0)
+        ax.set_xlim(0, length)
+        ax.set_title(f"o = {o}")
+        ax.set_xlabel("fence coordinate (m)")
+    np.atleast_1d(axes)[0].set_ylabel("time (s)")
+    fig.suptitle(f"FOP trajectories of {r} robots for several overlap factors (Fig 5.3)")
+    return _save(fig, path)
+
+
+def figure_8_8(path: str | Path = "renders/fence_fig8_8.png",
+               points=(0.45, 2.25, 2.55, 2.85)) -> Path:
+    """Figure 8.8 predicted: min/average/max interval at the experiment's four points,
+    3 RV-400-like robots on the 5.40 m fence, o = 2 (left) and o = 1 (right)."""
+    plt = _plt()
+    mm = MotionModel(RV400_SPEED, RV400_TURN, RV400_ERROR, RV400_SIZE)
+    layout = FenceLayout(Polyline.straight(5.4), RV400_SPEED, 3, RV400_SIZE)
+    x = np.asarray(points)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=130, sharey=True)
+    k = np.arange(len(x))
+    for ax, o in zip(axes, (2, 1)):
+        st = model.series(layout, mm, o, x).stats()
+        w = 0.27
+        ax.bar(k - w, st["min"], w, label="min", color="#8fbcd4")
+        ax.bar(k, st["mean"], w, label="average", color="#3d7ea6")
+        ax.bar(k + w, st["max"], w, label="max", color="#1c3f5a")
+        ax.set_xticks(k, [f"{v * 100:.0f} cm" for v in x])
+        ax.set_title(f"o = {o} (model: v = {RV400_SPEED} m/s, t = {RV400_TURN:g} s, "
+                     f"d = {RV400_ERROR.spec()})", fontsize=9)
+    axes[0].set_ylabel("time between visits (s)")
+    axes[0].legend(fontsize=8)
+    return _save(fig, path)
