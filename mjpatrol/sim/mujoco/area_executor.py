@@ -97,7 +97,8 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
                   height: np.ndarray | None = None, dead: str = "removed",
                   localization: str = "truth", video: str | None = None,
                   camera: str = "top", progress: bool = False, t_start: float = 0.0,
-                  fps: int = 15, speedup: float = 8.0, timelines=None) -> AreaRun:
+                  fps: int = 15, speedup: float = 8.0, timelines=None,
+                  video_size: tuple[int, int] = (640, 480)) -> AreaRun:
     """Carry out an area plan in physics for ``duration`` seconds.
 
     Args:
@@ -112,7 +113,7 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
         dead: "removed" or "obstacle" (see the module docstring).
         localization: "truth" (the area robots are assumed localized, as in Chapter 3)
             or "odometry" (dead reckoning only: drifts, for demonstrations).
-        video, camera, progress, fps, speedup: as the fence executor.
+        video, camera, progress, fps, speedup, video_size: as the fence executor.
         t_start: start of the log's observed window.
         timelines: precomputed timelines (default: ``plan_run``).
     """
@@ -163,7 +164,7 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
     if video:
         from .render import SceneRenderer, VideoRecorder
 
-        renderer = SceneRenderer(world.model, 640, 480, "nice")
+        renderer = SceneRenderer(world.model, *video_size, "nice")
         h, w = area.shape
         d = area.tool_size
         ox, oy = area.origin

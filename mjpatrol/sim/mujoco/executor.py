@@ -122,7 +122,8 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
               injections=(), *, deaths: dict[int, float] | None = None, seed: int = 0,
               params: PhysicsParams | None = None, spec: FenceSpec | None = None,
               video: str | None = None, camera: str = "top", progress: bool = False,
-              t_start: float = 0.0, fps: int = 15, speedup: float = 4.0) -> FenceRun:
+              t_start: float = 0.0, fps: int = 15, speedup: float = 4.0,
+              video_size: tuple[int, int] = (640, 360)) -> FenceRun:
     """Drive FOP (or non-synchronized) machines with physical robots along the fence.
 
     The arguments mirror :func:`mjpatrol.sim.fence_kinematic.run_fence` (minus the motion
@@ -145,7 +146,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
         camera: "top" (the whole fence) or "follow" (robot 0).
         progress: show a progress bar on stderr.
         t_start: start of the observed window of the log (e.g. to drop a warm-up).
-        fps, speedup: video frame rate and time-lapse factor.
+        fps, speedup, video_size: video frame rate, time-lapse factor, (width, height).
     """
     from ...fence.bus import EXTERNAL, Bus, Message
 
@@ -217,7 +218,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     if video:
         from .render import SceneRenderer, VideoRecorder
 
-        renderer = SceneRenderer(world.model, 640, 360, "nice")
+        renderer = SceneRenderer(world.model, *video_size, "nice")
         cam = (renderer.top_camera((spec.length / 2, spec.follow_y / 2 + 0.1),
                                    (spec.length + 0.8, 1.6)) if camera == "top"
                else renderer.follow_camera(scene.compiled.robots[0].body))
