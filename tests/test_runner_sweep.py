@@ -205,3 +205,18 @@ def test_spec_copy_lets_the_report_reload(tmp_path):
     run_sweep(spec, tmp_path / "o", workers=1, progress=False)
     saved = json.loads((tmp_path / "o" / "spec.json").read_text())
     assert saved == spec.data
+
+
+def test_a_second_sweep_into_the_same_directory_is_refused(tmp_path):
+    path = spec_file(tmp_path, reps=3, extra="sleep_s = 0.2")
+    first = _cli(str(path), "--workers", "1", "--out", str(tmp_path / "o"))
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "o" / "results.jsonl").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    second = subprocess.run([sys.executable, "-m", "mjpatrol", "experiment", "run",
+                             str(path), "--out", str(tmp_path / "o"), "--no-progress"],
+                            capture_output=True, text=True, timeout=120)
+    assert first.wait(120) == 0
+    assert second.returncode == 2 and "another sweep" in second.stderr
+    rows = ResultStore(tmp_path / "o" / "results.jsonl").rows()
+    assert len(rows) == len({r["run_id"] for r in rows}) == 9

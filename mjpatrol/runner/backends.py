@@ -29,7 +29,7 @@ class Backend(Protocol):
     def poll(self, timeout: float) -> list[Event]: ...
     def dead(self, slot: int) -> str | None: ...
     def restart(self, slot: int) -> None: ...
-    def close(self) -> None: ...
+    def close(self, wait: bool = True) -> None: ...
 
 
 class LocalBackend:
@@ -86,14 +86,17 @@ class LocalBackend:
         self._queues[slot].close()
         self._start(slot)
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
+        """Stop the workers: politely (they finish nothing new), or at once if not wait."""
         for q in self._queues:
             try:
                 q.put(None)
             except (OSError, ValueError):
                 pass
         for p in self._procs:
-            p.join(5.0)
+            if not wait:
+                p.terminate()
+            p.join(5.0 if wait else 1.0)
             if p.is_alive():
                 p.kill()
                 p.join(2.0)
@@ -197,7 +200,7 @@ class RayBackend:
         self._pending = {r: v for r, v in self._pending.items() if v[0] != slot}
         self._start(slot)
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
         for actor in self._actors:
             try:
                 self._ray.kill(actor, no_restart=True)

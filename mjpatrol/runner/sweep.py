@@ -13,9 +13,12 @@ C code past ``timeout_s + grace`` has its worker killed and restarted by the par
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections import OrderedDict, deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,26 +97,54 @@ def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2) + "\n")  # keeps grid order
-    store = ResultStore(out / RESULTS)
-    store.repair()
-    todo, done = pending_tasks(spec, store, retry_failed)
-    total = done + len(todo)
-    failed = 0
-    if todo:
-        owned = backend_obj is None
-        be = backend_obj or make_backend(backend, min(workers, len(todo)) if workers else
-                                         None, tuple(spec.metrics), ray_address)
-        bar = _progress(spec.name, total, done, progress)
-        try:
-            failed = _drive(be, todo, store, bar)
-        finally:
-            bar.close()
-            if owned:
-                be.close()
-    export_results(spec, out)
+    with sweep_lock(out):
+        (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2) + "\n")  # grid order
+        store = ResultStore(out / RESULTS)
+        store.repair()
+        todo, done = pending_tasks(spec, store, retry_failed)
+        total = done + len(todo)
+        failed = 0
+        if todo:
+            owned = backend_obj is None
+            be = backend_obj or make_backend(backend, min(workers, len(todo)) if workers
+                                             else None, tuple(spec.metrics), ray_address)
+            bar = _progress(spec.name, total, done, progress)
+            finished = False
+            try:
+                failed = _drive(be, todo, store, bar)
+                finished = True
+            finally:
+                bar.close()
+                if owned:
+                    be.close(wait=finished)  # Ctrl-C: stop the workers now
+        export_results(spec, out)
     return SweepSummary(total=total, skipped=done, ran=len(todo), failed=failed,
                         elapsed_s=time.perf_counter() - t0, out_dir=out)
+
+
+@contextmanager
+def sweep_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/.lock`` for the sweep: a second sweep into the same directory would run
+    the same runs twice. The kernel drops the lock when the holder dies, even by SIGKILL."""
+    import fcntl
+
+    from ..errors import UserError
+
+    with open(out / ".lock", "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "?"
+            raise UserError(f"another sweep (pid {holder}) is writing to {out}",
+                            "wait for it to finish, or give another --out") from None
+        f.truncate(0)
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def _progress(name: str, total: int, done: int, enabled: bool) -> Any:
