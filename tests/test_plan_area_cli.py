@@ -122,3 +122,12 @@ def test_bundled_name_and_heightmap(tmp_path):
     assert out.returncode == 0, out.stderr
     plan = json.loads(out.stdout)
     assert plan["cycle_cost"] > 0 and len(plan["robots"]) == 2
+
+
+def test_same_seed_same_plan():
+    amap = load_map("example", 0.5)
+    a = to_json(plan_area(amap, k=3, seed=7))
+    b = to_json(plan_area(load_map("example", 0.5), k=3, seed=7))
+    c = to_json(plan_area(amap, k=3, seed=8))
+    assert a == b
+    assert [r["start"] for r in a["robots"]] != [r["start"] for r in c["robots"]]

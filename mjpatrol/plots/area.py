@@ -37,7 +37,7 @@ def _figure(plan: AreaPlan, ax=None):
     nxt = np.roll(cells, -1, axis=0)
     idx = np.arange(0, L, step)
     ax.quiver(cells[idx, 1], cells[idx, 0], nxt[idx, 1] - cells[idx, 1],
-              -(nxt[idx, 0] - cells[idx, 0]), color="tab:blue", angles="xy", scale_units="xy",
+              nxt[idx, 0] - cells[idx, 0], color="tab:blue", angles="xy", scale_units="xy",
               scale=1.6, width=0.004, zorder=3)
     if plan.cycle.tree is not None and len(plan.cycle.tree):
         t = np.asarray(plan.cycle.tree, dtype=float) * 2 + 0.5  # block centres in fine coords
