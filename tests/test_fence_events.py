@@ -84,6 +84,7 @@ def test_printed_remainder_event_overcounts() -> None:
     (6, 3, 3, 0.99, 25.0, 150.0, 77.0),
     (6, 3, 0, 0.3, 10.0, 200.0, 140.0),   # leftmost segment (s_i = 1)
     (4, 1, 2, 0.6, 15.0, 90.0, 33.0),     # synchronized patrol, o = 1
+    (5, 2, 3, 0.5, 10.0, 100.0, 25.0),    # robot 4 reports the checkpoint: preempted
 ])
 def test_feasible_event_handled_by_deadline_and_robots_back_in_step(r, o, seg, p, tj, Tj, tau):
     ev = FenceEvent(seg, p, tj, Tj, tau)

@@ -235,7 +235,11 @@ def test_halted_move_resumes_to_the_same_target() -> None:
     left = m._last_move
     assert left.checkpoints == (layout.edge_checkpoint(),)
     assert m.on_halted(13.0, 7.0).checkpoints == left.checkpoints
-    assert m.on_halted(20.0, 5.0).checkpoints == ()     # already past it
+    sent = bus.sent
+    m.on_checkpoint(15.0, 6.0)                          # the executor reports the crossing
+    m.on_checkpoint(15.0, 6.0)                          # a repeat is not broadcast again
+    assert bus.sent == sent + 1
+    assert m.on_halted(20.0, 5.0).checkpoints == ()     # already reported
 
 
 def _msg(sender: int, kind: str, phase: int):

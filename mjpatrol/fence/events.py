@@ -420,7 +420,6 @@ class OwnPart:
     x: float
     holds: dict[int, float]
     break_until: float | None
-    pass_ahead: bool
 
 
 def own_part(layout: FenceLayout, o: int, motion: MotionModel, robot_id: int, msg: Message,
@@ -432,4 +431,4 @@ def own_part(layout: FenceLayout, o: int, motion: MotionModel, robot_id: int, ms
     plan = plan_event(layout, o, motion, ev, cycle_start, cycle_phase, shares)
     mine = plan.holds.get(robot_id, {})      # only passes after the event: all ahead
     brk = plan.break_until if plan.case == "break" and plan.breaker == robot_id else None
-    return OwnPart(plan.x, dict(mine), brk, True)
+    return OwnPart(plan.x, dict(mine), brk)

@@ -152,6 +152,7 @@ class FopRobot(FenceRobot):
         self._mode = "idle"
         self._arrived: dict[int, set[int]] = {}
         self._passed: set[int] = set()
+        self._reported: set[int] = set()
         self.holds: dict[int, float] = {}
         self.event_x = float("nan")
         self._pass_start = 0.0
@@ -179,17 +180,23 @@ class FopRobot(FenceRobot):
         # or my own way back (the left barrier comes when the longest way back ends)
         self._nominal = (self._right_budget if n % 2 == 0
                          else self._travel(self._end, self._base))
-        cps = (self._checkpoint,) if (self._reports and n % 2 == 1) else ()
         hold = self.holds.get(n, 0.0)
         if hold > 0 and self._ahead(x, self.event_x, n):
             self._mode = "to_event"
-            return Move(self.event_x, tuple(c for c in cps if self._ahead(x, c, n)
-                                            and not self._ahead(self.event_x, c, n)))
+            return Move(self.event_x, self._cps())
         self._mode = "moving"
-        return Move(self._target(n), cps)
+        return Move(self._target(n), self._cps())
+
+    def _cps(self) -> tuple[float, ...]:
+        """The steps 3-4 checkpoint, if I report it and have not yet on this half-trip
+        (the executor reports only checkpoints within a move's span)."""
+        n = self.phase
+        if self._reports and n % 2 == 1 and n not in self._reported:
+            return (self._checkpoint,)
+        return ()
 
     def _ahead(self, x: float, y: float, n: int) -> bool:
-        """y lies strictly ahead of x on half-trip n, or at x."""
+        """y lies ahead of x on half-trip n, or at x."""
         return (y - x) * (1 if n % 2 == 0 else -1) >= 0
 
     def _travel(self, x0: float, x1: float) -> float:
@@ -231,11 +238,7 @@ class FopRobot(FenceRobot):
             return Hold(t + self.holds[self.phase])
         if self._mode == "holding":
             self._mode = "moving"
-            n = self.phase
-            cps = (self._checkpoint,) if (self._reports and n % 2 == 1) else ()
-            tgt = self._after_hold_target(t, x)
-            return Move(tgt, tuple(c for c in cps if self._ahead(x, c, n)
-                                   and not self._ahead(tgt, c, n)))
+            return Move(self._after_hold_target(t, x), self._cps())
         if self._mode == "moving":
             return self._arrive(t)
         if self._mode == "turning":
@@ -261,7 +264,9 @@ class FopRobot(FenceRobot):
         return Wait()
 
     def on_checkpoint(self, t: float, x: float) -> None:
-        self._port.send(t, "passed", phase=self.phase, x=x)
+        if self.phase not in self._reported:
+            self._reported.add(self.phase)
+            self._port.send(t, "passed", phase=self.phase, x=x)
 
     def _on_message(self, t: float, msg: Message) -> Action | None:
         if msg.kind == "arrived":
@@ -284,10 +289,9 @@ class FopRobot(FenceRobot):
                 # the break-trajectory case: leave the patrol path, hold until relieved
                 self._break = {"until": part.break_until}
                 return self._break_step(t, float("nan"))
-            if (self._mode == "moving" and self.phase in part.holds
-                    and part.pass_ahead):
+            if self._mode == "moving" and self.phase in part.holds:
                 self._mode = "to_event"           # stop where I am, go to the event
-                return Move(self.event_x)
+                return Move(self.event_x, self._cps())
         return None
 
     def _break_step(self, t: float, x: float) -> Action:
@@ -301,7 +305,7 @@ class FopRobot(FenceRobot):
             return Turn()
         if m == "break_turn":
             self._mode = "break_go"
-            return Move(self.event_x)
+            return Move(self.event_x, self._cps())
         if m == "break_go":
             self._mode = "break_hold"
             return Hold(b["until"])
@@ -310,15 +314,14 @@ class FopRobot(FenceRobot):
             return Turn()
         self._break = None
         self._mode = "moving"
-        return Move(self._target(self.phase))
+        return Move(self._target(self.phase), self._cps())
 
     def _resume(self, t: float, x: float) -> Action:
         """A Move stopped short (on_halted): go on to the same target from x."""
         m = self._last_move
         if m is None or self._mode not in ("moving", "to_event", "break_go"):
             return Wait()
-        return self._remember(Move(m.target, tuple(c for c in m.checkpoints
-                                                   if (c - x) * (m.target - x) > 0)))
+        return self._remember(Move(m.target, self._cps()))
 
     def _remember(self, a: Action | None) -> Action | None:
         if isinstance(a, Move):
