@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     st = ser.stats()
     crit = model.criteria(layout, motion, o)
     best, vals = model.best_overlap(layout, motion, args.criterion)
-    sch = model._robot_schedule(layout, motion, o, True)
+    sch = model.robot_schedule(layout, motion, o, True)
     period = float(sch["period"][0])
     robots = []
     for j in range(layout.r):

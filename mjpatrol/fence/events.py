@@ -191,7 +191,7 @@ def _nominal(layout: FenceLayout, o: int, motion: MotionModel | float):
     from . import model  # lazy: model does not need events
 
     mm = _motion(layout, motion)
-    return mm, model._robot_schedule(layout, mm, o, True)
+    return mm, model.robot_schedule(layout, mm, o, True)
 
 
 def nominal_state(layout: FenceLayout, o: int, motion: MotionModel | float, j: int,

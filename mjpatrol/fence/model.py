@@ -70,7 +70,7 @@ class Series:
                 "min": np.nanmin(iv, axis=1)}
 
 
-def _robot_schedule(layout: FenceLayout, motion: MotionModel, o: int,
+def robot_schedule(layout: FenceLayout, motion: MotionModel, o: int,
                     synchronized: bool) -> dict[str, np.ndarray]:
     """Per-robot turning points, departure times and period (see the module docstring)."""
     r = layout.r
@@ -107,7 +107,7 @@ def _visit_parts(layout: FenceLayout, motion: MotionModel, o: int, x: np.ndarray
     if np.any((x < 0) | (x > layout.length)):
         raise UserError(f"sample points must lie on the fence, in [0, {layout.length:g}] m")
     tm, d = layout.time, motion.d
-    sch = _robot_schedule(layout, motion, o, synchronized)
+    sch = robot_schedule(layout, motion, o, synchronized)
     tau_x = np.interp(x, tm.s_knots, tm.tau_knots)
     b = layout.boundaries
     seg = np.clip(np.searchsorted(b, x, side="right") - 1, 0, r - 1)
