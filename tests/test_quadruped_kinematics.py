@@ -146,3 +146,23 @@ def test_gaze_pan_points_at_the_bearing(bearing, yaw):
     pan = gaze_pan(bearing, yaw)
     if abs(pan) < 1.55:
         assert math.isclose(math.cos(yaw + pan - bearing), 1.0, abs_tol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2))
+def test_levelling_undoes_the_tilt(roll, pitch):
+    """`level` maps body-frame points to the yaw-only frame: the torso's z axis to vertical,
+    and `attitude_heights` is the first-order height error of each foot under that tilt."""
+    from mjpatrol.locomotion.gait import attitude_heights
+    from mjpatrol.locomotion.odometry import level
+
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    rot = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]]) @ np.array(
+        [[1, 0, 0], [0, cr, -sr], [0, sr, cr]])  # world <- body, yaw 0
+    pts = NOMINAL_FOOT
+    assert np.allclose(level(pts, roll, pitch), pts @ rot.T, atol=1e-12)
+    assert np.allclose(level(np.array([[0.0, 0.0, 1.0]]), roll, pitch)[0], rot[:, 2])
+    # a foot's world height change from the tilt, first order in the angles
+    dz = (pts @ rot.T)[:, 2] - pts[:, 2]
+    approx = attitude_heights(np.array([roll, pitch]), limit=1.0)
+    assert np.allclose(approx, dz, atol=0.15 * 0.2**2 + 1e-12)

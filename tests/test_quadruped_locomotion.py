@@ -30,14 +30,15 @@ def test_straight_walk_speed_and_heading(speed):
     assert r.odometry_error < 0.3 * r.speed * r.seconds, r
 
 
-def test_open_loop_speed_falls_short_without_calibration():
-    """The reason for the calibration and feedback: the bare trot walks slower than told."""
+def test_open_loop_speed_misses_without_calibration():
+    """The reason for the calibration and feedback: the bare trot walks off its command
+    (here ~12% too fast: feet slide forward at touch-down, which the legs cannot see)."""
     from mjpatrol.locomotion.gait import GaitParams
 
     cfg = LocomotionConfig(speed_feedback=False,
                            gait=GaitParams(calibration=((0.0, 1.0), (1.0, 1.0))))
     r = trials.straight_walk(0.1, seconds=3.0, warmup=2.0, config=cfg)
-    assert r.speed < 0.92 * 0.1, r
+    assert r.speed_error > 0.06, r
 
 
 def test_turns_in_place_end_within_five_degrees():
@@ -52,6 +53,8 @@ def test_random_commands_do_not_topple_it():
     r = trials.random_commands(20.0, seed=7)
     assert r.falls == 0 and r.max_tilt < math.radians(30), r
     assert r.commands >= 5
+    # odometry (legs + gyro, no ground truth) stays within a fifth of the path walked
+    assert r.odometry_error < 0.2 * r.distance, r
 
 
 def test_assisted_fallback_tracks_speed_exactly():

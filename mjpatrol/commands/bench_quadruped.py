@@ -82,16 +82,19 @@ def run(args: argparse.Namespace) -> int:
                    f"{math.degrees(r.error):.2f}° in {r.seconds:.1f} s, drift {r.drift:.3f} m",
                    "err <= 5°", math.degrees(r.error) <= 5.0))
     # --- odometry noise levels (Chapter 9.3.2) ------------------------------------------
+    # One straight segment per walk; its translation factor is 1 + N(0, level), so the
+    # relative end error should average E|N(0, s)| = s·sqrt(2/pi) on top of the base error.
+    walks = 3 if args.quick else 8
     for level in (0.0, 20.0, 40.0):
         errs = []
-        for s in range(3):
+        for s in range(walks):
             cfg = LocomotionConfig(mode=args.mode, noise_level=level, speed_feedback=False)
-            r = trials.straight_walk(0.2, min(args.walk_seconds, 10.0), config=cfg,
-                                     seed=args.seed + s)
+            r = trials.straight_walk(0.2, 5.0, config=cfg, seed=args.seed + s)
             errs.append(r.odometry_error / max(r.speed * r.seconds, 1e-9))
+        model = level * math.sqrt(2 / math.pi)
         print(_row(f"odometry noise {level:.0f}%",
-                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance (3 walks)",
-                   "grows with level", None))
+                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance ({walks} walks)",
+                   f"model ~{model:.0f}%", None))
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes
@@ -103,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"random commands {args.random_minutes:g} min",
                    f"{r.falls} falls, max tilt {math.degrees(r.max_tilt):.1f}°, "
                    f"{r.commands} commands", "0 falls", r.falls == 0))
+        print(_row("  odometry after random walk",
+                   f"{r.odometry_error:.3f} m after {r.distance:.1f} m walked "
+                   f"({100 * r.odometry_error / max(r.distance, 1e-9):.1f}%)", "", None))
     # --- real-time factor -------------------------------------------------------------
     bare, loop, cam = _speed(args.speed_seconds, config, args.seed)
     print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x", "", None))

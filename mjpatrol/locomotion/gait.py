@@ -112,7 +112,7 @@ class GaitParams:
     """Trot parameters (docs/quadruped.md explains each choice)."""
 
     frequency: float = 3.0  # Hz, full trot cycle
-    duty: float = 0.5  # stance fraction per leg
+    duty: float = 0.6  # stance fraction per leg: 0.5 settles into a leaning, crabbing cycle
     swing_height: float = 0.025  # m, foot lift
     raibert_gain: float = 0.05  # s: landing offset per m/s of velocity error
     raibert_limit: float = 0.02  # m
@@ -138,8 +138,8 @@ class GaitParams:
     # Forward speed the body actually reaches per commanded speed (open loop), measured
     # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
     calibration: tuple[tuple[float, float], ...] = (
-        (0.0, 0.595), (0.05, 0.595), (0.1, 0.765), (0.15, 0.867), (0.2, 0.918), (0.25, 0.952),
-        (0.3, 1.018))
+        (0.0, 1.128), (0.05, 1.128), (0.1, 1.121), (0.15, 1.117), (0.2, 1.124), (0.25, 1.128),
+        (0.3, 1.129))
 
 
 @dataclass

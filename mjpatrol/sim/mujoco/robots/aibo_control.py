@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -38,8 +38,8 @@ class LocomotionConfig:
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 0.827), (0.05, 0.827), (0.1, 0.941), (0.15, 0.976), (0.2, 0.994), (0.25, 1.006),
-        (0.3, 1.053))
+        (0.0, 1.086), (0.05, 1.086), (0.1, 1.114), (0.15, 1.133), (0.2, 1.131), (0.25, 1.128),
+        (0.3, 1.126))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
@@ -58,13 +58,10 @@ class AiboDriver:
         self.physics = physics
         self.h = handles
         self.config = config or LocomotionConfig()
-        gait = self.config.gait
-        self._speed_feedback = self.config.speed_feedback
-        if self.config.mode == "assisted":
-            # the servo moves the body: legs animate the plain command, no speed correction
-            gait = replace(gait, calibration=((0.0, 1.0), (1.0, 1.0)))
-            self._speed_feedback = False
-        self.gait = TrotController(gait)
+        # assisted: the servo moves the body; the (calibrated) legs only animate, so no
+        # speed loop that would fight the servo
+        self._speed_feedback = self.config.speed_feedback and self.config.mode == "physics"
+        self.gait = TrotController(self.config.gait)
         self.head = HeadController()
         x, y, yaw = handles.pose2d(physics)
         self.odometry = Odometry(x, y, yaw, source=self.config.odometry_source,

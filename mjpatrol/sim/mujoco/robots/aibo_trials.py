@@ -119,6 +119,8 @@ class RandomResult:
     max_tilt: float  # rad
     commands: int
     wall: float  # s
+    odometry_error: float  # m, |odometry - truth| at the end (NaN after a fall)
+    distance: float  # m, ground-truth path length walked
 
 
 def random_commands(seconds: float, seed: int = 0, hold: tuple[float, float] = (1.0, 4.0),
@@ -135,12 +137,16 @@ def random_commands(seconds: float, seed: int = 0, hold: tuple[float, float] = (
     ph, h, drv = rig.physics, rig.handles, rig.driver
     falls, n, max_tilt = 0, 0, 0.0
     fell = False
+    path = [0.0, np.array(h.pose2d(ph)[:2])]
 
     def watch(_t: float) -> None:
         nonlocal fell, max_tilt
         tilt = h.tilt(ph)
         fell = fell or tilt > FALL_TILT
         max_tilt = max(max_tilt, tilt)
+        xy = np.array(h.pose2d(ph)[:2])
+        path[0] += float(np.hypot(*(xy - path[1])))
+        path[1] = xy
 
     t_end = ph.data.time + seconds
     wall = time.perf_counter()
@@ -161,4 +167,6 @@ def random_commands(seconds: float, seed: int = 0, hold: tuple[float, float] = (
             h.reset_home(ph)
         if progress is not None:
             progress(span)
-    return RandomResult(seconds, falls, max_tilt, n, time.perf_counter() - wall)
+    x, y, _ = h.pose2d(ph)
+    odo = float(np.hypot(*(drv.odometry.pose[:2] - [x, y]))) if falls == 0 else float("nan")
+    return RandomResult(seconds, falls, max_tilt, n, time.perf_counter() - wall, odo, path[0])
