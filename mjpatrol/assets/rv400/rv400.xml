@@ -13,7 +13,7 @@
 -->
 <mujoco model="rv400">
   <compiler angle="radian" autolimits="true"/>
-  <option integrator="implicitfast" timestep="0.004"/>
+  <option integrator="implicitfast"/>
 
   <default>
     <default class="rv400">

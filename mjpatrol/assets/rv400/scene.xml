@@ -1,6 +1,7 @@
 <!-- A floor and a light for viewing rv400.xml alone (Menagerie style). -->
 <mujoco model="rv400 scene">
   <include file="rv400.xml"/>
+  <option timestep="0.004"/>
   <statistic center="0 0 0.05" extent="0.6"/>
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>

@@ -5,7 +5,7 @@
 last step (the controllers read them once per tick), then reads the encoders and sonars of
 all robots in one vectorized gather, records the ground-truth poses, and checks for
 MuJoCo warnings and non-finite state. Python per physics step stays tiny because control
-runs at ``1 / control_dt`` (10 Hz by default) while physics runs at 250 Hz.
+runs at ``1 / control_dt`` (10 Hz by default) while physics runs at 200 Hz.
 """
 
 from __future__ import annotations

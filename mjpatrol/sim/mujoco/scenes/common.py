@@ -14,9 +14,9 @@ import numpy as np
 
 from ..robots.rv400 import MARKER_COLORS, RV400, FleetIndex, RV400Handles
 
-#: Physics step (s). implicitfast + wheel armature keep the light wheels stable at 4 ms
+#: Physics step (s). implicitfast + wheel armature keep the light wheels stable at 5 ms
 #: (tests/test_rv400.py checks that no warning fires); docs/wheeled-robot.md.
-TIMESTEP = 0.004
+TIMESTEP = 0.005
 
 #: Contact bits (see rv400.xml): 1 = ground, 2 = bodies (walls, fence, chassis).
 GROUND_BITS = 1
