@@ -239,3 +239,22 @@ def test_theorem15_sync_has_only_the_two_ends(r: int) -> None:
     # middle segments never worse than t_s / 2 (edge segments up to t_s only at the ends)
     mid = (pts >= lay.boundaries[1]) & (pts <= lay.boundaries[-2])
     assert worst[mid].max() <= ts / 2 + 1e-9
+
+
+def test_theorem13_equal_time_is_optimal_but_not_the_only_optimum() -> None:
+    """Theorem 13: an edge segment longer than t_s makes its end point wait longer
+    ([2.5, 1.5, 2.0] m: 12.5 s > t_s = 10 s); but the minimizer is not unique: with
+    [1.5, 2.5, 2.0] m the worst case stays t_s (the long middle segment is helped by its
+    short neighbour). Non-synchronized robots with drifting phases, a long run."""
+    r = 3
+    ts = FenceLayout(Polyline.straight(6.0), V, r).segment_time
+    out = {}
+    for b in ((0.0, 2.5, 4.0, 6.0), (0.0, 1.5, 4.0, 6.0)):
+        lay = FenceLayout(Polyline.straight(6.0), V, r)
+        object.__setattr__(lay, "boundaries", np.array(b))
+        robots = [NonSyncRobot(i, lay, 0.0 if i % 2 == 0 else 0.5) for i in range(r)]
+        pts = np.linspace(0, 6.0, 121)
+        run = run_fence(robots, lay, MotionModel(V), pts, 3000.0, Bus(r))
+        out[b] = run.response_times(pts, 0.0, 3000.0, n_samples=30000).max()
+    assert out[(0.0, 2.5, 4.0, 6.0)] == pytest.approx(12.5, abs=1e-6) and 12.5 > ts
+    assert out[(0.0, 1.5, 4.0, 6.0)] == pytest.approx(ts, abs=1e-3)
