@@ -237,3 +237,12 @@ def test_heightmap_slower_uphill():
     slopes = np.linspace(-3, 3, 61)
     f = terrain.slope_speed_factor(slopes)
     assert np.all(np.diff(f) >= 0) and f.min() == pytest.approx(0.5)
+
+
+def test_ros_16bit_pgm(tmp_path):
+    pix = np.array([[65535, 0], [65000, 30000]], dtype=">u2")
+    (tmp_path / "w.pgm").write_bytes(b"P5 # inline comment\n2 2\n65535\n" + pix.tobytes())
+    write_yaml(tmp_path / "w.yaml", "w.pgm", resolution=0.5)
+    m = grid.load_ros_map(tmp_path / "w.yaml", 0.5)
+    # occupancy (65535 - p) / 65535: 0, 1, 0.008, 0.54 -> free, occupied, free, unknown
+    assert np.array_equal(m.free, [[True, False], [True, False]])
