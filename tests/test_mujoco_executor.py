@@ -190,3 +190,15 @@ def test_fop_event_message_makes_the_segment_robot_hold_at_the_event():
         assert abs(s - x) < 0.02
         k0, k1 = np.searchsorted(run.times, [t + 0.5, until - 0.05])
         assert np.ptp(run.poses[k0:k1, 1, 0]) < 0.005
+
+
+def test_bench_mujoco_prints_ratio_rows_with_targets(capsys):
+    from mjpatrol import cli
+
+    assert cli.main(["bench", "mujoco", "--duration", "10", "--repeat", "1",
+                     "--frames", "1"]) == 0
+    out = capsys.readouterr().out
+    for row in ("real-time factor", "executor loop / bare mj_step", "render nice",
+                "render fast"):
+        assert row in out
+    assert out.count("PASS") + out.count("MISS") == 2

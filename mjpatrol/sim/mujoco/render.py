@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __name__ as _pkg  # noqa: F401  (sets MUJOCO_GL=egl before mujoco loads)
+# Importing this module imports the package first, whose __init__ sets MUJOCO_GL=egl.
 
 
 @dataclass(frozen=True)
