@@ -66,3 +66,17 @@ def test_assisted_fallback_tracks_speed_exactly():
 def test_bench_rejects_bad_speeds(capsys):
     assert main(["bench", "quadruped", "--speeds", "0.5"]) == 2
     assert "speeds" in capsys.readouterr().err
+
+
+def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
+    import numpy as np
+
+    rig = trials.make_rig()
+    rig.driver.head.gaze(bearing_world=0.0)
+    r = trials.turn_in_place(math.radians(60), rig=rig)
+    assert math.degrees(r.error) <= 5.0
+    d = rig.physics.data.ptr
+    view = -d.cam_xmat[rig.handles.camera].reshape(3, 3)[:, 2]  # cameras look along -z
+    assert abs(math.degrees(math.atan2(view[1], view[0]))) < 3.0
+    assert abs(math.degrees(rig.handles.head_angles(rig.physics)[1]) + 60) < 6.0
+    assert np.isfinite(rig.handles.imu_gyro(rig.physics)).all()
