@@ -31,6 +31,8 @@ from .world import PhysicsParams, World, footprint_entries
 
 #: A timeline stay longer than this (s) is a stop; shorter ones are driven through.
 MIN_WAIT = 1e-6
+#: Smallest fine cell (m) the 0.35 m robot can patrol: body plus 2.5 cm each side.
+MIN_TOOL_SIZE = 0.4
 
 
 @dataclass
@@ -128,6 +130,11 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
                         "use truth or odometry")
     if duration <= 0:
         raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
+    if plan.area.tool_size < MIN_TOOL_SIZE:
+        raise UserError(f"tool size D = {plan.area.tool_size:g} m is too small for the "
+                        f"RV-400's {2 * BODY_RADIUS:.2f} m body (a robot must fit a cell "
+                        "with room to steer)", f"use --tool-size >= {MIN_TOOL_SIZE:g} with "
+                        "--engine mujoco")
     if timelines is None:
         timelines = plan_run(plan, duration, list(kills), list(events), strategy).timelines
     area = plan.area
