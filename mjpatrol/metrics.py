@@ -59,8 +59,11 @@ def interval_stats(log: VisitLog) -> dict[str, np.ndarray]:
     ``std`` (population std over time), ``max`` (NaN where a point has no interval) and
     ``frequency`` = 1 / mean interval (0 where a point has no interval).
     """
-    n = log.n_points
     point, gap = visit_intervals(log)
+    return _interval_stats(point, gap, log.n_points)
+
+
+def _interval_stats(point: np.ndarray, gap: np.ndarray, n: int) -> dict[str, np.ndarray]:
     count = np.bincount(point, minlength=n).astype(float)
     s1 = np.bincount(point, weights=gap, minlength=n)
     has = count > 0
@@ -79,19 +82,41 @@ def interval_stats(log: VisitLog) -> dict[str, np.ndarray]:
     return {"count": count, "mean": mean, "std": std, "max": mx, "frequency": freq}
 
 
+def window(log: VisitLog, t0: float, t1: float | None = None) -> VisitLog:
+    """``log`` restricted to visits in [t0, t1], without re-sorting (order is kept)."""
+    t1 = log.t_end if t1 is None else float(t1)
+    lo, hi = _bounds(log, t0, t1)
+    keep = np.zeros(log.time.size + 1, dtype=np.int64)
+    np.add.at(keep, lo, 1)
+    np.add.at(keep, hi, -1)
+    mask = np.cumsum(keep[:-1]) > 0
+    offsets = np.zeros(log.n_points + 1, dtype=np.int64)
+    np.cumsum(hi - lo, out=offsets[1:])
+    return VisitLog(log.n_points, log.time[mask], log.robot[mask], offsets, float(t0),
+                    float(t1), log.positions, dict(log.meta))
+
+
+def _bounds(log: VisitLog, t0: float, t1: float, pid: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the index range [lo, hi) of its visits with t0 <= time <= t1."""
+    off = log.offsets
+    if log.time.size == 0:
+        return off[:-1].copy(), off[:-1].copy()
+    pid = _point_ids(log) if pid is None else pid
+    before = np.bincount(pid[log.time < t0], minlength=log.n_points) \
+        if log.time.min() < t0 else np.zeros(log.n_points, np.int64)
+    upto = np.bincount(pid[log.time <= t1], minlength=log.n_points) if t1 < log.time.max() \
+        else np.diff(off)
+    return off[:-1] + before, off[:-1] + upto
+
+
 def idleness_at(log: VisitLog, t: float) -> np.ndarray:
     """Instantaneous idleness of every point at time t: ``t - max(last visit <= t, t_start)``."""
-    pid = _point_ids(log)
-    keep = log.time <= t
+    lo, hi = _bounds(log, -np.inf, t)
+    has = hi > lo
     last = np.full(log.n_points, log.t_start)
-    if np.any(keep):
-        _max_into(last, pid[keep], log.time[keep])
+    last[has] = np.maximum(log.time[hi[has] - 1], log.t_start)
     return t - last
-
-
-def _max_into(out: np.ndarray, point: np.ndarray, values: np.ndarray) -> None:
-    seg = _segment_max(values, point, out.size, -np.inf)
-    np.maximum(out, seg, out=out)
 
 
 def instantaneous_idleness(log: VisitLog, t0: float | None = None,
@@ -100,37 +125,54 @@ def instantaneous_idleness(log: VisitLog, t0: float | None = None,
 
     Idleness of point p is ``I_p(t) = t - max(last visit of p at or before t, t_start)``:
     it grows with slope 1 and drops to 0 at each visit, so on ``[t0, t1]`` it is a sawtooth
-    whose integral is a sum of trapezoids. Returns per-point arrays ``integral``, ``mean``
-    (integral / (t1 - t0)) and ``max`` (the largest value reached).
+    whose integral is a sum of trapezoids (docs/metrics.md). Returns per-point arrays
+    ``integral``, ``mean`` (integral / (t1 - t0)) and ``max`` (the largest value reached).
     """
     t0 = log.t_start if t0 is None else float(t0)
     t1 = log.t_end if t1 is None else float(t1)
-    n = log.n_points
     span = t1 - t0
     if span <= 0:
         raise ValueError("instantaneous idleness needs t1 > t0")
+    lo, hi, gaps, gp = _window_pairs(log, t0, t1)
+    return _instantaneous(log, t0, t1, lo, hi, gaps, gp)
+
+
+def _window_pairs(log: VisitLog, t0: float, t1: float):
+    """Visit ranges [lo, hi) per point inside [t0, t1], and the gaps (with their point)
+    between consecutive visits that both lie inside: computed once, used by every metric."""
     pid = _point_ids(log)
-    init = idleness_at(log, t0)            # idleness carried in from the history
-    inside = (log.time >= t0) & (log.time <= t1)
-    p_in, v_in = pid[inside], log.time[inside]
-    cnt = np.bincount(p_in, minlength=n)
-    has = cnt > 0
+    lo, hi = _bounds(log, t0, t1, pid)
+    time = log.time
+    if time.size < 2:
+        return lo, hi, np.zeros(0), np.zeros(0, np.int64)
+    mark = np.zeros(time.size + 1, dtype=np.int64)
+    np.add.at(mark, lo, 1)
+    np.add.at(mark, np.maximum(hi - 1, lo), -1)     # pairs j -> j+1 with lo <= j < hi-1
+    pair = (np.cumsum(mark[:-1]) > 0)[:-1]
+    return lo, hi, np.diff(time)[pair], pid[:-1][pair]
+
+
+def _instantaneous(log, t0, t1, lo, hi, gaps, gp, gap_max=None):
+    n = log.n_points
+    span = t1 - t0
+    has = hi > lo
+    time = log.time
+    # idleness carried in from the history: since the last visit before t0, or t_start
+    prev = np.full(n, log.t_start)
+    had = lo > log.offsets[:-1]
+    prev[had] = np.maximum(time[lo[had] - 1], log.t_start)
+    init = np.maximum(t0 - prev, 0.0)
     first = np.full(n, t1)
     last = np.full(n, t0)
-    if v_in.size:
-        starts = np.flatnonzero(np.r_[True, p_in[1:] != p_in[:-1]])
-        ends = np.r_[starts[1:], v_in.size] - 1
-        first[p_in[starts]] = v_in[starts]
-        last[p_in[ends]] = v_in[ends]
+    first[has] = time[lo[has]]
+    last[has] = time[hi[has] - 1]
     head = first - t0                       # until the first visit (or t1 if none)
     tail = np.where(has, t1 - last, 0.0)    # after the last visit
-    same = p_in[1:] == p_in[:-1] if v_in.size > 1 else np.zeros(0, bool)
-    gaps = np.diff(v_in)[same] if v_in.size > 1 else np.zeros(0)
-    gp = p_in[1:][same] if v_in.size > 1 else np.zeros(0, np.int64)
     integral = init * head + 0.5 * head**2 + 0.5 * tail**2 \
-        + np.bincount(gp, weights=0.5 * gaps**2, minlength=n)
+        + np.bincount(gp, weights=0.5 * gaps * gaps, minlength=n)
     mx = np.maximum(init + head, tail)
-    mx = np.maximum(mx, _segment_max(gaps, gp, n, 0.0))
+    gm = _segment_max(gaps, gp, n, 0.0) if gap_max is None else np.nan_to_num(gap_max)
+    mx = np.maximum(mx, gm)
     return {"integral": integral, "mean": integral / span, "max": mx}
 
 
@@ -152,21 +194,24 @@ def summary(log: VisitLog, warmup: float = 0.0) -> dict[str, float]:
     if t0 >= log.t_end:
         raise ValueError(f"warm-up {warmup} leaves no time in the run [{log.t_start}, "
                          f"{log.t_end}]")
-    win = log.window(t0, log.t_end) if warmup > 0 else log
-    st = interval_stats(win)
-    _, gaps = visit_intervals(win)
-    has = st["count"] > 0
+    lo, hi, gaps, gp = _window_pairs(log, t0, log.t_end)
     n = log.n_points
-    inst = instantaneous_idleness(log, t0, log.t_end)
+    st = _interval_stats(gp, gaps, n)
+    has = st["count"] > 0
+    inst = _instantaneous(log, t0, log.t_end, lo, hi, gaps, gp, st["max"])
 
     def _f(x: float) -> float:
         return float(x)
 
     nan = float("nan")
     if gaps.size:
-        interval_mean = _f(gaps.mean())
-        interval_std = _f(gaps.std())
-        interval_max = _f(gaps.max())
+        # pooled moments from the per-point sums (exact two-pass within points)
+        cnt = st["count"][has]
+        interval_mean = _f(np.sum(cnt * st["mean"][has]) / cnt.sum())
+        within = np.sum(cnt * st["std"][has] ** 2)
+        between = np.sum(cnt * (st["mean"][has] - interval_mean) ** 2)
+        interval_std = _f(np.sqrt(max(within + between, 0.0) / cnt.sum()))
+        interval_max = _f(np.nanmax(st["max"]))
         interval_min = _f(gaps.min())
     else:
         interval_mean = interval_std = interval_max = interval_min = nan
@@ -177,7 +222,7 @@ def summary(log: VisitLog, warmup: float = 0.0) -> dict[str, float]:
         fmin_p = np.where(has, 1.0 / np.where(has, st["max"], 1.0), 0.0)
     return {
         "n_points": n,
-        "n_visits": int(len(win)),
+        "n_visits": int(np.sum(hi - lo)),
         "t_start": _f(t0),
         "t_end": _f(log.t_end),
         "n_unrevisited": int(n - has.sum()),

@@ -128,3 +128,26 @@ def test_bad_warmup():
         metrics.summary(log, warmup=200.0)
     with pytest.raises(ValueError):
         metrics.summary(log, warmup=-1.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(visits_st, st.floats(0, 50), st.floats(50, 100))
+def test_window_equals_visitlog_window(visits, t0, t1):
+    log = _log(visits)
+    a, b = metrics.window(log, t0, t1), log.window(t0, t1)
+    np.testing.assert_array_equal(a.offsets, b.offsets)
+    np.testing.assert_array_equal(a.time, b.time)
+
+
+@settings(max_examples=30, deadline=None)
+@given(visits_st, st.floats(0, 50), st.floats(50, 100))
+def test_intervals_ending_in_window(visits, t0, t1):
+    log = _log(visits)
+    got = metrics.intervals_ending_in(log, t0, t1)
+    gaps = []
+    for i in range(6):
+        ts = sorted(t for p, t, _ in visits if p == i)
+        gaps += [b - a for a, b in zip(ts, ts[1:]) if t0 <= b <= t1]
+    assert got["n"] == len(gaps)
+    if gaps:
+        assert got["interval_max"] == pytest.approx(max(gaps))

@@ -31,7 +31,7 @@ from ..area.events import Event, EventDecision, patrol_event
 from ..area.reorganize import lemma6_bound, reinitialize, respace_waits, spacing_error
 from ..area.types import AreaPlan
 from ..errors import UserError
-from .kinematic import flat_of_cycle, patrol_timelines
+from .kinematic import flat_of_cycle, placement_legs
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
@@ -145,13 +145,10 @@ class Controller:
         self._graph = graph
         self.t0 = plan.bottleneck
         self.robots: list[_Robot] = []
-        for tl in patrol_timelines(plan, self.t_end):
-            # past = placement path up to the goal cell; the start wait becomes a wait
-            first = int(np.flatnonzero(tl.step >= 0)[0])
-            past = Timeline(tl.robot, tl.flat[:first + 1], tl.arrive[:first + 1],
-                            tl.arrive[:first + 1].copy(), tl.step[:first + 1])
+        for past, wait in placement_legs(plan):
+            # past = placement path up to the goal cell; the start wait is its first wait
             r = _Robot(past)
-            r.waits[int(tl.step[first])] = float(tl.depart[first] - tl.arrive[first])
+            r.waits[int(past.step[-1])] = wait
             self.robots.append(r)
         self.stable_at = self.t0 + max((p.start_wait for p in plan.robots), default=0.0)
         self.reorganizations: list[Reorganization] = []

@@ -31,7 +31,7 @@ from .schedule import (
     along_path,
     collisions_sorted,
     group_by_cell,
-    occupancy,
+    occupancy_records,
     path_costs,
 )
 
@@ -46,15 +46,10 @@ def patrol_start(plan: AreaPlan) -> float:
     return plan.bottleneck
 
 
-def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
-    """Placement paths, the common start at T0, then the cycle until ``t_end``.
-
-    Robot j enters its goal (cycle index i_j) at ``arrival_time``, stands until
-    T0 + ``start_wait`` and then follows the cycle; its unrolled coordinate at time t >= T0
-    is ``phase_time_j + (t - T0)``, so consecutive robots are cycle_cost / k apart.
-    """
-    h, w = plan.area.shape
-    flat = flat_of_cycle(plan.cycle, w)
+def placement_legs(plan: AreaPlan) -> list[tuple[Timeline, float]]:
+    """Each robot's placement path as a timeline ending on its goal cell, and the wait
+    there until it starts following the cycle (T0 + ``start_wait`` - its arrival)."""
+    w = plan.area.shape[1]
     t0 = patrol_start(plan)
     out = []
     for rp in plan.robots:
@@ -63,9 +58,22 @@ def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
             cells = plan.cycle.cells[[rp.cycle_index]]
         tl = along_path(rp.robot, cells, path_costs(plan.costs, cells), w, 0.0,
                         end_step=rp.cycle_index)
-        go = t0 + float(rp.start_wait)
+        out.append((tl, t0 + float(rp.start_wait) - float(tl.arrive[-1])))
+    return out
+
+
+def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
+    """Placement paths, the common start at T0, then the cycle until ``t_end``.
+
+    Robot j enters its goal (cycle index i_j) at ``arrival_time``, stands until
+    T0 + ``start_wait`` and then follows the cycle; its unrolled coordinate at time t >= T0
+    is ``phase_time_j + (t - T0)``, so consecutive robots are cycle_cost / k apart.
+    """
+    flat = flat_of_cycle(plan.cycle, plan.area.shape[1])
+    out = []
+    for (tl, wait), rp in zip(placement_legs(plan), plan.robots):
         cyc = along_cycle(plan.cycle, flat, rp.robot, rp.cycle_index, float(tl.arrive[-1]),
-                          t_end, waits={rp.cycle_index: go - float(tl.arrive[-1])})
+                          t_end, waits={rp.cycle_index: wait})
         out.append(tl.then(cyc))
     return out
 
@@ -83,25 +91,33 @@ def cycle_points(cycle: Cycle, shape: tuple[int, int]) -> tuple[np.ndarray, np.n
     return lookup, np.stack(np.divmod(flat, shape[1]), axis=1)
 
 
+def _sorted_occupancy(timelines: list[Timeline], shape: tuple[int, int], t_end: float):
+    """Occupancy sorted by (cell, start): (cell, start, end, robot)."""
+    cell, se, robot = occupancy_records(timelines, t_end)
+    order = group_by_cell(cell, se.real)
+    counts = np.bincount(cell, minlength=shape[0] * shape[1])
+    se = se[order]
+    # cells in sorted order need no gather: each cell id repeated by its count
+    return np.repeat(np.arange(counts.size), counts), se.real, se.imag, robot[order]
+
+
 def _log_from_sorted(cell, start, robot, lookup, positions, t_start, t_end, meta):
     p = lookup[cell]
     keep = (p >= 0) & (start >= t_start) & (start <= t_end)
-    p, t, r = p[keep], start[keep], robot[keep]
+    p = p[keep]
     n = positions.shape[0]
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(p, minlength=n), out=offsets[1:])
-    return VisitLog(n, t, r, offsets, float(t_start), float(t_end), positions,
-                    dict(meta or {}))
+    return VisitLog(n, start[keep], robot[keep].astype(np.int64), offsets, float(t_start),
+                    float(t_end), positions, dict(meta or {}))
 
 
 def visit_log(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int],
               t_start: float, t_end: float, meta: dict | None = None) -> VisitLog:
     """The VisitLog of the cycle cells on [t_start, t_end]: entries by living robots."""
-    cell, start, _, robot = occupancy(timelines, t_end)
-    order = group_by_cell(cell, start)
+    cell, start, _, robot = _sorted_occupancy(timelines, shape, t_end)
     lookup, pos = cycle_points(cycle, shape)
-    return _log_from_sorted(cell[order], start[order], robot[order], lookup, pos, t_start,
-                            t_end, meta)
+    return _log_from_sorted(cell, start, robot, lookup, pos, t_start, t_end, meta)
 
 
 @dataclass(frozen=True)
@@ -122,9 +138,7 @@ def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_e
     (returned in :attr:`Execution.collisions`; e.g. placement paths, which Initialization
     does not make collision-free).
     """
-    cell, start, end, robot = occupancy(timelines, t_end)
-    order = group_by_cell(cell, start)       # one sort serves both
-    cell, start, end, robot = cell[order], start[order], end[order], robot[order]
+    cell, start, end, robot = _sorted_occupancy(timelines, shape, t_end)  # one sort, both
     collisions = collisions_sorted(cell, start, end, robot, shape[1])
     if collisions and on_collision == "raise":
         c = collisions[0]

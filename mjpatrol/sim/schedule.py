@@ -188,25 +188,45 @@ class Collision:
         return {"cell": list(self.cell), "robots": list(self.robots), "time": self.time}
 
 
-def occupancy(timelines: list[Timeline], t_end: float) -> tuple[np.ndarray, ...]:
-    """Occupied intervals of all robots: (flat cell, start, end, robot), unsorted."""
-    cells, starts, ends, robots = [], [], [], []
+def occupancy_records(timelines: list[Timeline], t_end: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Occupied intervals of all robots, unsorted: ``(flat cell, start + 1j * end, robot)``.
+
+    Start and end travel together as one complex128 so that sorting gathers them in one
+    16-byte pass (far cheaper than three gathers); robots are int16. Entries from
+    ``min(death, t_end)`` on are dropped; the last stay of a robot lasts until then.
+    """
+    n_keep = []
     for tl in timelines:
-        if tl.flat.size == 0:
+        stop = min(tl.death, t_end)
+        n_keep.append(int(np.searchsorted(tl.arrive, stop, side="left")) if tl.flat.size else 0)
+    total = sum(n_keep)
+    cell = np.empty(total, dtype=np.int64)
+    se = np.empty(total, dtype=np.complex128)
+    robot = np.empty(total, dtype=np.int16)
+    end = np.empty(max(n_keep, default=0))
+    at = 0
+    for tl, n in zip(timelines, n_keep):
+        if n == 0:
             continue
         stop = min(tl.death, t_end)
-        end = np.concatenate([tl.arrive[1:], [max(stop, tl.arrive[-1])]])
-        end = np.minimum(end, max(stop, tl.arrive[0]))
-        keep = tl.arrive < stop
-        cells.append(tl.flat[keep])
-        starts.append(tl.arrive[keep])
-        ends.append(end[keep])
-        robots.append(np.full(int(keep.sum()), tl.robot, dtype=np.int64))
-    if not cells:
-        z = np.zeros(0)
-        return z.astype(np.int64), z, z, z.astype(np.int64)
-    return (np.concatenate(cells), np.concatenate(starts), np.concatenate(ends),
-            np.concatenate(robots))
+        sl = slice(at, at + n)
+        cell[sl] = tl.flat[:n]
+        e = end[:n]
+        e[:-1] = tl.arrive[1:n]
+        e[-1] = tl.arrive[n] if n < tl.flat.size else stop
+        np.minimum(e, stop, out=e)
+        se.real[sl] = tl.arrive[:n]
+        se.imag[sl] = e
+        robot[sl] = tl.robot
+        at += n
+    return cell, se, robot
+
+
+def occupancy(timelines: list[Timeline], t_end: float) -> tuple[np.ndarray, ...]:
+    """Occupied intervals of all robots: (flat cell, start, end, robot), unsorted."""
+    cell, se, robot = occupancy_records(timelines, t_end)
+    return cell, se.real.copy(), se.imag.copy(), robot.astype(np.int64)
 
 
 def group_by_cell(cell: np.ndarray, start: np.ndarray) -> np.ndarray:

@@ -1,0 +1,97 @@
+"""``mjpatrol bench simulate``: kinematic area execution + metrics, against a bare numpy
+computation of the same visits, and how the time grows with robots and map size."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+HELP = "benchmark the kinematic area executor with metrics (16 robots, 256x256, 10 periods)"
+
+TARGET_S = 5.0
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--size", type=int, default=256, help="map side in fine cells")
+    parser.add_argument("--robots", type=int, default=16)
+    parser.add_argument("--periods", type=float, default=10.0,
+                        help="run length in cycle periods (cycle cost)")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="timed repetitions; the best (minimum) is reported")
+    parser.add_argument("--no-table", action="store_true", help="skip the scaling table")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def _plan(n: int, k: int, seed: int):
+    import numpy as np
+
+    from ..area.plan import plan_area
+    from ..area.types import AreaMap
+
+    rng = np.random.default_rng(seed)
+    costs = rng.integers(1, 4, size=(4, n, n)).astype(float)   # directional terrain
+    return plan_area(AreaMap(np.ones((n, n), bool), 1.0), k=k, costs=costs, seed=seed)
+
+
+def ours(plan, periods: float) -> tuple[float, int]:
+    """Full pipeline: controller timelines, executor (collision check + VisitLog), metrics."""
+    from .. import metrics
+    from ..sim import controller, kinematic
+
+    T = plan.bottleneck + periods * plan.cycle.cost
+    t = time.perf_counter()
+    rp = controller.plan_run(plan, T)
+    ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T)
+    metrics.summary(ex.log, warmup=plan.bottleneck + max(r.start_wait for r in plan.robots))
+    return time.perf_counter() - t, len(ex.log)
+
+
+def bare(plan, periods: float) -> float:
+    """The floor: closed-form visit times of the steady patrol, sorted per cell, intervals
+    mean/std/max. No timelines, no collision check, no placement, no idleness."""
+    import numpy as np
+
+    t = time.perf_counter()
+    C = plan.cycle.cost
+    off = plan.cycle.offsets[:-1]
+    phase = np.array([r.phase_time for r in plan.robots])
+    laps = int(np.ceil(periods))
+    first = np.mod(off[:, None] - phase[None, :], C)                    # (L, k)
+    times = first[:, :, None] + C * np.arange(laps)[None, None, :]      # (L, k, laps)
+    times = np.sort(times.reshape(len(off), -1), axis=1)
+    gaps = np.diff(times, axis=1)
+    _ = gaps.mean(), gaps.std(), gaps.max()
+    return time.perf_counter() - t
+
+
+def run(args: argparse.Namespace) -> int:
+    from .bench_plan import best_time
+
+    t = time.perf_counter()
+    plan = _plan(args.size, args.robots, args.seed)
+    t_plan = time.perf_counter() - t
+    print(f"plan (not timed below): {args.size}x{args.size}, {args.robots} robots, cycle "
+          f"{plan.cycle.cost:.6g} s, {t_plan:.2f} s")
+    best, n_vis = None, 0
+    for _ in range(max(1, args.repeats)):
+        dt, n_vis = ours(plan, args.periods)
+        best = dt if best is None else min(best, dt)
+    base = best_time(lambda: bare(plan, args.periods), args.repeats)
+    ok = best <= TARGET_S
+    name = f"simulate+metrics {args.robots} robots {args.size}x{args.size}, " \
+        f"{args.periods:g} periods"
+    print(f"{name:<48} {best:7.3f} s  {best / base:6.2f}x bare numpy ({base:.3f} s)  "
+          f"{n_vis / best / 1e6:5.2f} M visits/s  target <= {TARGET_S:g} s "
+          f"{'PASS' if ok else 'MISS'}")
+    if not args.no_table:
+        print("\nscaling (one run each):")
+        print(f"{'map':>8} {'robots':>7} {'visits':>11} {'time s':>8} {'ns/visit':>9} "
+              f"{'bare s':>8} {'ratio':>6}")
+        cases = [(64, 16), (128, 16), (args.size, 16), (128, 4), (128, 8), (128, 32)]
+        for n, k in cases:
+            p = plan if (n, k) == (args.size, args.robots) else _plan(n, k, args.seed)
+            dt, nv = ours(p, args.periods)
+            b = bare(p, args.periods)
+            print(f"{n:>5}x{n:<3} {k:>6} {nv:>11,} {dt:8.3f} {1e9 * dt / nv:9.1f} "
+                  f"{b:8.3f} {dt / b:6.1f}")
+    return 0
