@@ -202,3 +202,19 @@ def test_bench_mujoco_prints_ratio_rows_with_targets(capsys):
                 "render fast"):
         assert row in out
     assert out.count("PASS") + out.count("MISS") == 2
+
+
+def test_overlap_two_robots_share_the_right_turning_point():
+    """Algorithm 9 with o = 2 sends robots 2 and 3 (1-based) to the same right turning
+    point; physical robots cannot share it. The one that finds the other standing there
+    stops a body length short and counts as arrived, so the patrol goes on."""
+    run = _fop(2, 100.0, seed=2)
+    assert not run.halts
+    assert len(run.shared) >= 2
+    for i, _t, s, target in run.shared:
+        assert i == 1 and target == pytest.approx(LAYOUT.end(1, 2))
+        assert target - s == pytest.approx(2 * BODY_RADIUS + 0.08, abs=0.05)
+    # every sample point keeps being visited; the edge point waits longest (Figure 8.8a)
+    assert np.all(run.log.counts() >= 4)
+    worst = [np.diff(run.log.times(q)).max() for q in range(POINTS.size)]
+    assert int(np.argmax(worst)) == 0

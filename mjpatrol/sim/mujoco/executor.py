@@ -24,14 +24,19 @@ import numpy as np
 from ...errors import UserError
 from ...visits import VisitLog
 from .area_executor import AreaRun, run_area_plan  # noqa: F401  (one entry point)
-from .fence_drive import HOLD, FenceDriver
+from .fence_drive import HOLD, OBSTACLE_GAP, FenceDriver
 from .robots.rv400 import BODY_RADIUS
 from .scenes.fence import FenceSpec, build_fence_scene
 from .world import PhysicsParams, World, footprint_entries
 
-#: A move that gains less than this (m) in STALL_TIME seconds is reported as halted.
+#: A move that gains less than this (m) in STALL_TIME seconds is blocked.
 STALL_DISTANCE = 0.01
 STALL_TIME = 3.0
+#: A blocked move this close to its target (m) counts as arrived: one body length plus
+#: the obstacle gap and a margin (another robot stands on the turning point).
+SHARE_DISTANCE = 2 * BODY_RADIUS + OBSTACLE_GAP + 0.05
+#: ... once it has made no progress for this long (s).
+SHARE_WAIT = 0.5
 
 
 @dataclass
@@ -46,6 +51,8 @@ class FenceRun:
         moves: (robot, t_start, s_start_est, t_arrive, s_target) of every finished move.
         halts: (robot, t, s_est) of every move stopped short (preempted or blocked).
         holds: (robot, t, s_true, until) of every Hold (event handling).
+        shared: (robot, t, s_est, target) of every move that ended blocked near its target
+            by another robot standing there (reported to the machine as arrived).
         wall_time: seconds of wall clock the run took; physics_steps: mj_step calls.
         controls: (ticks, N, 2) wheel commands of every tick (to replay the run bare).
         starts: the robots' initial (s, heading) on the fence.
@@ -59,6 +66,7 @@ class FenceRun:
     moves: np.ndarray
     halts: list = field(default_factory=list)
     holds: list = field(default_factory=list)
+    shared: list = field(default_factory=list)
     wall_time: float = 0.0
     physics_steps: int = 0
     controls: np.ndarray | None = None
@@ -185,6 +193,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     stall = [(0.0, 0.0)] * n
     halts: list = []
     holds: list = []
+    shared: list = []
 
     def apply(i: int, a, t: float) -> None:
         """Start action ``a`` for robot i at time t."""
@@ -276,14 +285,23 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
         for i in arrived + turned:
             if alive[i]:
                 apply(i, machines[i].on_done(t, float(s_est[i])), t)
-        # a move that makes no progress (blocked by a dead robot) is reported halted
+        # a move that makes no progress is blocked: within a body length of its target by
+        # something the front sonars see (another robot on the turning point: physical
+        # robots cannot share one) it counts as arrived; otherwise it is reported halted
         for i in np.flatnonzero(alive & (driver.mode == 2)):
             ts, ss = stall[i]
             if abs(s_est[i] - ss) >= STALL_DISTANCE:
                 stall[i] = (t, float(s_est[i]))
-            elif t - ts > STALL_TIME:
-                halts.append((int(i), t, float(s_est[i])))
+                continue
+            near = (abs(driver.target[i] - s_est[i]) <= SHARE_DISTANCE
+                    and driver.front[i] < OBSTACLE_GAP + 0.05)
+            if near and t - ts > SHARE_WAIT:
                 driver.halt(int(i))
+                shared.append((int(i), t, float(s_est[i]), float(driver.target[i])))
+                apply(int(i), machines[i].on_done(t, float(s_est[i])), t)
+            elif t - ts > STALL_TIME:
+                driver.halt(int(i))
+                halts.append((int(i), t, float(s_est[i])))
                 apply(int(i), machines[i].on_halted(t, float(s_est[i])), t)
         for k in np.flatnonzero(~alive):
             driver.mode[k] = HOLD
@@ -306,7 +324,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     turns = np.array(driver.log.turns, dtype=float).reshape(-1, 3)
     moves = np.array(driver.log.moves, dtype=float).reshape(-1, 5)
     return FenceRun(log, times.copy(), poses.copy(), spec.follow_y, turns, moves, halts,
-                    holds, wall, world.ticks * world.n_sub, world.controls.copy(), starts)
+                    holds, shared, wall, world.ticks * world.n_sub, world.controls.copy(), starts)
 
 
 def fence_visits(times: np.ndarray, poses: np.ndarray, points: np.ndarray, follow_y: float,

@@ -66,6 +66,7 @@ class FenceDriver:
         self.move_start = np.zeros((n, 2))  # (t, s_est)
         self.log = DriveLog()
         self.speed = params.speed
+        self.front = np.full(n, np.inf)  # nearest echo ahead (m), updated every tick
 
     # -- commands -------------------------------------------------------------------
     def move_to(self, i: int, s: float) -> bool:
@@ -139,6 +140,7 @@ class FenceDriver:
                      0.0)
         # Something in front (a dead robot, a wall): brake to stop OBSTACLE_GAP short of it.
         front = np.min(sonar[:, FRONT_SONARS], axis=1)
+        self.front = front
         v = np.minimum(v, approach_speed(front - OBSTACLE_GAP, self.speed, p.decel, 0.0))
         kappa = line_pursuit(est, self.spec.follow_y, self.direction, p.lookahead)
         omega = np.where(mode == MOVE, v * kappa, 0.0)
