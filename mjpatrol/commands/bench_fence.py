@@ -4,9 +4,11 @@ Rows (all measured in this run):
 
 - model: visit-interval series and per-point criteria (mean, max, std) for 10^5 sample
   points and every o in 1..r (r = 8), with turning time and a power-law d(x); target
-  <= 1 s. Baselines: the bare numpy closed form of the turning model (no d, no robot
-  size: the least any evaluation can cost) and a per-point Python loop over the series
-  (timed on a subset and scaled).
+  <= 1 s, shown as wall and as CPU time of this process (on a loaded shared machine the
+  CPU time is what the wall time would be on an idle one; the load average is printed).
+  Baselines: the bare numpy closed form of the turning model (no d, no robot size: the
+  least any evaluation can cost) and a per-point Python loop over the series (timed on a
+  subset and scaled).
 - executor: the event-driven kinematic executor, 8 robots, FOP o = 2, 1000 periods, with
   100 sample points; against the bare analytic answer (the model's visit times repeated
   over the same horizon), and the number of machine events per second.
@@ -30,12 +32,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def _best(fn, repeat: int) -> float:
-    best = np.inf
+    """Best wall time of ``repeat`` runs."""
+    return _best2(fn, repeat)[0]
+
+
+def _best2(fn, repeat: int) -> tuple[float, float]:
+    """Best (wall, CPU) seconds of ``repeat`` runs. On a shared machine the CPU time of
+    this process is what an idle machine's wall time would be."""
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
@@ -79,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                 iv = iv[~np.isnan(iv)]
                 iv.mean(), iv.max(), iv.std()
 
-    t_ours = _best(ours, args.repeat)
+    t_ours, c_ours = _best2(ours, args.repeat)
     t_bare = _best(bare, args.repeat)
     t_loop = _best(loop, 1) * args.points / n_sub
     import os
@@ -88,8 +98,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"fence model: {args.points} points x o = 1..{r}, t = 6 s, d = 1.5 x^0.5 "
           f"(load average {load:.1f} on {os.cpu_count()} cores)")
     print(_row("row", "time", "ratio", "target", None))
-    print(_row("model series + criteria (ours)", f"{t_ours:.3f} s", "1.00x", "<= 1 s",
+    print(_row("model series + criteria (ours), wall", f"{t_ours:.3f} s", "1.00x", "<= 1 s",
                t_ours <= 1.0))
+    print(_row("model series + criteria (ours), CPU", f"{c_ours:.3f} s", "", "<= 1 s",
+               c_ours <= 1.0))
     print(_row("bare numpy closed form (turning model)", f"{t_bare:.3f} s",
                f"{t_ours / t_bare:.2f}x", "-", None))
     print(_row(f"per-point python loop (scaled from {n_sub})", f"{t_loop:.1f} s",
