@@ -232,3 +232,30 @@ def test_instability_raises_simulation_error():
     c.data.qvel[:] = 1e12  # a blow-up: MuJoCo warns and resets
     with pytest.raises(SimulationError, match="unstable"):
         w.step()
+
+
+def test_typed_getters_round_trip_and_go_to_pose_reaches_the_goal():
+    from mjpatrol.sim.mujoco.control import go_to_pose
+
+    c, _ = _arena_with(2)
+    h = c.robots[1]
+    h.set_pose(c.data, 0.3, -0.4, 2.0)
+    mujoco.mj_forward(c.model, c.data)
+    np.testing.assert_allclose(h.pose(c.data), [0.3, -0.4, 2.0], atol=1e-12)
+    np.testing.assert_allclose(c.fleet.poses(c.data)[1], [0.3, -0.4, 2.0], atol=1e-12)
+    h.set_wheel_speeds(c.data, 1.5, -1.5)
+    np.testing.assert_array_equal(c.data.ctrl[h.ctrl], [1.5, -1.5])
+    # drive robot 0 from (-2, 0, 0) to a pose behind and to its left, facing south
+    w = World(c, 0.1)
+    goal = np.array([[-2.6, 0.9, -np.pi / 2], [0.3, -0.4, 2.0]])
+    for _ in range(300):
+        v, om, done = go_to_pose(w.poses(), goal, 0.25, 0.4, 0.02, 2.5, 1.0, tol=0.01)
+        if done[0]:
+            break
+        v[1] = om[1] = 0.0
+        w.set_wheels(wheel_speeds(v, om))
+        w.step()
+    p = w.poses()[0]
+    assert done[0]
+    assert np.hypot(p[0] + 2.6, p[1] - 0.9) < 0.02
+    assert abs(wrap_angle(p[2] + np.pi / 2)) < np.deg2rad(3)

@@ -1,11 +1,12 @@
 """Driving N robots along the mock fence: the motion primitives FOP needs in physics.
 
-Each robot is in one mode: IDLE (stopped, waiting for a command), TURN (turning in place
-to face its next target), MOVE (wall-following along the following line to a fence
-coordinate), STOP (braking after reaching it) or HOLD (stopped on purpose: an event, or a
-dead robot). :meth:`FenceDriver.move_to` starts a move (turning first when the target is
-behind the robot); :meth:`FenceDriver.tick` runs one control tick and returns the robots
-that came to rest at their targets. All control is computed for all robots at once from
+Each robot is in one mode: IDLE (stopped, waiting for a command), TURN (reversing its
+heading in place), MOVE (wall-following along the following line to a fence coordinate
+ahead), STOP (braking after reaching it) or HOLD (stopped on purpose: an event, or a dead
+robot). :meth:`FenceDriver.move_to`, :meth:`FenceDriver.turn`, :meth:`FenceDriver.halt`
+and :meth:`FenceDriver.hold` are the FOP actions; :meth:`FenceDriver.tick` runs one
+control tick and returns the robots that came to rest at their targets and those whose
+turn is complete. All control is computed for all robots at once from
 their *estimated* poses (odometry, corrected across the fence by the sonars).
 """
 
