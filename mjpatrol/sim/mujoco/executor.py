@@ -29,6 +29,9 @@ from .robots.rv400 import BODY_RADIUS
 from .scenes.fence import FenceSpec, build_fence_scene
 from .world import PhysicsParams, World, footprint_entries
 
+#: Fastest cruise the wheel motors sustain with margin for steering (m/s); 12 rad/s x R.
+MAX_SPEED = 0.4
+
 #: A move that gains less than this (m) in STALL_TIME seconds is blocked.
 STALL_DISTANCE = 0.01
 STALL_TIME = 3.0
@@ -163,6 +166,10 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     duration = float(horizon)
     if duration <= 0:
         raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
+    if not 0.0 < layout.speed <= MAX_SPEED:
+        raise UserError(f"cruise speed {layout.speed:g} m/s is beyond the RV-400-like "
+                        f"robot's motors ({MAX_SPEED:g} m/s at most)",
+                        f"give --speed <= {MAX_SPEED:g} with --engine mujoco")
     machines = list(robots)
     bus = bus if bus is not None else Bus(len(machines))
     inj = sorted(injections, key=lambda e: e[0])
