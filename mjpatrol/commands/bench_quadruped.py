@@ -106,9 +106,15 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"random commands {args.random_minutes:g} min",
                    f"{r.falls} falls, max tilt {math.degrees(r.max_tilt):.1f}°, "
                    f"{r.commands} commands", "0 falls", r.falls == 0))
-        print(_row("  odometry after random walk",
+        print(_row("  leg odometry after random walk",
                    f"{r.odometry_error:.3f} m after {r.distance:.1f} m walked "
                    f"({100 * r.odometry_error / max(r.distance, 1e-9):.1f}%)", "", None))
+        cfg = LocomotionConfig(mode=args.mode, odometry_source="command")
+        r = trials.random_commands(min(secs, 120.0), seed=args.seed, config=cfg)
+        print(_row(f"  command odometry, {min(secs, 120.0):.0f} s random",
+                   f"{r.odometry_error:.3f} m after {r.distance:.1f} m walked "
+                   f"({100 * r.odometry_error / max(r.distance, 1e-9):.1f}%), {r.falls} falls",
+                   "", None))
     # --- real-time factor -------------------------------------------------------------
     bare, loop, cam = _speed(args.speed_seconds, config, args.seed)
     print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x", "", None))

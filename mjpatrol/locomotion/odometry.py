@@ -11,6 +11,9 @@ ground truth and drifts from the truth through foot slip.
   d = ā - R(dθ) b̄.
 - ``source="command"``: integrate the twist the gait drove the legs with.
 
+Both scale the translation by the slip table (true / leg-kinematic distance against the
+driven speed, measured offline), the walking-engine calibration the AIBO also relied on.
+
 Motion noise (Chapter 9.3.2): "a level of 20% Gaussian noise means that the standard
 deviation of target value X will be 20% of X". A target value is one commanded motion,
 so each command segment (:meth:`Odometry.new_segment`) draws factors
@@ -111,7 +114,7 @@ class Odometry:
                 if both.sum() >= 2:
                     d, dth = planar_motion(self._feet[both], feet[both])
             self._feet, self._stance = feet, np.asarray(stance, bool).copy()
-            d = d * float(np.interp(abs(twist[0]), *self.slip_table))
+        d = d * float(np.interp(abs(twist[0]), *self.slip_table))
         if yaw_rate is not None:
             dth = yaw_rate * dt
         d = d * self._scale[0]
