@@ -205,3 +205,39 @@ def test_frequency_disturbance_is_reported():
     s = plan.cycle.cost / plan.k
     assert during["interval_max"] >= s - 1e-9
     assert during["interval_max"] <= s + max(h[2] for h in rep.handlers) + 1e-9
+
+
+def test_death_during_an_event_requeues_the_rest_and_it_still_completes():
+    plan, ev = _event_in_regime(5, "cooperate")
+    rp0, _, _ = _run(plan, ev)
+    first = rp0.events[0].handlers[0]
+    t_kill = first[1] + 0.5 * first[2]           # while the first robot is standing at l
+    T_end = ev.arrival + ev.deadline + 3 * plan.cycle.cost
+    rp = controller.plan_run(plan, T_end, kills=[controller.Kill(first[0], t_kill)],
+                             events=[ev])
+    ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T_end,
+                           on_collision="record")
+    rep = rp.events[0]
+    assert rep.interruptions == 1 and len(rep.decisions) == 2
+    assert rep.decisions[1]["at"] >= rp.reorganizations[0].end - 1e-9   # queued until stable
+    if rep.outcome != "cannot_handle":
+        assert rep.handled == pytest.approx(ev.duration, abs=1e-9 * plan.cycle.cost)
+        assert _stood_at(rp, plan, ev, ev.arrival, rep.finished_at) == pytest.approx(
+            ev.duration, abs=1e-9 * plan.cycle.cost)
+    assert [c for c in ex.collisions if c.time > plan.bottleneck] == []
+
+
+def test_events_arriving_together_are_queued_and_each_handled():
+    plan, ev = _event_in_regime(6, "cooperate")
+    other = Event(tuple(int(v) for v in plan.cycle.cells[3]), ev.duration / 2,
+                  ev.deadline + 4 * plan.cycle.cost, ev.arrival)
+    T_end = ev.arrival + other.deadline + 3 * plan.cycle.cost
+    rp = controller.plan_run(plan, T_end, events=[ev, other])
+    a, b = rp.events
+    assert b.dispatched_at >= a.finished_at + a.recovery_time - 1e-9
+    for rep in (a, b):
+        if rep.outcome != "cannot_handle":
+            assert rep.handled == pytest.approx(rep.event.duration, abs=1e-9 * plan.cycle.cost)
+    ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T_end,
+                           on_collision="record")
+    assert [c for c in ex.collisions if c.time > plan.bottleneck] == []
