@@ -53,7 +53,8 @@ class FenceRun:
         turns: (robot, start, end) of every turn in place.
         moves: (robot, t_start, s_start_est, t_arrive, s_target) of every finished move.
         halts: (robot, t, s_est) of every move stopped short (preempted or blocked).
-        holds: (robot, t, s_true, until) of every Hold (event handling).
+        holds: (robot, t, s_true, until) of every Hold (event handling); hold_at: the
+            fence coordinate each was commanded at.
         shared: (robot, t, s_est, target) of every move that ended blocked near its target
             by another robot standing there (reported to the machine as arrived).
         wall_time: seconds of wall clock the run took; physics_steps: mj_step calls.
@@ -70,6 +71,7 @@ class FenceRun:
     halts: list = field(default_factory=list)
     holds: list = field(default_factory=list)
     shared: list = field(default_factory=list)
+    hold_at: list = field(default_factory=list)
     wall_time: float = 0.0
     physics_steps: int = 0
     controls: np.ndarray | None = None
@@ -92,18 +94,20 @@ class FenceRun:
         n = self.poses.shape[1]
         spans: list[list[tuple[float, float, str]]] = [[] for _ in range(n)]
         for i, t0, _s0, t1, _tg in self.moves:
-            spans[int(i)].append((t0, t1, "move"))
+            spans[int(i)].append((t0, t1, "move", -1))
         for i, t0, t1 in self.turns:
-            spans[int(i)].append((t0, t1, "turn"))
-        for i, t0, _s, t1 in self.holds:
-            spans[int(i)].append((t0, min(t1, float(self.times[-1])), "hold"))
+            spans[int(i)].append((t0, t1, "turn", -1))
+        for k, (i, t0, _s, t1) in enumerate(self.holds):
+            spans[int(i)].append((t0, min(t1, float(self.times[-1])), "hold", k))
         out = []
         for i in range(n):
             ps, t_prev = [], float(self.times[0])
-            for t0, t1, kind in sorted(spans[i]):
+            for t0, t1, kind, k in sorted(spans[i]):
                 if t0 > t_prev + 1e-9:
                     ps.append(Piece(t_prev, t0, s_at(i, t_prev), s_at(i, t0), "wait"))
-                x0 = s_at(i, t0)
+                # a hold is placed where the machine commanded it (the Move target it
+                # reached, within arrive_tol), so plans and accounting can match it
+                x0 = self.hold_at[k] if k >= 0 and self.hold_at else s_at(i, t0)
                 ps.append(Piece(t0, t1, x0, s_at(i, t1) if kind == "move" else x0, kind))
                 t_prev = t1
             if t_prev < self.times[-1]:
@@ -200,6 +204,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     stall = [(0.0, 0.0)] * n
     halts: list = []
     holds: list = []
+    hold_at: list = []  # the fence coordinate each hold was commanded at (its Move target)
     shared: list = []
 
     def apply(i: int, a, t: float) -> None:
@@ -220,6 +225,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
             driver.hold(i)
             hold_until[i] = a.until
             holds.append((i, t, float(driver.true_s[i]), float(a.until)))
+            hold_at.append(float(driver.target[i]))
         elif isinstance(a, Wait):
             driver.halt(i)
         else:  # pragma: no cover - a machine bug
@@ -331,7 +337,8 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     turns = np.array(driver.log.turns, dtype=float).reshape(-1, 3)
     moves = np.array(driver.log.moves, dtype=float).reshape(-1, 5)
     return FenceRun(log, times.copy(), poses.copy(), spec.follow_y, turns, moves, halts,
-                    holds, shared, wall, world.ticks * world.n_sub, world.controls.copy(), starts)
+                    holds, shared, hold_at, wall, world.ticks * world.n_sub,
+                    world.controls.copy(), starts)
 
 
 def fence_visits(times: np.ndarray, poses: np.ndarray, points: np.ndarray, follow_y: float,
