@@ -76,7 +76,10 @@ def _arena_with(n: int, wall_y: float | None = None):
 
 
 def test_many_copies_attach_with_prefixes_and_every_part_binds():
+    from dm_control import composer
+
     c, robots = _arena_with(3)
+    assert all(isinstance(r, composer.Entity) for r in robots)
     names = [r.name for r in robots]
     assert names == ["rv400_0", "rv400_1", "rv400_2"]
     assert c.model.njnt == 3 * 3  # freejoint + two wheels each

@@ -45,16 +45,23 @@ MARKER_COLORS = (
 )
 
 
-class RV400:
-    """One robot as an ``mjcf`` model; attach ``robot.mjcf_model`` to a scene.
+def _entity_base():
+    from dm_control import composer
+
+    return composer.Entity
+
+
+class RV400(_entity_base()):
+    """One robot as a dm_control ``composer.Entity``; attach ``robot.mjcf_model`` to a
+    scene (``scene.attach(robot.mjcf_model)``, or ``arena.attach(robot)`` in composer).
 
     Args:
         name: model name, the prefix of every element once attached ("rv400_0/...").
         marker_rgba: colour of the top marker (for videos).
     """
 
-    def __init__(self, name: str = "rv400",
-                 marker_rgba: tuple[float, float, float, float] = MARKER_COLORS[0]) -> None:
+    def _build(self, name: str = "rv400",
+               marker_rgba: tuple[float, float, float, float] = MARKER_COLORS[0]) -> None:
         from dm_control import mjcf
 
         self._root = mjcf.from_path(str(RV400_XML))
