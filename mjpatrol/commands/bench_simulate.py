@@ -33,17 +33,18 @@ def _plan(n: int, k: int, seed: int):
     return plan_area(AreaMap(np.ones((n, n), bool), 1.0), k=k, costs=costs, seed=seed)
 
 
-def ours(plan, periods: float) -> tuple[float, int]:
-    """Full pipeline: controller timelines, executor (collision check + VisitLog), metrics."""
+def ours(plan, periods: float) -> tuple[float, int, float]:
+    """Full pipeline: controller timelines, executor (collision check + VisitLog), metrics.
+    Returns (wall seconds, visits, CPU seconds of this process)."""
     from .. import metrics
     from ..sim import controller, kinematic
 
     T = plan.bottleneck + periods * plan.cycle.cost
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     rp = controller.plan_run(plan, T)
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T)
     metrics.summary(ex.log, warmup=plan.bottleneck + max(r.start_wait for r in plan.robots))
-    return time.perf_counter() - t, len(ex.log)
+    return time.perf_counter() - t, len(ex.log), time.process_time() - c
 
 
 def bare(plan, periods: float) -> float:
@@ -72,17 +73,22 @@ def run(args: argparse.Namespace) -> int:
     t_plan = time.perf_counter() - t
     print(f"plan (not timed below): {args.size}x{args.size}, {args.robots} robots, cycle "
           f"{plan.cycle.cost:.6g} s, {t_plan:.2f} s")
-    best, n_vis = None, 0
+    import os
+
+    best, cpu, n_vis = None, None, 0
     for _ in range(max(1, args.repeats)):
-        dt, n_vis = ours(plan, args.periods)
+        dt, n_vis, dc = ours(plan, args.periods)
         best = dt if best is None else min(best, dt)
+        cpu = dc if cpu is None else min(cpu, dc)
     base = best_time(lambda: bare(plan, args.periods), args.repeats)
-    ok = best <= TARGET_S
     name = f"simulate+metrics {args.robots} robots {args.size}x{args.size}, " \
         f"{args.periods:g} periods"
-    print(f"{name:<48} {best:7.3f} s  {best / base:6.2f}x bare numpy ({base:.3f} s)  "
-          f"{n_vis / best / 1e6:5.2f} M visits/s  target <= {TARGET_S:g} s "
-          f"{'PASS' if ok else 'MISS'}")
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (a shared "
+          "machine: CPU time is the fairer row)")
+    for label, value in (("wall", best), ("CPU", cpu)):
+        print(f"{name + ' (' + label + ')':<54} {value:7.3f} s  {value / base:6.2f}x bare "
+              f"numpy ({base:.3f} s wall)  {n_vis / value / 1e6:5.2f} M visits/s  "
+              f"target <= {TARGET_S:g} s {'PASS' if value <= TARGET_S else 'MISS'}")
     if not args.no_table:
         print("\nscaling (one run each):")
         print(f"{'map':>8} {'robots':>7} {'visits':>11} {'time s':>8} {'ns/visit':>9} "
@@ -90,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         cases = [(64, 16), (128, 16), (args.size, 16), (128, 4), (128, 8), (128, 32)]
         for n, k in cases:
             p = plan if (n, k) == (args.size, args.robots) else _plan(n, k, args.seed)
-            dt, nv = ours(p, args.periods)
+            dt, nv, _ = ours(p, args.periods)
             b = bare(p, args.periods)
             print(f"{n:>5}x{n:<3} {k:>6} {nv:>11,} {dt:8.3f} {1e9 * dt / nv:9.1f} "
                   f"{b:8.3f} {dt / b:6.1f}")
