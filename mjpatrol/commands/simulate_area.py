@@ -117,7 +117,8 @@ def _clean(obj):
 
 def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
              engine: str = "kinematic", seed: int = 0, warmup: float | None = None) -> dict:
-    """Run and measure; returns (results dict, run plan, execution log)."""
+    """Run and measure: returns ``(results, run_plan, log)`` — the JSON-able results
+    (docs/simulate-schema.md), the controller's :class:`RunPlan` and the VisitLog."""
     from .. import metrics
     from ..errors import UserError
     from ..sim import controller, kinematic
@@ -161,12 +162,13 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
         d["during"] = metrics.intervals_ending_in(log, ro.time, max(ro.end, ro.time) +
                                                   (d["period_after"] or 0.0))
         out["reorganizations"].append(d)
-    k_now = plan.k
     for ev in rp.events:
         d = ev.as_dict()
         if math.isfinite(ev.finished_at) and math.isfinite(ev.dispatched_at):
             d["during"] = metrics.intervals_ending_in(log, ev.dispatched_at, ev.finished_at)
-        d["bound_recovery"] = plan.cycle.cost / k_now
+        # HC/k with the k alive when PatrolEvent last ran (Lemmas 10 and 12)
+        d["bound_recovery"] = ev.decisions[-1]["numbers"]["spacing"] if ev.decisions \
+            else None
         out["events"].append(d)
     last = max([ro.end for ro in rp.reorganizations]
                + [e.finished_at + e.recovery_time for e in rp.events
