@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import UserError
     from ..sim.mujoco.executor import fence_spec_for, run_fence
 
-    if args.duration <= 0 or args.frames <= 0:
-        raise UserError("duration and frames must be positive", "e.g. --duration 300")
+    if args.duration <= 0 or args.frames <= 0 or args.repeat <= 0:
+        raise UserError("duration, repeat and frames must be positive", "e.g. --duration 120")
     spec = None
     loops, totals, bares, bares_ns = [], [], [], []
     for _ in range(max(1, args.repeat)):

@@ -287,7 +287,11 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
             if alive[i]:
                 apply(i, machines[i].on_done(t, float(driver.s_est[i])), t)
 
-        arrived, turned = driver.tick()
+        # turns that are complete get their next action before this tick's physics
+        for i in driver.sense():
+            if alive[i]:
+                apply(i, machines[i].on_done(t, float(driver.s_est[i])), t)
+        arrived = driver.act()
         t = world.time
         s_est = driver.s_est
         for i in range(n):
@@ -295,7 +299,7 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
                 continue
             while checkpoints[i] and driver.direction[i] * (s_est[i] - checkpoints[i][0]) >= 0:
                 machines[i].on_checkpoint(t, checkpoints[i].pop(0))
-        for i in arrived + turned:
+        for i in arrived:
             if alive[i]:
                 apply(i, machines[i].on_done(t, float(s_est[i])), t)
         # a move that makes no progress is blocked: within a body length of its target by

@@ -111,14 +111,14 @@ class FenceDriver:
         return self.est[:, 0]
 
     # -- one control tick ------------------------------------------------------------
-    def tick(self) -> tuple[list[int], list[int]]:
-        """Advance one control tick.
-
-        Returns (arrived, turned): robots whose move ended at rest at its target, and
-        robots whose turn in place is complete.
-        """
+    def sense(self) -> list[int]:
+        """First half of a control tick: update the pose estimates (odometry, sonars),
+        switch moves that reached their target to braking, and end the turns that face
+        their new direction. Returns the robots whose turn is complete, so that their next
+        command starts in this same tick (:meth:`act`)."""
         p, w = self.p, self.w
         sonar = w.sonar(self.rng, p.sonar_noise)
+        self._sonar = sonar
         if p.localization == "truth":
             self.localizer.odo.update(w.wheel_angles())
             est = w.poses().copy()
@@ -127,20 +127,27 @@ class FenceDriver:
                 w.wheel_angles(), sonar if p.localization == "sonar" else None).copy()
         self.est = est
         mode = self.mode
-        # Moves that reached their target brake to rest.
         remaining = self.direction * (self.target - est[:, 0])
         mode[(mode == MOVE) & (remaining <= p.arrive_tol)] = STOP
-        # Turns facing the new direction are done; the robot waits for its next command.
         heading = np.where(self.direction > 0, 0.0, np.pi)
         err = wrap_angle(heading - est[:, 2])
         turned = np.flatnonzero((mode == TURN) & (np.abs(err) <= p.turn_tol))
         mode[turned] = IDLE
         for i in turned:
             self.log.turns.append((int(i), float(self.turn_start[i]), w.time))
+        return [int(i) for i in turned]
+
+    def act(self) -> list[int]:
+        """Second half: compute and apply every robot's wheel commands, step the physics
+        one tick, and return the robots whose move ended at rest at its target."""
+        p, w = self.p, self.w
+        est, mode = self.est, self.mode
+        remaining = self.direction * (self.target - est[:, 0])
+        heading = np.where(self.direction > 0, 0.0, np.pi)
         v = np.where(mode == MOVE, approach_speed(remaining, self.speed, p.decel, p.v_min),
                      0.0)
         # Something in front (a dead robot, a wall): brake to stop OBSTACLE_GAP short of it.
-        front = np.min(sonar[:, FRONT_SONARS], axis=1)
+        front = np.min(self._sonar[:, FRONT_SONARS], axis=1)
         self.front = front
         v = np.minimum(v, approach_speed(front - OBSTACLE_GAP, self.speed, p.decel, 0.0))
         kappa = line_pursuit(est, self.spec.follow_y, self.direction, p.lookahead)
@@ -160,4 +167,10 @@ class FenceDriver:
             t0, s0 = self.move_start[i]
             self.log.moves.append((int(i), float(t0), float(s0), w.time,
                                    float(self.target[i])))
-        return [int(i) for i in done], [int(i) for i in turned]
+        return [int(i) for i in done]
+
+    def tick(self) -> tuple[list[int], list[int]]:
+        """A whole control tick (:meth:`sense` then :meth:`act`) for callers that have no
+        new command to give in between. Returns (arrived, turned)."""
+        turned = self.sense()
+        return self.act(), turned
