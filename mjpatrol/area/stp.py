@@ -121,22 +121,36 @@ def tie_broken_order(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def kruskal_mst(n_nodes: int, u: np.ndarray, v: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Indices (sorted) of the minimum spanning forest's edges: scipy's Kruskal on
-    :func:`tie_broken_order` ranks."""
+    """Indices of the minimum spanning forest's edges: scipy's Kruskal, deterministic.
+
+    Weights are shifted to >= 1 (scipy drops zeros). If the shifted weights are all
+    distinct (checked with a plain sort), the MST is unique and scipy gets them directly;
+    otherwise it gets the :func:`tie_broken_order` ranks (equal weights by edge index).
+    """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import minimum_spanning_tree
 
     if u.size == 0:
         return np.zeros(0, dtype=np.int64)
-    order, ranks = tie_broken_order(weights)
-    if np.all(u[1:] >= u[:-1]):  # CSR order already (coarse_edges): no COO conversion
+    shifted = weights - weights.min() + 1.0
+    ordered = np.sort(shifted)
+    distinct = not (ordered[1:] == ordered[:-1]).any()
+    data = shifted if distinct else tie_broken_order(weights)[1]
+    keys = u.astype(np.int64) * n_nodes + v
+    in_csr_order = bool(np.all(keys[1:] > keys[:-1]))
+    if in_csr_order:  # as coarse_edges makes them: no COO conversion
         indptr = np.zeros(n_nodes + 1, dtype=np.int64)
         np.cumsum(np.bincount(u, minlength=n_nodes), out=indptr[1:])
-        graph = csr_matrix((ranks, v, indptr), shape=(n_nodes, n_nodes))
+        graph = csr_matrix((data, v, indptr), shape=(n_nodes, n_nodes))
     else:
-        graph = csr_matrix((ranks, (u, v)), shape=(n_nodes, n_nodes))
-    tree = minimum_spanning_tree(graph, overwrite=True)
-    return order[tree.data.astype(np.int64) - 1]
+        graph = csr_matrix((data, (u, v)), shape=(n_nodes, n_nodes))
+    tree = minimum_spanning_tree(graph, overwrite=True).tocoo()
+    a = np.minimum(tree.row, tree.col).astype(np.int64)
+    b = np.maximum(tree.row, tree.col).astype(np.int64)
+    if in_csr_order:
+        return np.searchsorted(keys, a * n_nodes + b)
+    order = np.argsort(keys)
+    return order[np.searchsorted(keys, a * n_nodes + b, sorter=order)]
 
 
 def tree_successor(blocks: np.ndarray, u: np.ndarray, kind: np.ndarray
