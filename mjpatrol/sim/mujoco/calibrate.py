@@ -263,3 +263,13 @@ def calibrate_corner_delta(tool_size: float = 0.5, params=None, cells: int = 4) 
             world.step()
         times.append(world.time)
     return float(times[1] - times[0])
+
+
+def planning_costs(area, height: np.ndarray | None = None, params=None) -> np.ndarray:
+    """Calibrated costs ready for ``plan_area``: moves no run measured (into walls, off the
+    grid; the planner never takes them) get the flat cost D / v instead of NaN."""
+    from .world import PhysicsParams
+
+    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    costs, _ = calibrate_area_costs(area, height, params)
+    return np.where(np.isfinite(costs), costs, area.tool_size / params.speed)

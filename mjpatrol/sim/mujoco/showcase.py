@@ -143,8 +143,9 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
     height = hill(area, peak, centre, radius) * area.free
     _say(f"area: calibrating directional costs on a {area.shape[0]}x{area.shape[1]} crop "
          f"of {AREA_MAP} with a {peak * 100:.0f} cm hill (driving N, E, S, W)")
-    costs, info = calibrate_area_costs(area, height)
-    costs = np.where(np.isfinite(costs), costs, 1.0)  # moves into walls: never used
+    raw, info = calibrate_area_costs(area, height)
+    used = np.isfinite(raw)
+    costs = np.where(used, raw, TOOL_SIZE / 0.25)  # moves into walls: never used
     plan = plan_area(area, k=robots, costs=costs, seed=seed)
     horizon = plan.bottleneck + periods * plan.period + plan.period / robots
     _say(f"area: cycle of {len(plan.cycle)} cells, {robots} robots, predicted visit "
@@ -159,7 +160,6 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
     after = run.log.window(plan.bottleneck)
     plot = _area_plot(area, plan, run, out / "demo_area_physics.png")
     flat = TOOL_SIZE / 0.25
-    used = np.isfinite(costs) & (costs != 1.0)
     return {
         "map": area.name, "cells": list(area.shape), "tool_size_m": TOOL_SIZE,
         "hill_peak_m": peak, "calibration_runs": info["runs"],
