@@ -326,7 +326,11 @@ class Controller:
         for i in ids:
             self.commit(i, t)
         l_flat = ev.cell[0] * self.w + ev.cell[1]
-        l_idx = int(self.index[l_flat])
+        l_idx = int(self.index[l_flat]) if 0 <= ev.cell[0] < self.h and \
+            0 <= ev.cell[1] < self.w else -1
+        if l_idx < 0:
+            raise UserError(f"event cell {tuple(ev.cell)} is not on the patrol cycle",
+                            "put events on patrolled cells")
         k = len(ids)
         c_l = float(self.cycle.edge_cost[l_idx])
         nv = [self.next_visit(i, l_idx, t) for i in ids]
