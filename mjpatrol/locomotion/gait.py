@@ -117,7 +117,7 @@ class GaitParams:
     raibert_gain: float = 0.05  # s: landing offset per m/s of velocity error
     raibert_limit: float = 0.02  # m
     yaw_kp: float = 3.0  # 1/s: heading error -> extra turn rate
-    yaw_ki: float = 3.0  # 1/s²: integral of heading error (the trot has a yaw bias)
+    yaw_ki: float = 3.0  # 1/s²: removes a steady yaw bias (duty 0.5 had 0.19 rad/s)
     yaw_int_limit: float = 0.4  # rad/s
     yaw_error_limit: float = 0.35  # rad: heading reference is kept this close to the IMU
     turn_kp: float = 2.5  # 1/s: turn-in-place yaw error -> turn rate
@@ -130,8 +130,8 @@ class GaitParams:
     # foot is still settling just after touch-down and unloading just before lift-off.
     planted_window: tuple[float, float] = (0.2, 0.9)
     speed_ki: float = 0.5  # 1/s: integral speed correction from odometry
-    # Attitude: stance heights levelling the torso on the IMU roll/pitch. Without it the
-    # trot settles into a limit cycle leaning ~3.7° to one side that yaws and crabs.
+    # Attitude: foot heights levelling the torso on the IMU roll/pitch. At duty 0.5 the
+    # trot settled into a cycle leaning ~3.7° to one side; at 0.6 it trims ~nothing.
     attitude_kp: float = 0.0  # m/m/rad; proportional levelling (1.0 topples it at 0.3 m/s)
     attitude_ki: float = 2.0  # 1/s: slow trim that removes the mean lean
     attitude_limit: float = 0.015  # m, per-foot height correction
