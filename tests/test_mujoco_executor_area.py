@@ -60,7 +60,15 @@ def test_hill_makes_costs_directional():
     # DC-motor model (docs/wheeled-robot.md): the wheel torque m g sin(theta) R / 2 costs
     # omega = tau / kv of speed; check the uphill slowdown's size against the slope
     slope = (height[r, c + 1] - height[r, c]) / D
-    m, g, kv, omega = 3.24, 9.81, 0.12, SPEED / WHEEL_RADIUS
+    import mujoco
+
+    from mjpatrol.sim.mujoco.robots.rv400 import RV400_XML
+
+    model = mujoco.MjModel.from_xml_path(str(RV400_XML.parent / "scene.xml"))
+    m = model.body_subtreemass[model.body("base").id]
+    g = -model.opt.gravity[2]
+    kv = model.actuator_gainprm[0, 0]
+    omega = SPEED / WHEEL_RADIUS
     predicted = 1.0 / (1.0 - m * g * slope * WHEEL_RADIUS / (2 * kv * omega))
     assert east[r, c] / (D / SPEED) == pytest.approx(predicted, rel=0.03)
     # flat far from the hill
