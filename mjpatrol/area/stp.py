@@ -20,8 +20,9 @@ It is **not** the cheapest Hamiltonian cycle of the fine grid: the dissertation'
 Hamiltonian cycles, of which 4 are tree cycles; with cost 1 per move and 2 per move that
 crosses a block boundary, every tree cycle costs 22 and an H-shaped one costs 20.
 
-Implementation: vectorized numpy; the MST is scipy's Kruskal on tie-broken ranks (strictly
-positive and distinct, so the tree is unique and deterministic); the cycle is a successor
+Implementation: vectorized numpy; the MST is scipy's Kruskal on weights shifted to >= 1, or
+on their ranks (equal weights by edge index) when there are ties, so the tree is unique and
+deterministic (:func:`kruskal_mst`); the cycle is a successor
 array, ordered by a depth-first traversal of the functional graph (no recursion, no Python
 loop over cells), so 4 million fine cells work.
 """
