@@ -226,3 +226,19 @@ def test_bad_robot_inputs():
         plan_area(AreaMap(np.ones((4, 4), bool)), k=17)
     with pytest.raises(UserError):
         plan_area(AreaMap(np.ones((4, 4), bool)), k=0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_waits_make_every_cell_visited_every_period(seed):
+    """Theorem 5a with our start rule: robot r leaves its goal at T0 + start_wait and then
+    follows the cycle; every cycle cell is then visited exactly every len(HC)/k."""
+    rng, free, costs, decomp, cycle = small_instance(200 + seed, integer=False)
+    k = int(rng.integers(2, 6))
+    plan = plan_area(decomp, k=k, costs=costs, seed=seed)
+    length, offsets = plan.cycle.cost, plan.cycle.offsets[:-1]
+    leave = np.array([r.start_wait for r in plan.robots])
+    at = np.array([r.cycle_time for r in plan.robots])
+    visits = leave[None, :] + np.mod(offsets[:, None] - at[None, :], length)  # (L, k), T0 = 0
+    visits = np.sort(np.mod(visits, length), axis=1)
+    gaps = np.diff(np.concatenate([visits, visits[:, :1] + length], axis=1), axis=1)
+    assert np.allclose(gaps, plan.period)
