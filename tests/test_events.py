@@ -241,3 +241,44 @@ def test_events_arriving_together_are_queued_and_each_handled():
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T_end,
                            on_collision="record")
     assert [c for c in ex.collisions if c.time > plan.bottleneck] == []
+
+
+def test_lemma11_fails_and_a_crossing_free_detour_is_chosen():
+    """The fastest robot's detour often meets a robot on the cycle (small grids, paths
+    against the cycle direction): Lemma 11 is false. PatrolEvent then sends the first
+    robot, in IsolatedEvent's order, whose detour crosses nobody and still fits."""
+    from mjpatrol.area.placement import shortest_paths
+
+    printed_collides = avoided = 0
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        h, w = [(2, 6), (4, 4), (4, 6), (2, 8), (6, 6)][seed % 5]
+        plan = make_plan(h, w, int(rng.integers(2, 5)), rng)
+        C = plan.cycle.cost
+        if plan.period < plan.cycle.edge_cost.max():
+            continue
+        tau = plan.bottleneck + max(r.start_wait for r in plan.robots) + rng.uniform(1, 2) * C
+        cell = tuple(int(v) for v in plan.cycle.cells[rng.integers(len(plan.cycle))])
+        t = float(rng.uniform(0.1, 1) * C / plan.k)
+        n = _numbers(plan, tau, cell, t)
+        if n["d_nmin"] - n["d_min"] < 1e-6:
+            continue
+        T = t + n["d_min"] + 0.5 * (n["d_nmin"] - n["d_min"])
+        ctl = controller.Controller(plan, tau + T + 2 * C)
+        ids = ctl.alive()
+        for i in ids:
+            ctl.commit(i, tau)
+        src = np.array([ctl.state(i)[2] for i in ids])
+        dist, pred = shortest_paths(ctl.graph, src)
+        lf = cell[0] * plan.area.shape[1] + cell[1]
+        j = int(np.argmin([ctl.state(i)[1] - tau + dist[q, lf] for q, i in enumerate(ids)]))
+        leg = ctl._detour(ids[j], pred[j], int(src[j]), lf, int(ctl.index[lf]))
+        if not ctl._detour_collides(ids[j], leg):
+            continue
+        printed_collides += 1
+        rp, ex, _ = _run(plan, Event(cell, t, float(T), tau), extra=2.0)
+        if "detours without crossing anyone" in rp.events[0].reason:
+            avoided += 1
+            assert [c for c in ex.collisions if c.time >= tau] == []
+    assert printed_collides >= 5       # counterexamples to Lemma 11
+    assert avoided >= 1

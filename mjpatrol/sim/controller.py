@@ -369,26 +369,44 @@ class Controller:
         else:
             first = ids[d.order[0]]
             if d.outcome == "isolated":
-                j = d.order[0]
-                path = path_to(pred[j], int(src[j]), l_flat, self.w)
-                m, a, _ = self.state(first)
-                step = m + (l_idx - m) % self.L
-                leg = along_path(first, path, path_costs(self.plan.costs, path), self.w, a,
-                                 end_step=step)
+                # Lemma 11 does not hold in general (docs/events.md): take the first robot,
+                # in IsolatedEvent's order, whose detour crosses nobody and still fits
+                order = sorted(range(k), key=lambda j: (direct_eta[j], -overlap[j]))
+                legs = {}
+                for j in order:
+                    if direct_eta[j] + remaining > sub.deadline + 1e-9 * self.C:
+                        break
+                    legs[j] = self._detour(ids[j], pred[j], int(src[j]), l_flat, l_idx)
+                    if not self._detour_collides(ids[j], legs[j]):
+                        break
+                else:
+                    j = d.order[0]
+                if j not in legs or self._detour_collides(ids[j], legs[j]):
+                    j = d.order[0]  # none is free: keep the dissertation's choice (flagged)
+                    legs.setdefault(j, self._detour(ids[j], pred[j], int(src[j]), l_flat,
+                                                    l_idx))
+                else:
+                    rep.reason += f"; robot {ids[j]} detours without crossing anyone"
+                first, leg = ids[j], legs[j]
                 self.robots[first].past = self.robots[first].past.then(leg)
                 self.robots[first].waits = {}
-                cur, cur_step, cur_t = first, step, float(leg.arrive[-1])
+                cur, cur_step, cur_t = first, int(leg.step[-1]), float(leg.arrive[-1])
             else:
                 cur = first
                 cur_step, cur_t = nv[d.order[0]]
             saved = self._save()
-            handlers = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l)
-            if max(s + a for _, s, a in handlers) > t + sub.deadline + 1e-9 * self.C:
+            x_cap = float(d.numbers["x_cap"])
+            handlers, complete = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                             max_handovers=int(remaining / max(x_cap, 1e-9))
+                                             + 2 * k + 5) if x_cap > 1e-9 * self.C \
+                else ([], False)
+            if not complete or \
+                    max(s + a for _, s, a in handlers) > t + sub.deadline + 1e-9 * self.C:
                 # sharing would be late: criterion (a) first, one robot stands it all out
                 self._restore(saved)
                 handlers = self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l)
                 rep.outcome = d.outcome + "_hold"
-                rep.reason = d.reason + "; a relay would finish late, so one robot handles " \
+                rep.reason = rep.reason + "; a relay would finish late, so one robot handles " \
                     "the rest and its followers wait behind it"
         finish = max(s + a for _, s, a in handlers) if handlers else t
         self._first_handler = len(rep.handlers)
@@ -402,6 +420,34 @@ class Controller:
         rep.handled += sum(a for _, _, a in handlers)
         rep.on_time = finish <= ev.arrival + ev.deadline + 1e-9 * max(self.C, 1.0)
         self.stable_at = end
+
+    def _detour(self, i: int, pred_row: np.ndarray, src: int, l_flat: int, l_idx: int
+                ) -> Timeline:
+        """Robot i's shortest path from its committed cell to l, as a timeline leg."""
+        from ..area.placement import path_to
+
+        path = path_to(pred_row, src, l_flat, self.w)
+        m, a, _ = self.state(i)
+        step = m + (l_idx - m) % self.L
+        return along_path(i, path, path_costs(self.plan.costs, path), self.w, a,
+                          end_step=step)
+
+    def _detour_collides(self, i: int, leg: Timeline) -> bool:
+        """Would robot i walking ``leg`` (until it enters l) share a cell with anyone?"""
+        from .schedule import find_collisions
+
+        start = float(leg.arrive[0])
+        until = float(leg.arrive[-1]) + float(np.max(self.cycle.edge_cost))
+        others = []
+        for j in self.alive():
+            if j == i:
+                continue
+            tl = self.timeline(j, until)
+            lo = max(int(np.searchsorted(tl.arrive, start, side="right")) - 1, 0)
+            others.append(Timeline(j, tl.flat[lo:], tl.arrive[lo:], tl.depart[lo:],
+                                   tl.step[lo:], tl.death))   # only the window matters
+        probe = Timeline(i, leg.flat, leg.arrive, leg.depart, leg.step, death=until)
+        return bool(find_collisions([probe, *others], self.w, until, limit=1))
 
     def _save(self) -> list:
         return [(r.past, dict(r.waits)) for r in self.robots]
@@ -431,14 +477,16 @@ class Controller:
         return [(cur, cur_t, remaining)]
 
     def _relay(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
-               c_l: float) -> list[tuple[int, float, float]]:
-        """Each robot at l stands until the next one is due (minus c_l to vacate l)."""
+               c_l: float, max_handovers: int = 10000
+               ) -> tuple[list[tuple[int, float, float]], bool]:
+        """Each robot at l stands until the next one is due (minus c_l to vacate l).
+        Returns the stands and whether they add up to ``remaining``."""
         out = []
         tol = 1e-9 * max(self.C, 1.0)
         g = max(float(np.max(self.cycle.edge_cost)), c_l)
         guard = 0
         left_prev = -math.inf       # when the previous handler left l
-        while remaining > tol and guard < 100000:
+        while remaining > tol and guard < max_handovers:
             guard += 1
             nxt = [(self.next_visit(j, l_idx, cur_t + tol), j) for j in self.alive()
                    if j != cur]
@@ -459,7 +507,7 @@ class Controller:
             if remaining <= tol or not nxt:
                 break
             cur, cur_step, cur_t = j_n, s_n, t_n
-        return out
+        return out, remaining <= tol
 
     # ------------------------------------------------------------------ the run
     def run(self, kills: list[Kill], events: list[Event]) -> RunPlan:
