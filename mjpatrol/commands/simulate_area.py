@@ -49,7 +49,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "follows the cycle)")
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
                         help="write the results as JSON to PATH or stdout")
-    parser.add_argument("--plot", metavar="PATH", help="save the execution picture (PNG)")
+    parser.add_argument("--plot", nargs="?", const="", metavar="PATH",
+                        help="save the execution picture (PNG; default "
+                        "renders/simulate_area_<map>.png)")
 
 
 def parse_kill(text: str, k: int, duration: float):
@@ -227,11 +229,12 @@ def run(args: argparse.Namespace) -> int:
                 fh.write(text + "\n")
     if args.json != "-":
         print(_text(res))
-    if args.plot:
+    if args.plot is not None:
         from ..plots.execution import plot_execution
 
-        plot_execution(plan, log, rp.timelines, args.plot, rp.reorganizations, rp.events,
+        path = args.plot or f"renders/simulate_area_{plan.area.name}.png"
+        plot_execution(plan, log, rp.timelines, path, rp.reorganizations, rp.events,
                        title=f"{plan.area.name}: {plan.k} robots, {args.engine}")
         if args.json != "-":
-            print(f"plot: {args.plot}")
+            print(f"plot: {path}")
     return 0
