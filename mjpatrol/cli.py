@@ -117,6 +117,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mjpatrol: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `mjpatrol ... | head`: the reader left; exit quietly like other Unix tools.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except Exception as err:  # noqa: BLE001 - the last line of defence for the user
         if args.verbose:
             traceback.print_exc()
