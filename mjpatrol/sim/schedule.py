@@ -120,10 +120,16 @@ def along_cycle(cycle: Cycle, flat_of_cycle: np.ndarray, robot: int, step0: int,
     L = len(cycle)
     waits = waits or {}
     if n_steps is None:
-        # waits only delay, so the wait-free count is an upper bound on what fits
+        # waits only delay, so the wait-free count is an upper bound on what fits:
+        # whole laps, then the steps of the last partial lap (from the offsets)
         span = max(t_end - t0, 0.0)
-        laps = span / cycle.cost if cycle.cost > 0 else 0.0
-        n_steps = int(np.ceil(laps * L)) + L + 2
+        laps = int(span // cycle.cost) if cycle.cost > 0 else 0
+        rest = span - laps * cycle.cost
+        off = cycle.offsets
+        i0 = step0 % L
+        ext = np.concatenate([off[:-1], off[:-1] + cycle.cost, [2 * cycle.cost]])
+        extra = int(np.searchsorted(ext, off[i0] + rest, side="right")) - i0
+        n_steps = laps * L + extra + 1
     steps = step0 + np.arange(n_steps + 1, dtype=np.int64)
     w = np.zeros(steps.size)
     for m, dur in waits.items():
