@@ -13,7 +13,7 @@ from mjpatrol.locomotion.gait import (
     raibert_offset,
     stance_stride,
     swing_height_profile,
-    swing_progress,
+    swing_path,
 )
 from mjpatrol.locomotion.head import gaze_pan, scan_pattern
 from mjpatrol.locomotion.legs import (
@@ -58,14 +58,22 @@ def test_trot_phase_table_pairs_diagonals():
     assert fl == rr and fr == rl and math.isclose((fr - fl) % 1.0, 0.5)
 
 
-def test_swing_profiles_start_and_end_at_rest():
+def test_swing_height_starts_and_ends_at_rest():
     s = np.linspace(0, 1, 1001)
-    h, p = swing_height_profile(s), swing_progress(s)
+    h = swing_height_profile(s)
     assert h[0] == 0 and abs(h[-1]) < 1e-12 and math.isclose(h.max(), 1.0)
-    assert p[0] == 0 and math.isclose(p[-1], 1.0) and np.all(np.diff(p) >= 0)
     ds = s[1] - s[0]
-    for y in (h, p):  # zero velocity at lift-off and touch-down
-        assert abs(y[1] - y[0]) / ds < 1e-2 and abs(y[-1] - y[-2]) / ds < 1e-2
+    assert abs(h[1] - h[0]) / ds < 1e-2 and abs(h[-1] - h[-2]) / ds < 1e-2
+
+
+def test_swing_path_meets_the_ground_at_its_speed():
+    p0, p1, v = np.array([[0.02, 0.0]]), np.array([[-0.02, 0.01]]), np.array([[-0.027, 0.0]])
+    s = np.linspace(0, 1, 10001)[:, None]
+    path = swing_path(s, p0, p1, v)
+    assert np.allclose(path[0], p0) and np.allclose(path[-1], p1)
+    ds = s[1, 0] - s[0, 0]
+    assert np.allclose((path[1] - path[0]) / ds, v, atol=1e-3)
+    assert np.allclose((path[-1] - path[-2]) / ds, v, atol=1e-3)
 
 
 def test_stance_stride_is_ground_fixed_foot_motion():
@@ -86,6 +94,11 @@ def test_foot_targets_are_continuous_over_the_cycle():
     feet = np.array([foot_targets(leg_phases(p), 0.5, stride, landing, 0.025)[0] for p in phases])
     jumps = np.abs(np.diff(feet, axis=0)).max()
     assert jumps < 1e-3  # no step discontinuity anywhere, swing or stance
+    # without a landing offset the horizontal velocity is continuous too (no jolt at
+    # lift-off or touch-down): second differences stay at the curvature's scale
+    flat = np.array([foot_targets(leg_phases(p), 0.5, stride, np.zeros(2), 0.025)[0]
+                     for p in phases])
+    assert np.abs(np.diff(flat[:, :, :2], n=2, axis=0)).max() < 1e-5
     stance = np.array([foot_targets(leg_phases(p), 0.5, stride, landing, 0.025)[1]
                        for p in phases])
     assert np.all(feet[stance][:, 2] == NOMINAL_FOOT[0, 2])  # stance feet on the ground

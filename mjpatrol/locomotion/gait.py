@@ -5,8 +5,8 @@ Pieces, each a pure function so tests can check them against their definitions:
 
 - :data:`TROT_OFFSETS`, the phase table: diagonal pairs (FL, RR) and (FR, RL) half a
   cycle apart;
-- :func:`swing_height_profile` and :func:`swing_progress`: foot lift and forward
-  progress during swing, both with zero velocity at lift-off and touch-down;
+- :func:`swing_height_profile` and :func:`swing_path`: foot lift (zero vertical speed
+  at lift-off and touch-down) and the horizontal path (ground speed at both ends);
 - :func:`stance_stride`: how far each foot moves (body frame) during stance so that the
   body moves with twist (vx, vy, wz) when the foot sticks to the ground;
 - :func:`raibert_offset`: foot placement correcting velocity (Raibert 1986: land ahead of
@@ -51,10 +51,18 @@ def swing_height_profile(s: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 - np.cos(2 * np.pi * np.asarray(s)))
 
 
-def swing_progress(s: np.ndarray) -> np.ndarray:
-    """Horizontal progress (0 -> 1) of the swinging foot: the cycloid s - sin(2πs)/2π."""
+def swing_path(s: np.ndarray, liftoff: np.ndarray, touchdown: np.ndarray,
+               velocity: np.ndarray) -> np.ndarray:
+    """Horizontal swing path (cubic Hermite) at swing progress s (n, 1) in [0, 1].
+
+    Leaves ``liftoff`` and reaches ``touchdown`` with the velocity ``velocity`` (per unit
+    s) the stance feet have: the foot leaves and meets the ground at the ground's speed,
+    so the commanded foot velocity is continuous over the whole cycle.
+    """
     s = np.asarray(s)
-    return s - np.sin(2 * np.pi * s) / (2 * np.pi)
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * liftoff + h10 * velocity + h01 * touchdown + h11 * velocity
 
 
 def stance_stride(vx: float, vy: float, wz: float, t_stance: float,
@@ -82,7 +90,7 @@ def foot_targets(phases: np.ndarray, duty: float, stride: np.ndarray, landing: n
 
     Stance: from touch-down ``nominal - stride/2 + landing`` to lift-off
     ``nominal + stride/2`` linearly (the landing offset fades out over the stance).
-    Swing: back from lift-off to the next touch-down along :func:`swing_progress`, lifted
+    Swing: back from lift-off to the next touch-down along :func:`swing_path`, lifted
     by ``lift * swing_height_profile``.
     """
     phases = np.asarray(phases)
@@ -92,7 +100,8 @@ def foot_targets(phases: np.ndarray, duty: float, stride: np.ndarray, landing: n
     s_st = np.clip(phases / duty, 0.0, 1.0)[:, None]
     s_sw = np.clip((phases - duty) / (1.0 - duty), 0.0, 1.0)
     xy_stance = touchdown + landing * (1 - s_st) + stride * s_st
-    xy_swing = liftoff + swing_progress(s_sw)[:, None] * (touchdown + landing - liftoff)
+    ground = stride * (1.0 - duty) / duty  # stance foot velocity per unit swing progress
+    xy_swing = swing_path(s_sw[:, None], liftoff, touchdown + landing, ground)
     xy = np.where(stance[:, None], xy_stance, xy_swing)
     z = nominal[:, 2] + np.where(stance, 0.0, lift * swing_height_profile(s_sw))
     return np.column_stack([xy, z]), stance
@@ -138,8 +147,8 @@ class GaitParams:
     # Forward speed the body actually reaches per commanded speed (open loop), measured
     # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
     calibration: tuple[tuple[float, float], ...] = (
-        (0.0, 1.128), (0.05, 1.128), (0.1, 1.121), (0.15, 1.117), (0.2, 1.124), (0.25, 1.128),
-        (0.3, 1.129))
+        (0.0, 1.15), (0.05, 1.15), (0.1, 1.135), (0.15, 1.133), (0.2, 1.14), (0.25, 1.138),
+        (0.3, 1.135))
 
 
 @dataclass

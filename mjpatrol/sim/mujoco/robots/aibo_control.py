@@ -38,8 +38,8 @@ class LocomotionConfig:
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 1.086), (0.05, 1.086), (0.1, 1.114), (0.15, 1.133), (0.2, 1.131), (0.25, 1.128),
-        (0.3, 1.126))
+        (0.0, 1.084), (0.05, 1.084), (0.1, 1.122), (0.15, 1.138), (0.2, 1.134), (0.25, 1.126),
+        (0.3, 1.123))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
