@@ -21,17 +21,17 @@ def test_theorem5_and_lemma6_hold_on_a_real_map(tmp_path):
     spec = spec_from_dict({
         "name": "t5", "scenario": "area.theorem5_death", "base_seed": 3, "repetitions": 2,
         "timeout_s": 30, "params": {"map": "DIAG_labs", "tool_size": 0.5},
-        "grid": {"k": [3, 4], "deaths": [0, 1], "reorganize": [True, False]}})
+        "grid": {"k": [3, 4], "deaths": [0, 1], "strategy": ["a", "b", "none"]}})
     res = run_sweep(spec, tmp_path, workers=2, progress=False)
     rows = list(ResultStore(tmp_path / "results.jsonl").latest().values())
-    assert res.failed == 0 and len(rows) == 16
+    assert res.failed == 0 and len(rows) == 24
     for r in rows:
         p, m = r["params"], r["metrics"]
-        k, d = p["k"], p["deaths"]
+        k, d, strategy = p["k"], p["deaths"], p["strategy"]
         C = m["cycle_cost"]
         assert m["survivors"] == k - d
         assert m["collisions_after_start"] == 0
-        if d == 0 or p["reorganize"]:
+        if d == 0 or strategy != "none":
             # Theorem 5 for the k' survivors: every interval is len(HC) / k'
             assert m["interval_max"] == pytest.approx(C / (k - d), rel=1e-9)
             assert m["interval_std"] == pytest.approx(0.0, abs=1e-9 * C)
@@ -39,7 +39,12 @@ def test_theorem5_and_lemma6_hold_on_a_real_map(tmp_path):
             # one dead robot, nobody re-plans: its gap doubles, nothing else changes
             assert m["interval_max"] == pytest.approx(2 * C / k, rel=1e-9)
             assert m["interval_std"] > 0
-        if d == 1 and p["reorganize"]:
-            assert 0 < m["reorg_time"] <= C / 6 + 2 * 1.0  # Lemma 6 (+2 unit edges)
+        if d == 1 and strategy == "b":
+            # wait-only respacing: (k-2) C / (k (k-1)) = C/6 for k = 3, 4, plus at most
+            # the one unit edge a survivor was crossing when the robot died
+            assert m["predicted_reorg"] == pytest.approx(C / 6)
+            assert 0 <= m["reorg_time"] - C / 6 <= 1.0
+        elif d == 1 and strategy == "a":
+            assert 0 < m["reorg_time"] <= C / 6
         else:
             assert m["reorg_time"] == 0
