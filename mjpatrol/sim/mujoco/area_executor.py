@@ -31,6 +31,12 @@ from .world import PhysicsParams, World, footprint_entries
 
 #: A timeline stay longer than this (s) is a stop; shorter ones are driven through.
 MIN_WAIT = 1e-6
+#: At the start of each leg a robot first turns in place until the pursuit point is within
+#: this bearing (rad).
+ALIGN_TOL = np.deg2rad(10.0)
+#: Pure-pursuit lookahead on cell paths (m). Shorter follows the cell centres more closely
+#: (STP prices every move alike, corners included); measured in docs/wheeled-robot.md.
+AREA_LOOKAHEAD = 0.2
 #: Smallest fine cell (m) the 0.35 m robot can patrol: body plus 2.5 cm each side.
 MIN_TOOL_SIZE = 0.4
 
@@ -43,13 +49,25 @@ class _Leg:
     final: bool  # the timeline ends here
 
 
+def area_params(**kw) -> PhysicsParams:
+    """Default controller parameters of the area robots (ground-truth localization)."""
+    return PhysicsParams(**{"localization": "truth", "lookahead": AREA_LOOKAHEAD, **kw})
+
+
 def legs_of(timeline, area) -> list[_Leg]:
-    """Split a timeline into legs that end where the robot stands still."""
+    """Split a timeline into legs that end where the robot stands still: its waits, the
+    points where its path doubles back, and its end."""
     flat = np.asarray(timeline.flat, dtype=np.int64)
     h, w = area.shape
     xy = area.cell_center(np.stack(np.divmod(flat, w), axis=1))
     wait = np.asarray(timeline.depart) - np.asarray(timeline.arrive)
     stops = [i for i in range(len(flat)) if wait[i] > MIN_WAIT] + [len(flat) - 1]
+    # a path that doubles back (a placement path running straight into the cycle the
+    # other way) also ends a leg: the robot stops there and turns in place
+    step = np.diff(xy, axis=0)
+    if len(step) > 1:
+        back = np.einsum("ij,ij->i", step[1:], step[:-1]) < -1e-12
+        stops += [int(i) + 1 for i in np.flatnonzero(back)]
     legs, a = [], 0
     for b in sorted(set(stops)):
         legs.append(_Leg(xy[a:b + 1], float(timeline.depart[b]), float(wait[b]),
@@ -122,7 +140,7 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
     from ..controller import plan_run
     from ..kinematic import cycle_points
 
-    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    params = params or area_params()
     if dead not in ("removed", "obstacle"):
         raise UserError(f"unknown dead-robot handling {dead!r}", "use removed or obstacle")
     if localization not in ("truth", "odometry"):
@@ -157,6 +175,7 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
     leg_i = np.zeros(n, dtype=int)
     pursuit = [PathPursuit(lg[0].points, params.lookahead) for lg in legs]
     holding = np.zeros(n, dtype=bool)
+    aligning = np.ones(n, dtype=bool)  # every robot starts a leg at t = 0
     hold_until = np.zeros(n)
     hold_start = np.zeros(n)
     finished = np.zeros(n, dtype=bool)
@@ -212,10 +231,11 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
                         finished[i] = True
                         continue
                     pursuit[i] = PathPursuit(legs[i][leg_i[i]].points, params.lookahead)
+                    aligning[i] = True
                 else:
                     continue
             leg = legs[i][leg_i[i]]
-            kappa, remaining = pursuit[i].curvature(pose[i])
+            kappa, remaining, alpha = pursuit[i].steer(pose[i])
             if remaining <= params.arrive_tol:
                 # at the stop: hold for the planned wait, and not before the scheduled
                 # departure (which also synchronizes the common start)
@@ -225,6 +245,16 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
                     finished[i] = True
                 v[i] = omega[i] = 0.0
                 continue
+            if aligning[i]:
+                # a leg starts from a standstill, maybe facing away (the path doubles back
+                # after a wait): turn in place toward it first; pure pursuit alone would
+                # drive off on a tight arc, into a wall
+                if abs(alpha) > ALIGN_TOL and remaining > params.lookahead / 2:
+                    v[i] = 0.0
+                    omega[i] = np.sign(alpha) * min(params.turn_rate,
+                                                    max(params.turn_gain * abs(alpha), 0.08))
+                    continue
+                aligning[i] = False
             v[i] = float(approach_speed(np.array(remaining), params.speed, params.decel,
                                         params.v_min))
             omega[i] = v[i] * kappa

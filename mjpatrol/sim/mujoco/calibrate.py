@@ -151,12 +151,13 @@ def calibrate_area_costs(area, height: np.ndarray | None = None, params=None,
     Returns (costs, info) where info has the number of runs and the simulated seconds.
     """
     from ...area.types import STEPS
+    from .area_executor import area_params
     from .control import approach_speed, line_pursuit, wheel_speeds
     from .robots.rv400 import BODY_RADIUS
     from .scenes.area import build_area_scene
-    from .world import PhysicsParams, World
+    from .world import World
 
-    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    params = params or area_params()
     free = np.asarray(area.free, dtype=bool)
     h, w = free.shape
     costs = np.full((4, h, w), np.nan)
@@ -237,11 +238,12 @@ def calibrate_corner_delta(tool_size: float = 0.5, params=None, cells: int = 4) 
     corner's cost.
     """
     from ...area.types import AreaMap
+    from .area_executor import area_params
     from .control import PathPursuit, approach_speed, wheel_speeds
     from .scenes.area import build_area_scene
-    from .world import PhysicsParams, World
+    from .world import World
 
-    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    params = params or area_params()
     n = 2 * cells + 3
     area = AreaMap(np.ones((n, n), dtype=bool), tool_size, (0.0, 0.0), "corner")
     straight = np.array([[n - 2, 1 + j] for j in range(2 * cells + 1)])
@@ -268,8 +270,8 @@ def calibrate_corner_delta(tool_size: float = 0.5, params=None, cells: int = 4) 
 def planning_costs(area, height: np.ndarray | None = None, params=None) -> np.ndarray:
     """Calibrated costs ready for ``plan_area``: moves no run measured (into walls, off the
     grid; the planner never takes them) get the flat cost D / v instead of NaN."""
-    from .world import PhysicsParams
+    from .area_executor import area_params
 
-    params = params or PhysicsParams(localization="truth", lookahead=0.3)
+    params = params or area_params()
     costs, _ = calibrate_area_costs(area, height, params)
     return np.where(np.isfinite(costs), costs, area.tool_size / params.speed)

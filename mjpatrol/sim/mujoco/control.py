@@ -150,13 +150,21 @@ class PathPursuit:
 
     def curvature(self, pose: np.ndarray) -> tuple[float, float]:
         """(curvature, remaining path length) for a robot at ``pose`` [x, y, yaw]."""
+        kappa, remaining, _ = self.steer(pose)
+        return kappa, remaining
+
+    def steer(self, pose: np.ndarray) -> tuple[float, float, float]:
+        """(curvature, remaining path length, bearing of the lookahead point relative to
+        the heading): a robot starting a path while facing away should turn in place first,
+        as pure pursuit alone drives a tight arc (or straight on when the goal is behind:
+        sin(alpha) ~ 0)."""
         self.project(pose[:2])
         goal = self.dense[self._idx(self.k + self._ahead)]
         dx, dy = goal[0] - pose[0], goal[1] - pose[1]
         alpha = float(wrap_angle(np.arctan2(dy, dx) - pose[2]))
         dist = max(float(np.hypot(dx, dy)), 1e-6)
         remaining = np.inf if self.closed else self._length - self.s
-        return 2.0 * np.sin(alpha) / dist, remaining
+        return 2.0 * np.sin(alpha) / dist, remaining, alpha
 
 
 @dataclass(frozen=True)
