@@ -138,3 +138,20 @@ def test_event_robot_stops_at_the_event_for_its_handling_time(plan):
     k = np.searchsorted(run.times, [t for _, xy, t, _ in run.holds
                                     if np.hypot(*(np.array(xy) - centre)) < 1e-6][-1])
     assert np.min(np.hypot(*(run.poses[k, :, :2] - centre).T)) < 0.03
+
+
+def test_bundled_map_patrol_with_reversing_placement_paths():
+    """1r5 at D = 0.5 m, 4 robots: placement paths that run into the cycle the other way
+    and legs that start facing away (once drove robots into walls). Costs: the measured
+    flat move time."""
+    from mjpatrol.area.grid import load_map
+
+    amap = load_map("1r5", D)
+    plan = plan_area(amap, k=4, costs=np.full((4, *amap.shape), 2.007), seed=0)
+    run = run_area_plan(plan, plan.bottleneck + 3 * plan.period)
+    travelled = np.sum(np.hypot(*np.diff(run.poses[:, :, :2], axis=0).T), axis=1)
+    late = run.log.window(plan.bottleneck + plan.period)
+    assert np.all(late.counts() >= 1)
+    # nobody is stuck: each robot drove most of two laps' share after the start
+    assert np.all(travelled > 0.8 * 2 * plan.cycle.cost / plan.k * SPEED)
+    assert run.measured_period() == pytest.approx(plan.period, rel=0.05)
