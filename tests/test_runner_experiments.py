@@ -48,3 +48,18 @@ def test_theorem5_and_lemma6_hold_on_a_real_map(tmp_path):
             assert 0 < m["reorg_time"] <= C / 6
         else:
             assert m["reorg_time"] == 0
+
+
+@pytest.mark.physics
+def test_fence_physics_agrees_with_the_new_model_for_o1(tmp_path):
+    """Table 8.1's claim for o = 1 in MuJoCo: the new model (t + d) predicts the average
+    interval better than the old one (t only), and within 2 %."""
+    spec = spec_from_dict({"name": "t81", "scenario": "fence.table81", "base_seed": 1,
+                           "repetitions": 2, "timeout_s": 120, "params": {"periods": 3}})
+    assert run_sweep(spec, tmp_path, workers=1, progress=False).failed == 0
+    for r in ResultStore(tmp_path / "results.jsonl").rows():
+        m = r["metrics"]
+        for seg in ("edge", "middle"):
+            meas, new, old = (m[f"{s}_mean_{seg}"] for s in ("meas", "new", "old"))
+            assert abs(meas - new) < abs(meas - old)
+            assert abs(meas - new) / new < 0.02

@@ -94,6 +94,8 @@ def test_toml_and_yaml_give_the_same_spec(tmp_path):
      "figures[0].where.noise"),
     ({"figures": [{"kind": "line", "x": "x", "y": "y", "panels": ["nope"]}]},
      "figures[0].panels[0]"),
+    ({"figures": [{"kind": "bar", "x": "x", "y": ["y", "q"]}]}, "figures[0].y[1]"),
+    ({"figures": [{"kind": "scatter", "x": "y", "y": ["y", "y_true"]}]}, "figures[0].y"),
 ])
 def test_bad_spec_names_the_key(change, key):
     data = {**good(), **change}

@@ -75,19 +75,23 @@ def _draw(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any]) -> None:
         return
     xs = fig.get("where", {}).get(fig["x"], spec.grid[fig["x"]])
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
+    # several metrics in y: each is a series of its own (all cells of the panel)
+    ys = fig["y"] if isinstance(fig["y"], list) else None
+    if ys:
+        series = ys
     width = 0.8 / len(series)
     for j, s in enumerate(series):
         means, los, his, pos = [], [], [], []
         for i, xv in enumerate(xs):
             sel = [c for c in cells if c.values[fig["x"]] == xv
-                   and (s is None or c.values[fig["series"]] == s)]
-            sample = [v for c in sel for v in c.sample(fig["y"])]
+                   and (ys or s is None or c.values[fig["series"]] == s)]
+            sample = [v for c in sel for v in c.sample(s if ys else fig["y"])]
             m, _, lo, hi = mean_std_ci(sample, conf)
             means.append(m)
             los.append(lo)
             his.append(hi)
             pos.append(xv if numeric and kind == "line" else i)
-        label = None if s is None else f"{fig['series']}={s}"
+        label = s if ys else (None if s is None else f"{fig['series']}={s}")
         err = _errbars(means, los, his)
         if kind == "line":
             ax.errorbar(pos, means, yerr=err, marker="o", capsize=3, label=label)
@@ -120,7 +124,7 @@ def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
         for ax, (label, pcells) in zip(axes.flat, panels):
             _draw(ax, figspec, spec, pcells)
             ax.set_xlabel(figspec.get("xlabel", figspec["x"]))
-            ax.set_ylabel(figspec.get("ylabel", figspec["y"]))
+            ax.set_ylabel(figspec.get("ylabel", ", ".join(np.atleast_1d(figspec["y"]))))
             if figspec.get("logx"):
                 ax.set_xscale("log")
             if figspec.get("logy"):
@@ -134,7 +138,7 @@ def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:
             ax.grid(alpha=0.3)
         for ax in list(axes.flat)[len(panels):]:
             ax.set_visible(False)
-        title = figspec.get("title", f"{spec.name}: {figspec['y']}")
+        title = figspec.get("title", f"{spec.name}: {', '.join(np.atleast_1d(figspec['y']))}")
         note = "" if figspec["kind"] == "scatter" else \
             f"\n(bars: {spec.confidence:.0%} CI of the mean)"
         fig.suptitle(textwrap.fill(title, 60 * ncols) + note, fontsize=10)

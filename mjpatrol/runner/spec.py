@@ -33,7 +33,7 @@ _TOP = {
     "confidence": (float, False), "figures": (list, False), "tests": (list, False),
 }
 _FIGURE = {
-    "kind": (str, True), "x": (str, True), "y": (str, True), "series": (str, False),
+    "kind": (str, True), "x": (str, True), "y": ((str, list), True), "series": (str, False),
     "title": (str, False), "file": (str, False), "xlabel": (str, False),
     "ylabel": (str, False), "logx": (bool, False), "logy": (bool, False),
     "diagonal": (bool, False), "hline": (float, False), "panels": (list, False),
@@ -294,7 +294,14 @@ def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
         _check_kept(fig["x"], kept, source, f"{where}.x")
     else:
         _check_swept(fig["x"], swept, source, f"{where}.x")
-    _check_kept(fig["y"], kept, source, f"{where}.y")
+    if isinstance(fig["y"], list):  # several metrics side by side: they are the series
+        if fig["kind"] == "scatter" or "series" in fig or not fig["y"]:
+            raise UserError(f"{source}: key '{where}.y' lists metrics, which only a line or "
+                            "bar figure without 'series' can show", "give one metric")
+        for j, m in enumerate(fig["y"]):
+            _check_kept(m, kept, source, f"{where}.y[{j}]")
+    else:
+        _check_kept(fig["y"], kept, source, f"{where}.y")
     if "series" in fig:
         _check_swept(fig["series"], swept, source, f"{where}.series")
         if fig["series"] == fig["x"]:
@@ -302,7 +309,8 @@ def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
     for j, p in enumerate(fig.get("panels", [])):
         _check_swept(p, swept, source, f"{where}.panels[{j}]")
     fig = _where(fig, scen, grid, source, where)
-    return {"file": f"fig{i}_{fig['kind']}_{fig['y']}", **fig}
+    ys = fig["y"] if isinstance(fig["y"], list) else [fig["y"]]
+    return {"file": f"fig{i}_{fig['kind']}_{ys[0]}", **fig}
 
 
 def _where(table: dict[str, Any], scen: registry.Scenario, grid: dict[str, list[Any]],

@@ -1,0 +1,119 @@
+"""Table 8.1 in MuJoCo physics: fence visit intervals measured vs the old and new models.
+
+Chapter 8 ran FOP with 3 RV-400 robots along a 5.40 m mock fence (o = 1 and o = 2) and
+compared, per segment (the leftmost "edge" segment and the "middle" one), three
+criteria of the visit intervals (average, maximal, and the std as uniformity) with the
+predictions of
+
+- the **old model**: turning time t only (Section 6.1),
+- the **new model**: turning time t and motion error d(x) (Section 6.2),
+
+by two-tailed z-tests over the runs (Table 8.1).
+
+Here the robots are the MuJoCo RV-400-like robots (:mod:`mjpatrol.sim.mujoco.executor`;
+sonar noise and odometry errors drawn from the run's seed). t and d(x) are measured once
+per worker from a separate calibration run (``calib_seed``, o = 1: the model's
+parameters are measured apart from the runs they predict, as in the dissertation).
+
+Sample points every 5 cm, except within one robot size of a segment boundary or a fence
+end: there the robots turn, and the two executors count visits differently (the
+kinematic executor and the model count the body reaching a point on arrival *and* on
+departure of a turn; the physics executor counts one visit per stop), so only points both
+count alike are compared. The models' criteria are pooled over the same points
+(:func:`mjpatrol.fence.model.point_stats`; each point has 2 s_i intervals per period, so
+points weigh the same): mean of the means, max of the maxima, and the pooled std
+sqrt(mean(std_i^2) + var(mean_i)). Measured: the same statistics of all intervals at
+those points after one period of warm-up.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..runner.registry import scenario
+
+PARAMS = {"o": 1, "length": 5.40, "robots": 3, "speed": 0.25, "periods": 6,
+          "calib_horizon": 120.0, "calib_seed": 0}
+CRITERIA = ("mean", "max", "std")
+SEGMENTS = ("edge", "middle")
+METRICS = tuple(f"{src}_{c}_{seg}" for src in ("meas", "new", "old") for c in CRITERIA
+                for seg in SEGMENTS) + ("turn_time", "period", "max_lateral_error")
+
+
+def _layout(model: dict[str, Any]) -> Any:
+    from ..fence.polyline import FenceLayout, Polyline
+    from ..sim.mujoco.robots.rv400 import BODY_RADIUS
+
+    return FenceLayout(Polyline.straight(model["length"]), model["speed"], model["robots"],
+                       robot_size=2 * BODY_RADIUS)
+
+
+def build_models(model: dict[str, Any]) -> dict[str, Any]:
+    """Calibrate t and d(x) in physics once per worker; return the two motion models."""
+    from ..fence.motion import MotionModel
+    from ..sim.mujoco.calibrate import calibrate_fence
+
+    layout = _layout(model)
+    fit = calibrate_fence(layout, overlap=1, horizon=model["calib_horizon"],
+                          seed=model["calib_seed"])
+    return {"layout": layout, "turn_time": fit.turn_time,
+            "new": fit.motion_model(layout.speed, layout.robot_size),
+            "old": MotionModel(layout.speed, fit.turn_time, robot_size=layout.robot_size)}
+
+
+def _pooled(intervals: list[np.ndarray]) -> dict[str, float]:
+    x = np.concatenate(intervals) if intervals else np.zeros(0)
+    if x.size == 0:
+        raise ValueError("no visit interval measured in a segment")
+    return {"mean": float(x.mean()), "max": float(x.max()), "std": float(x.std())}
+
+
+@scenario("fence.table81", params=PARAMS, metrics=METRICS,
+          model_params=("length", "robots", "speed", "calib_horizon", "calib_seed"),
+          build=build_models)
+def table81(params: dict[str, Any], seed: int, model: dict[str, Any]) -> dict[str, float]:
+    """One physics run of FOP(o); segment criteria measured and predicted."""
+    from ..fence import model as fence_model
+    from ..fence.bus import Bus
+    from ..fence.fop import make_robots
+    from ..sim.mujoco.executor import run_fence
+
+    layout, o = model["layout"], params["o"]
+    points = sample_points(layout)
+    seg_of = np.clip(np.searchsorted(layout.boundaries, points, side="right") - 1, 0,
+                     layout.r - 1)
+    period = float(fence_model.series(layout, model["new"], o,
+                                      np.array([layout.length / 2])).period[0])
+    horizon = (1 + params["periods"]) * period
+    bus = Bus(layout.r, seed=seed)
+    run = run_fence(make_robots(layout, bus, "fop", o, seed=seed), layout, points, horizon,
+                    bus, seed=seed)
+    out: dict[str, float] = {}
+    for s, name in enumerate(SEGMENTS):
+        qs = np.flatnonzero(seg_of == s)
+        gaps = []
+        for q in qs:
+            ts = run.log.times(int(q))
+            gaps.append(np.diff(ts)[ts[1:] >= period])  # after one period of warm-up
+        meas = _pooled(gaps)
+        for c in CRITERIA:
+            out[f"meas_{c}_{name}"] = meas[c]
+        for src in ("new", "old"):
+            st = fence_model.point_stats(layout, model[src], o, points[qs])
+            pooled = {"mean": float(st["mean"].mean()), "max": float(st["max"].max()),
+                      "std": float(np.sqrt((st["std"] ** 2).mean() + st["mean"].var()))}
+            for c in CRITERIA:
+                out[f"{src}_{c}_{name}"] = pooled[c]
+    out.update(turn_time=model["turn_time"], period=period,
+               max_lateral_error=float(np.abs(run.lateral_error).max()))
+    return out
+
+
+def sample_points(layout: Any, spacing: float = 0.05) -> np.ndarray:
+    """Points every ``spacing`` m, more than one robot size from every segment boundary
+    and fence end (see the module docstring)."""
+    x = np.arange(spacing / 2, layout.length, spacing)
+    far = np.min(np.abs(x[:, None] - layout.boundaries[None, :]), axis=1) > layout.robot_size
+    return x[far]
