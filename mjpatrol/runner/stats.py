@@ -68,7 +68,7 @@ def z_test(a: Sequence[float], b: Sequence[float] | float,
     b_arr = np.atleast_1d(np.asarray(b, dtype=float))
     if a.size < 2:
         return TestResult(math.nan, math.nan, int(a.size), _mean(a), _mean(b_arr), "n < 2")
-    var = a.var(ddof=1) / a.size + (b_arr.var(ddof=1) / b_arr.size if b_arr.size > 1 else 0)
+    var = _var(a) / a.size + _var(b_arr) / b_arr.size
     diff = float(a.mean() - b_arr.mean())
     if var == 0:
         z = 0.0 if diff == 0 else math.copysign(math.inf, diff)
@@ -87,8 +87,8 @@ def t_test(a: Sequence[float], b: Sequence[float] | float, alternative: str = "t
     if a.size < 2:
         return TestResult(math.nan, math.nan, int(a.size), _mean(a), _mean(b_arr), "n < 2")
     diff = float(a.mean() - b_arr.mean())
-    spread_b = b_arr.var(ddof=1) if b_arr.size > 1 else 0.0
-    if a.var(ddof=1) == 0 and spread_b == 0:
+    spread_b = _var(b_arr)
+    if _var(a) == 0 and spread_b == 0:
         z = 0.0 if diff == 0 else math.copysign(math.inf, diff)
         return TestResult(z, _degenerate(diff, alternative), int(a.size), float(a.mean()),
                           float(b_arr.mean()), "zero variance")
@@ -101,6 +101,11 @@ def t_test(a: Sequence[float], b: Sequence[float] | float, alternative: str = "t
             res = stats.ttest_ind(a, b_arr, equal_var=equal_var, alternative=alternative)
     return TestResult(float(res.statistic), float(res.pvalue), int(a.size), float(a.mean()),
                       float(b_arr.mean()))
+
+
+def _var(x: np.ndarray) -> float:
+    """Sample variance; exactly 0 for equal values (numpy can give 1e-30 for them)."""
+    return 0.0 if x.size < 2 or np.ptp(x) == 0 else float(x.var(ddof=1))
 
 
 def _mean(x: np.ndarray) -> float:
