@@ -65,14 +65,27 @@ def _row(name: str, value: str, absolute: str, target: str = "", verdict: str = 
 
 def run(args: argparse.Namespace) -> int:
     from mjpatrol.errors import UserError
-    from mjpatrol.scenarios.toy import noop, spin
 
     if args.runs < 20 or args.spin_runs < 2:
         raise UserError("--runs must be >= 20 and --spin-runs >= 2", "use the defaults")
+    ray = None
     if args.backend == "ray":
         from mjpatrol.runner.backends import import_ray
 
-        import_ray()
+        # One Ray runtime for all sweeps: its start-up (seconds) would swamp the
+        # differences measured here; the sweeps then only start their actors.
+        ray = import_ray()
+        ray.init(num_cpus=2, include_dashboard=False, configure_logging=False)
+    try:
+        return _measure(args)
+    finally:
+        if ray is not None:
+            ray.shutdown()
+
+
+def _measure(args: argparse.Namespace) -> int:
+    from mjpatrol.scenarios.toy import noop, spin
+
     load0 = os.getloadavg()[0]
     n0 = 10
     with tempfile.TemporaryDirectory(prefix="mjpatrol-bench-") as d:
@@ -106,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     print(_row(f"pool start + {n0} runs", "", f"{t_small:.2f} s"))
     print(_row(f"runner overhead per run ({args.runs} runs)",
                f"{(overhead + bare) / bare:.0f}x bare", f"{overhead * 1e3:.2f} ms/run",
-               "<= 20 ms", verdict(overhead <= OVERHEAD_TARGET_S)))
+               "<= 20 ms" + (" (local)" if args.backend != "local" else ""),
+               verdict(overhead <= OVERHEAD_TARGET_S)))
     per = t_bare / args.spin_runs
     print(_row(f"CPU-bound bare loop ({args.spin_runs} x {per:.2f} s)", "1.00x",
                f"{t_bare:.2f} s"))
