@@ -106,8 +106,10 @@ def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
         failed = 0
         if todo:
             owned = backend_obj is None
-            be = backend_obj or make_backend(backend, min(workers, len(todo)) if workers
-                                             else None, tuple(spec.metrics), ray_address)
+            if workers is None and backend == "local":
+                workers = os.cpu_count() or 1
+            n = min(workers, len(todo)) if workers else None  # None: the Ray cluster's CPUs
+            be = backend_obj or make_backend(backend, n, tuple(spec.metrics), ray_address)
             bar = _progress(spec.name, total, done, progress)
             finished = False
             try:
