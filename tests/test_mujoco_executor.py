@@ -218,3 +218,22 @@ def test_overlap_two_robots_share_the_right_turning_point():
     assert np.all(run.log.counts() >= 4)
     worst = [np.diff(run.log.times(q)).max() for q in range(POINTS.size)]
     assert int(np.argmax(worst)) == 0
+
+
+def test_section_8_2_3_overlap_one_is_more_uniform_in_physics():
+    """Section 8.2.3 on the experiment's points, with the experiment's ~6 s turns: o = 1
+    gives more uniform visits than o = 2, whose 45 cm edge point waits far longest."""
+    pts = np.array([0.45, 2.25, 2.55, 2.85])
+    slow_turns = PhysicsParams(turn_rate=0.55)
+    out = {}
+    for o in (1, 2):
+        bus = Bus(3, seed=3)
+        run = run_fence(make_robots(LAYOUT, bus, "fop", o), LAYOUT, pts, 200.0, bus,
+                        seed=3, params=slow_turns)
+        gaps = [np.diff(run.log.times(q))[run.log.times(q)[1:] >= 40.0] for q in range(4)]
+        out[o] = gaps
+        assert 5.5 < run.turn_durations.mean() < 6.5  # t ~ 6 s as measured in Ch. 8
+    std = {o: np.concatenate(g).std(ddof=1) for o, g in out.items()}
+    assert std[1] < 0.6 * std[2]
+    worst2 = [g.max() for g in out[2]]
+    assert worst2[0] > 1.7 * max(worst2[1:])
