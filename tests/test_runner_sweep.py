@@ -185,12 +185,26 @@ def test_each_worker_builds_a_model_once_per_model_params(tmp_path):
 
 
 def test_ray_backend_gives_the_local_results(tmp_path):
-    pytest.importorskip("ray")
+    ray = pytest.importorskip("ray")
     spec = load_spec(spec_file(tmp_path, reps=3))
-    run_sweep(spec, tmp_path / "local", workers=2, progress=False)
-    res = run_sweep(spec, tmp_path / "ray", backend="ray", workers=2, progress=False)
+    # one stuck run (SIGALRM blocked) and one failing run: same rows on both backends
+    odd = load_spec(spec_file(tmp_path, "odd.toml", reps=1, timeout=0.5,
+                              extra="ignore_alarm = true\nfail_x = 2.0",
+                              grid="sleep_s = [0.0, 30.0]"))
+    for s, name in ((spec, "plain"), (odd, "odd")):
+        run_sweep(s, tmp_path / f"local-{name}", workers=2, progress=False)
+    ray.init(num_cpus=2, include_dashboard=False)
+    try:
+        res = run_sweep(spec, tmp_path / "ray-plain", backend="ray", workers=2,
+                        progress=False)
+        odd_res = run_sweep(odd, tmp_path / "ray-odd", backend="ray", workers=2,
+                            progress=False)
+    finally:
+        ray.shutdown()
     assert res.ran == 9 and res.failed == 0
-    assert table(tmp_path / "local") == table(tmp_path / "ray")
+    assert table(tmp_path / "local-plain") == table(tmp_path / "ray-plain")
+    assert odd_res.failed == 4  # 3 stuck (x = 0, 1, 2 with sleep) + x = 2 without sleep
+    assert table(tmp_path / "local-odd") == table(tmp_path / "ray-odd")
 
 
 def test_ray_missing_says_how_to_install(tmp_path, monkeypatch):
