@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -49,7 +48,3 @@ def run_id(scenario: str, params: Mapping[str, Any], repetition: int, base_seed:
     key = {"scenario": scenario, "params": dict(params), "rep": int(repetition),
            "base_seed": int(base_seed)}
     return hashlib.sha256(canonical_json(key).encode()).hexdigest()[:16]
-
-
-def is_finite_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
