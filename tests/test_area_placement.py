@@ -242,3 +242,23 @@ def test_waits_make_every_cell_visited_every_period(seed):
     visits = np.sort(np.mod(visits, length), axis=1)
     gaps = np.diff(np.concatenate([visits, visits[:, :1] + length], axis=1), axis=1)
     assert np.allclose(gaps, plan.period)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_min_total_below_is_the_cheapest_matching_under_the_threshold_k8(seed):
+    """The tie-break (smallest total among bottleneck matchings) against all 8! matchings.
+
+    Float 8x8 graphs are where scipy's sparse min-weight matching hung; the dense
+    replacement must stay exact there.
+    """
+    rng = np.random.default_rng(seed)
+    W = rng.uniform(1.0, 50.0, (8, 8))
+    b = pl.bottleneck_value(W)
+    perms = np.array(list(itertools.permutations(range(8))))
+    vals = W[np.arange(8), perms]  # (8!, 8)
+    ok = vals.max(axis=1) <= b
+    assert ok.any() and np.isclose(vals.max(axis=1).min(), b)
+    cols = pl.min_total_below(W, b)
+    assert sorted(cols) == list(range(8))
+    assert W[np.arange(8), cols].max() <= b
+    assert np.isclose(W[np.arange(8), cols].sum(), vals[ok].sum(axis=1).min())

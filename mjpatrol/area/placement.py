@@ -17,9 +17,10 @@ position meets a cell (``offset mod P``): as the phase moves, goal cells change 
 there, so this is exact over *all* real phases (up to L rotations: slower).
 
 **Assignment.** Each phase is an exact bottleneck assignment: a threshold search over the
-sorted distinct weights with Hopcroft–Karp (:func:`scipy.sparse.csgraph.maximum_bipartite_matching`)
-deciding whether the edges <= t hold a perfect matching, then the smallest total among
-those edges (:func:`scipy.sparse.csgraph.min_weight_full_bipartite_matching`). Phases are
+sorted distinct weights with Hopcroft–Karp
+(:func:`scipy.sparse.csgraph.maximum_bipartite_matching`) deciding whether the edges <= t
+hold a perfect matching, then the smallest total among those edges (dense
+:func:`scipy.optimize.linear_sum_assignment`, forbidden edges priced out). Phases are
 visited in increasing order of a lower bound (the largest over positions of the nearest
 robot's distance) and pruned by a single matching test against the best bottleneck so far,
 so the result is exact. The dissertation's PMPM (Algorithm 3, Hungarian on rank-exponential
@@ -115,16 +116,25 @@ def perfect_below(weights: np.ndarray, threshold: float) -> bool:
 
 
 def min_total_below(weights: np.ndarray, threshold: float) -> np.ndarray:
-    """Columns of the minimum-sum perfect matching that uses only weights <= threshold."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+    """Columns of the minimum-sum perfect matching that uses only weights <= threshold.
 
-    k = weights.shape[0]
-    rows, cols = np.nonzero(weights <= threshold)
-    vals = weights[rows, cols]
-    shifted = vals - vals.min() + 1.0  # explicit, > 0: sparse zeros would mean "no edge"
-    graph = csr_matrix((shifted, (rows, cols)), shape=(k, k))
-    r, c = min_weight_full_bipartite_matching(graph)
+    Dense Hungarian (``linear_sum_assignment``) with the forbidden edges priced above any
+    allowed matching. scipy 1.17's sparse ``min_weight_full_bipartite_matching`` looped
+    forever on some feasible 8x8 float graphs (cf. scipy issue 17269), hanging sweeps.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    W = np.asarray(weights, dtype=float)
+    k = W.shape[0]
+    allowed = W <= threshold
+    lo = W[allowed].min()
+    span = W[allowed].max() - lo
+    # Any matching with a forbidden edge costs more than k allowed edges can add up to.
+    big = (k + 1) * (span + 1.0)
+    priced = np.where(allowed, W - lo, big)
+    r, c = linear_sum_assignment(priced)
+    if not allowed[r, c].all():
+        raise ValueError(f"no perfect matching with weights <= {threshold}")
     out = np.empty(k, dtype=np.int64)
     out[r] = c
     return out
