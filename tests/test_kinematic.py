@@ -44,7 +44,9 @@ def test_matches_cell_by_cell_brute_force(hh, w, k, seed, starts_off):
     rng = np.random.default_rng(seed)
     plan = make_plan(2 * hh, w, min(k, hh * w), rng, starts_off=starts_off)
     t_end = plan.bottleneck + 2.5 * plan.cycle.cost
-    ex = kinematic.execute(kinematic.patrol_timelines(plan, t_end), plan.cycle,
+    # the executor against stepping the plan's own paths: Initialization's independent
+    # walks (reserve=False); the reserved walks are checked in tests/test_reservation.py
+    ex = kinematic.execute(kinematic.patrol_timelines(plan, t_end, reserve=False), plan.cycle,
                            plan.area.shape, t_end, on_collision="record")
     log = ex.log
     got = sorted((tuple(log.positions[i].tolist()), float(t), int(r))
@@ -67,13 +69,18 @@ def test_theorem5_uniform_interval_after_initialization(hh, w, k, seed, integer)
         with pytest.raises(UserError):
             kinematic.check_spacing(plan)
         return
-    t_end = plan.bottleneck + 4 * plan.cycle.cost
+    t0 = kinematic.patrol_start(plan)          # last reserved arrival >= the bottleneck
+    t_end = t0 + 4 * plan.cycle.cost
     ex = kinematic.execute(kinematic.patrol_timelines(plan, t_end), plan.cycle,
                            plan.area.shape, t_end, on_collision="record")
-    # after T0 nobody shares a cell (placement walks may, and are only recorded)
-    assert all(c.time < plan.bottleneck for c in ex.collisions)
+    # after T0 nobody shares a cell; before it only robots that make_plan started in one
+    # cell (then prioritized planning falls back; tests/test_reservation.py: distinct
+    # starts never collide)
+    assert all(c.time < t0 for c in ex.collisions)
+    if len({tuple(np.asarray(r.path)[0]) for r in plan.robots}) == plan.k:
+        assert ex.collisions == []
     # warm-up: T0 plus the largest start wait, so every robot is on the cycle
-    warm = plan.bottleneck + max(r.start_wait for r in plan.robots)
+    warm = t0 + max(r.start_wait for r in plan.robots)
     s = metrics.summary(ex.log, warmup=warm)
     tol = 1e-9 * plan.cycle.cost
     assert s["interval_mean"] == pytest.approx(plan.period, abs=tol)

@@ -79,8 +79,11 @@ def test_theorem5_on_random_maps_and_terrains():
         rp = controller.plan_run(plan, T)
         ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T,
                                on_collision="record")
-        warm = plan.bottleneck + max(r.start_wait for r in plan.robots)
-        assert all(c.time < warm for c in ex.collisions)
+        # the common start is the last reserved arrival (>= the bottleneck: a walk may
+        # wait for another robot); no collision at all, placement walks included
+        assert rp.t_start_patrol >= plan.bottleneck
+        warm = rp.t_start_patrol + max(r.start_wait for r in plan.robots)
+        assert ex.collisions == [] and rp.reservation["fallback"] == 0
         s = metrics.summary(ex.log, warmup=warm)
         assert s["interval_mean"] == pytest.approx(plan.period, rel=1e-9)
         assert s["interval_std"] == pytest.approx(0.0, abs=1e-9 * plan.cycle.cost)

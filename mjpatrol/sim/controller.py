@@ -31,7 +31,8 @@ from ..area.events import Event, EventDecision, patrol_event
 from ..area.reorganize import lemma6_bound, reinitialize, respace_waits, spacing_error
 from ..area.types import AreaPlan
 from ..errors import UserError
-from .kinematic import flat_of_cycle, placement_legs
+from .kinematic import flat_of_cycle, legs_of_walks
+from .reservation import Grid, Reservations, WalkRequest, placement_walks, plan_walks
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
@@ -111,6 +112,11 @@ class RunPlan:
     t_end: float
     reorganizations: list[Reorganization]
     events: list[EventReport]
+    #: space-time reservation record (mjpatrol.sim.reservation): walks planned, walks
+    #: that had to leave their shortest path or wait ("replanned"), and walks for which
+    #: prioritized planning failed ("fallback": the old walk is kept; the executor flags
+    #: its collisions)
+    reservation: dict = field(default_factory=dict)
 
 
 class _Robot:
@@ -143,9 +149,15 @@ class Controller:
         self.index = np.full(self.h * self.w, -1, dtype=np.int64)
         self.index[self.flat] = np.arange(self.L)
         self._graph = graph
-        self.t0 = plan.bottleneck
+        self._grid: Grid | None = None
+        # walks planned against each other (space-time reservations): T0 is the last
+        # reserved arrival, >= the plan's bottleneck; `reservation` counts what it took
+        walks, self.t0, got = placement_walks(plan, graph)
+        self.reservation = {"walks": 0, "replanned": 0, "fallback": 0, "restarts": 0,
+                            "fallback_robots": []}
+        self._count(len(walks), got)
         self.robots: list[_Robot] = []
-        for past, wait in placement_legs(plan):
+        for past, wait in legs_of_walks(plan, walks, self.t0):
             # past = placement path up to the goal cell; the start wait is its first wait
             r = _Robot(past)
             r.waits[int(past.step[-1])] = wait
@@ -157,6 +169,20 @@ class Controller:
         self._active_until = -math.inf
         self._first_handler = 0
         self._queue: list[EventReport] = []
+
+    def _count(self, n_walks: int, got) -> None:
+        r = self.reservation
+        r["walks"] += n_walks
+        r["replanned"] += len(got.replanned)
+        r["fallback"] += len(got.fallback)
+        r["restarts"] += got.restarts
+        r["fallback_robots"] += list(got.fallback)
+
+    @property
+    def grid(self) -> Grid:
+        if self._grid is None:
+            self._grid = Grid(self.plan.area.free, self.plan.costs, self.graph)
+        return self._grid
 
     # ------------------------------------------------------------------ robot states
     @property
@@ -273,22 +299,39 @@ class Controller:
         return reorg
 
     def _reinitialize(self, ids: list[int], t: float) -> float:
-        """Strategy (a): Initialization from the committed cells; returns the new start."""
+        """Strategy (a): Initialization from the committed cells; returns the new start.
+
+        The assignment is Initialization's; the walks are planned against each other
+        and the robots' committed moves (space-time reservations), longest walk first.
+        """
         starts = np.array([divmod(self.state(i)[2], self.w) for i in ids])
         init = reinitialize(self.plan.area.free, self.plan.costs, self.cycle, starts,
                             graph=self.graph)
-        free_at = [self.state(i)[1] for i in ids]
-        t_go = max(a + p.arrival_time for a, p in zip(free_at, init.placements))
-        for i, a, p in zip(ids, free_at, init.placements):
+        base = Reservations()
+        reqs = []
+        for i, p in zip(ids, init.placements):
+            past = self.robots[i].past
+            # what the robot is finishing after t (an edge, an off-cycle walk)
+            base.add_entries(past.flat[:-1], past.arrive, float(past.arrive[-1]), after=t)
+            cells = np.asarray(p.path, dtype=np.int64).reshape(-1, 2)
+            flat = cells[:, 0] * self.w + cells[:, 1]
+            reqs.append(WalkRequest(i, int(past.flat[-1]), float(past.arrive[-1]),
+                                    float(past.depart[-1]), int(flat[-1]), flat))
+        order = sorted(range(len(ids)), key=lambda j: (
+            -(reqs[j].free_at + init.placements[j].arrival_time), ids[j]))
+        got = plan_walks(self.grid, base, reqs, order)
+        self._count(len(reqs), got)
+        t_go = max(w.arrival for w in got.walks.values())
+        for i, p in zip(ids, init.placements):
             r = self.robots[i]
+            wk = got.walks[i]
             m = int(r.past.step[-1])
             goal_step = p.cycle_index + self.L * (m // self.L + 1)
-            cells = np.asarray(p.path, dtype=np.int64).reshape(-1, 2)
-            leg = along_path(i, cells, path_costs(self.plan.costs, cells), self.w, a,
-                             end_step=goal_step)
-            leg = Timeline(i, leg.flat, leg.arrive, leg.depart, leg.step)
-            r.past = r.past.then(leg) if len(cells) > 1 else r.past
-            if len(cells) <= 1:  # already on its goal: relabel its step
+            step = np.full(len(wk.flat), -1, dtype=np.int64)
+            step[-1] = goal_step
+            if len(wk.flat) > 1:
+                r.past = r.past.then(Timeline(i, wk.flat, wk.arrive, wk.depart, step))
+            else:  # already on its goal: relabel its step
                 r.past = Timeline(i, r.past.flat, r.past.arrive, r.past.depart,
                                   np.concatenate([r.past.step[:-1], [goal_step]]))
             arr = float(r.past.arrive[-1])
@@ -348,12 +391,24 @@ class Controller:
                 route = set(self.flat[(m + np.arange(len(path))) % self.L].tolist())
                 overlap[j] = sum((r * self.w + c) in route for r, c in path.tolist())
         sub = Event(ev.cell, remaining, ev.deadline - (t - ev.arrival), t)
+        # Robots are physical (Lemma 11 is false, docs/events.md): a detour is planned
+        # against the other robots' timelines, and d_min is the fastest *collision-free*
+        # arrival; l must then stay free c_l, long enough to stand or move on
+        detours = self._reserved_detours(ids, src, free_at, pred, direct_eta, cycle_eta,
+                                         l_flat, l_idx, t, c_l)
+        shortest_eta = direct_eta
+        direct_eta = np.array([float(detours[j].arrive[-1]) - t if j in detours else cycle_eta[j]
+                               for j in range(k)])
         # rounds after the end of the run are not planned: the division spreads over the
         # rounds that fit in the deadline *and* in the run (a horizon of 1e9 s is legal)
         horizon = min(sub.deadline, self.t_end - t)
         d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap,
                          horizon=horizon)
         rep.decisions.append({"at": t, **_decision_dict(d)})
+        d_short = float(np.min(np.minimum(shortest_eta, cycle_eta)))
+        rep.decisions[-1]["numbers"]["d_min_shortest_path"] = d_short
+        if d.outcome == "cannot_handle" and d_short < d.numbers["d_min"] - 1e-9 * self.C:
+            rep.reason += f" (a shortest path, {d_short:.6g} s, would cross another robot)"
         rep.outcome, rep.reason = d.outcome, d.reason
         if d.outcome == "cannot_handle":
             return
@@ -369,25 +424,17 @@ class Controller:
         else:
             first = ids[d.order[0]]
             if d.outcome == "isolated":
-                # Lemma 11 does not hold in general (docs/events.md): take the first robot,
-                # in IsolatedEvent's order, whose detour crosses nobody and still fits
-                order = sorted(range(k), key=lambda j: (direct_eta[j], -overlap[j]))
-                legs = {}
-                for j in order:
-                    if direct_eta[j] + remaining > sub.deadline + 1e-9 * self.C:
-                        break
-                    legs[j] = self._detour(ids[j], pred[j], int(src[j]), l_flat, l_idx)
-                    if not self._detour_collides(ids[j], legs[j]):
-                        break
-                else:
-                    j = d.order[0]
-                if j not in legs or self._detour_collides(ids[j], legs[j]):
-                    j = d.order[0]  # none is free: keep the dissertation's choice (flagged)
-                    legs.setdefault(j, self._detour(ids[j], pred[j], int(src[j]), l_flat,
-                                                    l_idx))
-                else:
-                    rep.reason += f"; robot {ids[j]} detours without crossing anyone"
-                first, leg = ids[j], legs[j]
+                # d.order[0] has the earliest collision-free detour (planned above)
+                j = d.order[0]
+                leg = detours[j]
+                self.reservation["walks"] += 1
+                self.reservation["replanned"] += int(
+                    leg.arrive[-1] > t + shortest_eta[j] + 1e-9 * self.C
+                    or not np.array_equal(leg.flat, self._detour(
+                        ids[j], pred[j], int(src[j]), l_flat, l_idx).flat))
+                rep.reason += f"; robot {ids[j]} detours without crossing anyone " \
+                    "(space-time reservation)"
+                first = ids[j]
                 self.robots[first].past = self.robots[first].past.then(leg)
                 self.robots[first].waits = {}
                 cur, cur_step, cur_t = first, int(leg.step[-1]), float(leg.arrive[-1])
@@ -431,6 +478,42 @@ class Controller:
         step = m + (l_idx - m) % self.L
         return along_path(i, path, path_costs(self.plan.costs, path), self.w, a,
                           end_step=step)
+
+    def _reserved_detours(self, ids, src, free_at, pred, direct_eta, cycle_eta, l_flat,
+                          l_idx, t, c_l) -> dict[int, Timeline]:
+        """Earliest collision-free detour to l of every robot (position j in ``ids``) whose
+        shortest path beats its own arrival along the cycle, planned against the other
+        robots' timelines; only detours still arriving before that are returned."""
+        out: dict[int, Timeline] = {}
+        cand = [j for j in range(len(ids)) if np.isfinite(direct_eta[j])
+                and direct_eta[j] < cycle_eta[j] - 1e-9 * self.C]
+        if not cand:
+            return out
+        g = float(np.max(self.cycle.edge_cost))
+        horizon = t + float(np.max(cycle_eta)) + 2 * g
+        tls = {i: self.timeline(i, horizon) for i in ids}
+        for j in cand:
+            i = ids[j]
+            res = Reservations()
+            for o in ids:
+                if o != i:
+                    tl = tls[o]
+                    lo = max(int(np.searchsorted(tl.arrive, t, side="right")) - 1, 0)
+                    res.add_entries(tl.flat[lo:], tl.arrive[lo:], math.inf, after=t)
+            past = self.robots[i].past
+            path = self._detour(i, pred[j], int(src[j]), l_flat, l_idx).flat
+            q = WalkRequest(i, int(src[j]), float(past.arrive[-1]), float(free_at[j]),
+                            l_flat, path, hold=c_l)
+            latest = t + float(cycle_eta[j])
+            got = plan_walks(self.grid, res, [q], t_max=latest)
+            wk = got.walks[i]
+            if got.fallback or wk.arrival >= latest - 1e-9 * self.C:
+                continue
+            m = self.state(i)[0]
+            step = np.full(len(wk.flat), -1, dtype=np.int64)
+            step[-1] = m + (l_idx - m) % self.L
+            out[j] = Timeline(i, wk.flat, wk.arrive, wk.depart, step)
+        return out
 
     def _detour_collides(self, i: int, leg: Timeline) -> bool:
         """Would robot i walking ``leg`` (until it enters l) share a cell with anyone?"""
@@ -542,7 +625,8 @@ class Controller:
             else:
                 self._queue.append(reports[id(obj)])
         tls = [self.timeline(i) for i in range(len(self.robots))]
-        return RunPlan(tls, self.t0, self.t_end, self.reorganizations, self.events)
+        return RunPlan(tls, self.t0, self.t_end, self.reorganizations, self.events,
+                       self.reservation)
 
 
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),

@@ -3,9 +3,11 @@
 Robots move cell to cell; crossing a fine edge takes its directional cost (seconds), and
 nothing else takes time. Phases of an area patrol (Section 3.3-3.4):
 
-1. every robot walks its placement path (Initialization), arriving at ``arrival_time``;
-2. at T0 = the bottleneck (the last arrival) all start together: robot j stands
-   ``start_wait`` at its goal cell, then follows the cycle, so that they are exactly
+1. every robot walks its placement path (Initialization) to its goal cell, planned
+   against the others' walks so that none meet (:mod:`mjpatrol.sim.reservation`; a walk
+   may wait, so it can arrive after ``arrival_time``);
+2. at T0 = the last arrival (the bottleneck, later if a walk waited) all start together:
+   robot j stands ``start_wait`` at its goal cell, then follows the cycle, so that they are exactly
    cycle_cost / k apart in time (Theorem 5);
 3. deaths and events re-plan the robots' futures (:mod:`mjpatrol.sim.controller`).
 
@@ -41,16 +43,34 @@ def flat_of_cycle(cycle: Cycle, width: int) -> np.ndarray:
     return cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
 
 
-def patrol_start(plan: AreaPlan) -> float:
-    """T0: when the last robot reaches its goal cell and the patrol starts (bottleneck)."""
-    return plan.bottleneck
+def patrol_start(plan: AreaPlan, reserve: bool = True) -> float:
+    """T0: when the last robot reaches its goal cell and the patrol starts.
+
+    With ``reserve`` (the default, what the controller executes) the walks are the
+    collision-free ones of :func:`mjpatrol.sim.reservation.placement_walks`, so T0 is the
+    last reserved arrival (>= the plan's bottleneck); else the plan's bottleneck.
+    """
+    if not reserve:
+        return plan.bottleneck
+    from .reservation import placement_walks
+    return placement_walks(plan)[1]
 
 
-def placement_legs(plan: AreaPlan) -> list[tuple[Timeline, float]]:
-    """Each robot's placement path as a timeline ending on its goal cell, and the wait
-    there until it starts following the cycle (T0 + ``start_wait`` - its arrival)."""
+def placement_legs(plan: AreaPlan, reserve: bool = True, graph=None
+                   ) -> list[tuple[Timeline, float]]:
+    """Each robot's placement walk as a timeline ending on its goal cell, and the wait
+    there until it starts following the cycle (T0 + ``start_wait`` - its arrival).
+
+    ``reserve``: walks planned against each other (space-time reservations, waits
+    included: :func:`mjpatrol.sim.reservation.placement_walks`); False: Initialization's
+    independent shortest paths, which may meet.
+    """
     w = plan.area.shape[1]
-    t0 = patrol_start(plan)
+    if reserve:
+        from .reservation import placement_walks
+        walks, t0, _ = placement_walks(plan, graph)
+        return legs_of_walks(plan, walks, t0)
+    t0 = plan.bottleneck
     out = []
     for rp in plan.robots:
         cells = np.asarray(rp.path, dtype=np.int64).reshape(-1, 2)
@@ -62,8 +82,21 @@ def placement_legs(plan: AreaPlan) -> list[tuple[Timeline, float]]:
     return out
 
 
-def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
-    """Placement paths, the common start at T0, then the cycle until ``t_end``.
+def legs_of_walks(plan: AreaPlan, walks: list, t0: float) -> list[tuple[Timeline, float]]:
+    """Placement walks (:class:`mjpatrol.sim.reservation.Walk`, robot order) as timelines
+    ending on the goal cells, and each robot's wait there until T0 + ``start_wait``."""
+    out = []
+    for rp, wk in zip(plan.robots, walks):
+        step = np.full(len(wk.flat), -1, dtype=np.int64)
+        step[-1] = rp.cycle_index
+        tl = Timeline(rp.robot, wk.flat, wk.arrive, wk.depart, step)
+        out.append((tl, t0 + float(rp.start_wait) - float(tl.arrive[-1])))
+    return out
+
+
+def patrol_timelines(plan: AreaPlan, t_end: float, reserve: bool = True) -> list[Timeline]:
+    """Placement walks (``reserve`` as :func:`placement_legs`), the common start at T0,
+    then the cycle until ``t_end``.
 
     Robot j enters its goal (cycle index i_j) at ``arrival_time``, stands until
     T0 + ``start_wait`` and then follows the cycle; its unrolled coordinate at time t >= T0
@@ -71,7 +104,7 @@ def patrol_timelines(plan: AreaPlan, t_end: float) -> list[Timeline]:
     """
     flat = flat_of_cycle(plan.cycle, plan.area.shape[1])
     out = []
-    for (tl, wait), rp in zip(placement_legs(plan), plan.robots):
+    for (tl, wait), rp in zip(placement_legs(plan, reserve), plan.robots):
         cyc = along_cycle(plan.cycle, flat, rp.robot, rp.cycle_index, float(tl.arrive[-1]),
                           t_end, waits={rp.cycle_index: wait})
         out.append(tl.then(cyc))
