@@ -36,6 +36,8 @@ from .reservation import Grid, Reservations, WalkRequest, placement_walks, plan_
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
+HOLD_REASON = "; a relay would finish late, so one robot handles the rest and its " \
+    "followers wait behind it"
 
 
 @dataclass(frozen=True)
@@ -422,39 +424,20 @@ class Controller:
                     self.robots[i].waits[st] = self.robots[i].waits.get(st, 0.0) + d.share
                     handlers.append((i, tv + rho * (self.C + d.share), d.share))
         else:
-            first = ids[d.order[0]]
-            if d.outcome == "isolated":
-                # d.order[0] has the earliest collision-free detour (planned above)
-                j = d.order[0]
-                leg = detours[j]
-                self.reservation["walks"] += 1
-                self.reservation["replanned"] += int(
-                    leg.arrive[-1] > t + shortest_eta[j] + 1e-9 * self.C
-                    or not np.array_equal(leg.flat, self._detour(
-                        ids[j], pred[j], int(src[j]), l_flat, l_idx).flat))
-                rep.reason += f"; robot {ids[j]} detours without crossing anyone " \
-                    "(space-time reservation)"
-                first = ids[j]
-                self.robots[first].past = self.robots[first].past.then(leg)
-                self.robots[first].waits = {}
-                cur, cur_step, cur_t = first, int(leg.step[-1]), float(leg.arrive[-1])
-            else:
-                cur = first
-                cur_step, cur_t = nv[d.order[0]]
-            saved = self._save()
             x_cap = float(d.numbers["x_cap"])
-            handlers, complete = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l,
-                                             max_handovers=int(remaining / max(x_cap, 1e-9))
-                                             + 2 * k + 5) if x_cap > 1e-9 * self.C \
-                else ([], False)
-            if not complete or \
-                    max(s + a for _, s, a in handlers) > t + sub.deadline + 1e-9 * self.C:
-                # sharing would be late: criterion (a) first, one robot stands it all out
-                self._restore(saved)
-                handlers = self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l)
-                rep.outcome = d.outcome + "_hold"
-                rep.reason = rep.reason + "; a relay would finish late, so one robot handles " \
-                    "the rest and its followers wait behind it"
+            deadline_at = t + sub.deadline
+            if d.outcome == "isolated":
+                handlers = self._isolated(rep, d, ids, detours, overlap, t, remaining,
+                                          l_idx, c_l, x_cap, deadline_at, pred, src, l_flat,
+                                          nv)
+            else:
+                cur = ids[d.order[0]]
+                cur_step, cur_t = nv[d.order[0]]
+                handlers, held = self._share(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                             x_cap, deadline_at, k)
+                if held:
+                    rep.outcome = d.outcome + "_hold"
+                    rep.reason += HOLD_REASON
         finish = max(s + a for _, s, a in handlers) if handlers else t
         self._first_handler = len(rep.handlers)
         rep.handlers = rep.handlers + handlers
@@ -479,6 +462,104 @@ class Controller:
         return along_path(i, path, path_costs(self.plan.costs, path), self.w, a,
                           end_step=step)
 
+    def _share(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
+               c_l: float, x_cap: float, deadline_at: float, k: int
+               ) -> tuple[list[tuple[int, float, float]], bool]:
+        """Relay from robot ``cur`` entering l at ``cur_t``; a hold if the relay would be
+        late. Returns the stands and whether it is a hold."""
+        saved = self._save()
+        handlers, complete = self._relay(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                         max_handovers=int(remaining / max(x_cap, 1e-9))
+                                         + 2 * k + 5) if x_cap > 1e-9 * self.C \
+            else ([], False)
+        if complete and max(s + a for _, s, a in handlers) <= deadline_at + 1e-9 * self.C:
+            return handlers, False
+        # sharing would be late: criterion (a) first, one robot stands it all out
+        self._restore(saved)
+        return self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l), True
+
+    def _isolated(self, rep, d, ids, detours, overlap, t, remaining, l_idx, c_l, x_cap,
+                  deadline_at, pred, src, l_flat, nv) -> list[tuple[int, float, float]]:
+        """IsolatedEvent with physical robots: the detours (planned collision-free, fastest
+        first, ties by overlap) are tried in turn with the relay (or hold) that follows;
+        the first whose whole handling meets nobody and the deadline is taken. If none, the
+        first robot along the cycle handles it (late) if that meets nobody; else the
+        fastest detour is kept and its collision flagged (a reservation fallback)."""
+        saved = self._save()
+        order = sorted(detours, key=lambda j: (float(detours[j].arrive[-1]), -overlap[j], j))
+        order = [j for j in order if float(detours[j].arrive[-1]) + remaining
+                 <= deadline_at + 1e-9 * self.C] or order[:1]
+        k = len(ids)
+
+        def attempt(j: int, hold_first: bool):
+            self._restore(saved)
+            leg, cur = detours[j], ids[j]
+            self.robots[cur].past = self.robots[cur].past.then(leg)
+            self.robots[cur].waits = {}
+            cur_step, cur_t = int(leg.step[-1]), float(leg.arrive[-1])
+            if hold_first:
+                return leg, cur, self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l), True
+            return (leg, cur, *self._share(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                           x_cap, deadline_at, k))
+
+        last = True
+        for j in order:
+            for hold_first in (False, True):
+                leg, cur, handlers, held = attempt(j, hold_first)
+                finish = max(s + a for _, s, a in handlers)
+                if finish <= deadline_at + 1e-9 * self.C and not self._meets_anyone(t, finish):
+                    last = False
+                    break
+                if held:
+                    break        # the relay already fell back to a hold
+            if not last:
+                break
+        if last:
+            # no detour can be handled without meeting someone: handle l from the cycle
+            # (late, reported), if that meets nobody; else keep the fastest detour (flagged)
+            self._restore(saved)
+            j0 = int(np.argmin([tv for _, tv in nv]))
+            cur = ids[j0]
+            handlers, held = self._share(cur, nv[j0][0], nv[j0][1], remaining, l_idx, c_l,
+                                         x_cap, deadline_at, k)
+            if not self._meets_anyone(t, max(s + a for _, s, a in handlers)):
+                rep.outcome = "isolated_from_cycle" + ("_hold" if held else "")
+                rep.reason += "; every detour would meet another robot, so the first robot " \
+                    "along the cycle handles it (late)" + (HOLD_REASON if held else "")
+                return handlers
+            j = order[0]
+            leg, cur, handlers, held = attempt(j, False)
+        if last:
+            self.reservation["fallback"] += 1
+            self.reservation["fallback_robots"].append(cur)
+        else:
+            rep.reason += f"; robot {cur} detours without crossing anyone " \
+                "(space-time reservation)"
+        self.reservation["walks"] += 1
+        self.reservation["replanned"] += int(not np.array_equal(
+            leg.flat, self._detour(cur, pred[j], int(src[j]), l_flat, l_idx).flat)
+            or bool(np.any(leg.depart > leg.arrive)))
+        rep.outcome = d.outcome + ("_hold" if held else "")
+        if held:
+            rep.reason += HOLD_REASON
+        if ids[d.order[0]] != cur:
+            rep.reason += f" (robot {ids[d.order[0]]}, the fastest, would meet another)"
+        return handlers
+
+    def _meets_anyone(self, t: float, until: float) -> bool:
+        """Do the living robots' timelines share a cell between t and ``until`` (+ one
+        largest edge, so that the robots leaving l are covered)?"""
+        from .schedule import find_collisions
+
+        until = until + 2 * float(np.max(self.cycle.edge_cost))
+        tls = []
+        for i in self.alive():
+            tl = self.timeline(i, until)
+            lo = max(int(np.searchsorted(tl.arrive, t, side="right")) - 1, 0)
+            tls.append(Timeline(i, tl.flat[lo:], tl.arrive[lo:], tl.depart[lo:],
+                                tl.step[lo:], tl.death))
+        return bool(find_collisions(tls, self.w, until, limit=1))
+
     def _reserved_detours(self, ids, src, free_at, pred, direct_eta, cycle_eta, l_flat,
                           l_idx, t, c_l) -> dict[int, Timeline]:
         """Earliest collision-free detour to l of every robot (position j in ``ids``) whose
@@ -491,19 +572,15 @@ class Controller:
             return out
         g = float(np.max(self.cycle.edge_cost))
         horizon = t + float(np.max(cycle_eta)) + 2 * g
-        tls = {i: self.timeline(i, horizon) for i in ids}
+        everyone = Reservations.from_timelines([self.timeline(i, horizon) for i in ids],
+                                               t, horizon)
         for j in cand:
             i = ids[j]
-            res = Reservations()
-            for o in ids:
-                if o != i:
-                    tl = tls[o]
-                    lo = max(int(np.searchsorted(tl.arrive, t, side="right")) - 1, 0)
-                    res.add_entries(tl.flat[lo:], tl.arrive[lo:], math.inf, after=t)
+            res = everyone.without(i)
             past = self.robots[i].past
             path = self._detour(i, pred[j], int(src[j]), l_flat, l_idx).flat
             q = WalkRequest(i, int(src[j]), float(past.arrive[-1]), float(free_at[j]),
-                            l_flat, path, hold=c_l)
+                            l_flat, path, hold=0.0)
             latest = t + float(cycle_eta[j])
             got = plan_walks(self.grid, res, [q], t_max=latest)
             wk = got.walks[i]
@@ -537,7 +614,7 @@ class Controller:
 
     def _restore(self, saved: list) -> None:
         for r, (past, waits) in zip(self.robots, saved):
-            r.past, r.waits = past, waits
+            r.past, r.waits = past, dict(waits)  # the saved copy stays reusable
 
     def _hold(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
               c_l: float) -> list[tuple[int, float, float]]:

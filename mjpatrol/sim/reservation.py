@@ -98,11 +98,61 @@ class Grid:
 
 
 class Reservations:
-    """Occupied intervals per flat cell; ``owner`` tags let a robot's entries be removed."""
+    """Occupied intervals per flat cell; ``owner`` tags let a robot's entries be removed.
+
+    Bulk reservations (other robots' timelines over a window) come as sorted numpy
+    arrays (:meth:`from_timelines`) and are looked up per cell on demand; walks added
+    one by one live in a dict.
+    """
 
     def __init__(self) -> None:
         self._cells: dict[int, list[tuple[float, float, int]]] = {}
         self._safe: dict[int, list[tuple[float, float]]] = {}
+        self._bulk: tuple[np.ndarray, ...] | None = None
+        self._skip = -(10**9)
+
+    @staticmethod
+    def from_timelines(timelines, t_from: float, t_to: float, skip: int | None = None
+                       ) -> Reservations:
+        """What ``timelines`` occupy between ``t_from`` and ``t_to`` (their last stay lasts
+        until ``t_to``), tagged by robot; ``skip``: a robot left out (the one to plan)."""
+        cell, start, end, owner = [], [], [], []
+        for tl in timelines:
+            lo = max(int(np.searchsorted(tl.arrive, t_from, side="right")) - 1, 0)
+            n = len(tl) - lo
+            if n <= 0:
+                continue
+            e = np.append(tl.arrive[lo + 1:], max(t_to, float(tl.arrive[-1])))
+            e = np.minimum(e, tl.death)
+            cell.append(tl.flat[lo:])
+            start.append(tl.arrive[lo:])
+            end.append(e)
+            owner.append(np.full(n, tl.robot, dtype=np.int64))
+        out = Reservations()
+        if cell:
+            c, st, en, ow = (np.concatenate(v) for v in (cell, start, end, owner))
+            keep = en > st                    # empty stays (after a death) reserve nothing
+            c, st, en, ow = c[keep], st[keep], en[keep], ow[keep]
+            order = np.argsort(c, kind="stable")
+            out._bulk = (c[order], st[order], en[order], ow[order])
+        if skip is not None:
+            out._skip = skip
+        return out
+
+    def without(self, robot: int) -> Reservations:
+        """A copy that ignores ``robot``'s bulk entries (shares the arrays)."""
+        out = _copy(self)
+        out._skip = robot
+        return out
+
+    def _occupied(self, cell: int) -> list[tuple[float, float, int]]:
+        occ = list(self._cells.get(cell, ()))
+        if self._bulk is not None:
+            c, s, e, o = self._bulk
+            a, b = np.searchsorted(c, [cell, cell + 1])
+            occ += [(float(x), float(y), int(z)) for x, y, z in
+                    zip(s[a:b].tolist(), e[a:b].tolist(), o[a:b].tolist()) if z != self._skip]
+        return occ
 
     def add(self, cell: int, start: float, end: float, owner: int = -1) -> None:
         if end > start:
@@ -130,7 +180,7 @@ class Reservations:
         """Safe intervals ``[lo, hi)`` of a cell, in time order (overlaps merged)."""
         got = self._safe.get(cell)
         if got is None:
-            occ = sorted(self._cells.get(cell, ()))
+            occ = sorted(self._occupied(cell))
             got, lo = [], -math.inf
             for s, e, _ in occ:
                 if s > lo:
@@ -350,6 +400,7 @@ def _reserve(res: Reservations, w: Walk, q: WalkRequest, park_until: float) -> N
 def _copy(res: Reservations) -> Reservations:
     out = Reservations()
     out._cells = {c: list(v) for c, v in res._cells.items()}
+    out._bulk, out._skip = res._bulk, res._skip
     return out
 
 
