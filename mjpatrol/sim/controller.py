@@ -18,6 +18,12 @@ waits or off-cycle paths:
 - **event** (Chapter 4): dispatched by PatrolEvent (:func:`mjpatrol.area.events.patrol_event`)
   as soon as the system is stable (patrol started, no reorganization or recovery in
   progress; events wait in arrival order), then a recovery respacing.
+
+Robots are physical: every off-cycle walk (placement, strategy (a), an IsolatedEvent
+detour) is planned against the other robots' timelines with space-time reservations
+(:mod:`mjpatrol.sim.reservation`), keeping the assignment the decision chose; the patrol
+starts at the last reserved arrival. ``RunPlan.reservation`` counts the walks, those that
+had to wait or leave their shortest path, and the fallbacks (docs/robustness.md).
 """
 
 from __future__ import annotations

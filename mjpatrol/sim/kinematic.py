@@ -168,8 +168,9 @@ def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_e
     """Run timelines: check that no two robots share a cell, and log the visits.
 
     ``on_collision``: "raise" (:class:`SimulationError` naming the first one) or "record"
-    (returned in :attr:`Execution.collisions`; e.g. placement paths, which Initialization
-    does not make collision-free).
+    (returned in :attr:`Execution.collisions`: the controller's walks are planned
+    collision-free, but prioritized planning can fail and then keeps the old walk,
+    ``RunPlan.reservation["fallback"]``; hand-made timelines can collide too).
     """
     cell, start, end, robot = _sorted_occupancy(timelines, shape, t_end)  # one sort, both
     collisions = collisions_sorted(cell, start, end, robot, shape[1])
