@@ -109,7 +109,7 @@ class Reservations:
         self._cells: dict[int, list[tuple[float, float, int]]] = {}
         self._safe: dict[int, list[tuple[float, float]]] = {}
         self._bulk: tuple[np.ndarray, ...] | None = None
-        self._skip = -(10**9)
+        self._skip: int | None = None   # a robot whose bulk entries are ignored
 
     @staticmethod
     def from_timelines(timelines, t_from: float, t_to: float, skip: int | None = None
@@ -333,60 +333,52 @@ def plan_walks(grid: Grid, base: Reservations, requests: list[WalkRequest],
     walk is reserved, its goal until ``park_until``. ``base`` is not modified.
     """
     order = list(range(len(requests))) if order is None else list(order)
-    hs = {}
-    restarts = 0
-    while True:
-        res = _copy(base)
-        for q in requests:
-            exit_c = min((c for _, c in grid.out(q.start)), default=0.0)
-            res.add(q.start, q.entered, q.free_at + exit_c, owner=q.robot)
-        walks: dict[int, Walk] = {}
-        failed = None
-        replanned = []
-        for j in order:
-            q = requests[j]
-            res.remove(q.robot)
-            w = walk_along(q.path, grid.cost, q.free_at)
-            if not res.admits(w.flat, w.arrive, q.hold, q.entered):
-                if q.goal not in hs:
-                    hs[q.goal] = grid.distances_to(q.goal)
-                w = plan_walk(grid, res, q.start, q.entered, q.free_at, q.goal, q.hold,
-                              hs[q.goal], t_max=t_max)
-                replanned.append(q.robot)
-                if w is None:
-                    failed = j
-                    break
-            walks[q.robot] = w
-            _reserve(res, w, q, park_until)
-        if failed is None:
-            return WalkResult(walks, [], replanned, restarts)
-        if restarts >= len(requests) or order[0] == failed:
+    hs: dict[int, np.ndarray] = {}
+    for restarts in range(len(requests) + 1):
+        got, failed = _one_pass(grid, base, requests, order, park_until, t_max, hs, False)
+        if got is not None:
+            got.restarts = restarts
+            return got
+        if order[0] == failed:
             break
         order.remove(failed)
         order.insert(0, failed)
-        restarts += 1
-    # give up on prioritized planning for the robots that fail: plan the others, keep
-    # the failing robots' old walks (reserved, so the others avoid them where they can)
+    # prioritized planning failed: plan everyone who can be, keep the old walks of the
+    # others (reserved, so that robots planned after them avoid them where they can)
+    got, _ = _one_pass(grid, base, requests, order, park_until, t_max, hs, True)
+    got.restarts = restarts
+    return got
+
+
+def _one_pass(grid, base, requests, order, park_until, t_max, hs, keep_going
+              ) -> tuple[WalkResult | None, int | None]:
+    """One round of prioritized planning; stops at the first failure unless
+    ``keep_going`` (then the failing robot keeps its old walk: a fallback)."""
     res = _copy(base)
-    for q in requests:
+    for q in requests:    # not planned yet: stands on its start until it could leave
         exit_c = min((c for _, c in grid.out(q.start)), default=0.0)
         res.add(q.start, q.entered, q.free_at + exit_c, owner=q.robot)
-    walks, fallback, replanned = {}, [], []
+    walks: dict[int, Walk] = {}
+    fallback, replanned = [], []
     for j in order:
         q = requests[j]
         res.remove(q.robot)
         w = walk_along(q.path, grid.cost, q.free_at)
         if not res.admits(w.flat, w.arrive, q.hold, q.entered):
+            if q.goal not in hs:
+                hs[q.goal] = grid.distances_to(q.goal)
             w2 = plan_walk(grid, res, q.start, q.entered, q.free_at, q.goal, q.hold,
-                           hs.setdefault(q.goal, grid.distances_to(q.goal)), t_max=t_max)
+                           hs[q.goal], t_max=t_max)
             if w2 is None:
+                if not keep_going:
+                    return None, j
                 fallback.append(q.robot)
             else:
                 w = w2
                 replanned.append(q.robot)
         walks[q.robot] = w
         _reserve(res, w, q, park_until)
-    return WalkResult(walks, fallback, replanned, restarts)
+    return WalkResult(walks, fallback, replanned), None
 
 
 def _reserve(res: Reservations, w: Walk, q: WalkRequest, park_until: float) -> None:
