@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-HELP = "plan a patrol on a bundled floor plan (DIAG_labs) and write pictures to renders/"
+HELP = ("plan a patrol on a bundled floor plan (DIAG_labs), run fence and area patrols in "
+        "MuJoCo physics; pictures, videos and metrics to renders/")
 
 DEFAULT_MAP = "DIAG_labs"
 DEFAULT_TOOL_SIZE = 0.25  # metres: corridors of DIAG_labs are ~2 m wide -> 4 blocks across
@@ -25,6 +26,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"number of robots (default {DEFAULT_ROBOTS})")
     parser.add_argument("--seed", type=int, default=0, help="seed of the robots' start cells")
     parser.add_argument("--out", default="renders", help="folder for pictures (default renders)")
+    parser.add_argument("--no-physics", action="store_true",
+                        help="skip the MuJoCo part (fence experiment and area patrol)")
+    parser.add_argument("--no-video", action="store_true", help="MuJoCo part without videos")
 
 
 def plan_step(args: argparse.Namespace):
@@ -51,8 +55,21 @@ def report_step(plan, picture: Path) -> None:
     print(f"picture: {picture}")
 
 
+def physics_step(args: argparse.Namespace) -> dict:
+    """The plans in MuJoCo physics: three RV-400-like robots on the 5.40 m fence with FOP
+    o = 1 (Chapter 8) and a small hilly area patrol on calibrated costs; videos, plots and
+    a metrics summary (mjpatrol.sim.mujoco.showcase)."""
+    from ..sim.mujoco.showcase import physics_demo, print_summary
+
+    summary = physics_demo(args.out, args.seed, video=not args.no_video, progress=True)
+    print_summary(summary)
+    return summary
+
+
 def run(args: argparse.Namespace) -> int:
     plan = plan_step(args)
     picture = picture_step(plan, Path(args.out))
     report_step(plan, picture)
+    if not args.no_physics:
+        physics_step(args)
     return 0

@@ -49,6 +49,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "follows the cycle)")
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
                         help="write the results as JSON to PATH or stdout")
+    parser.add_argument("--video", metavar="PATH",
+                        help="--engine mujoco: write a top-view video (.mp4), e.g. "
+                        "renders/area.mp4")
+    parser.add_argument("--calibrate", action="store_true",
+                        help="--engine mujoco: plan on directional costs measured by driving "
+                        "the robot across the scene (mjpatrol.sim.mujoco.calibrate)")
     parser.add_argument("--plot", nargs="?", const="", metavar="PATH",
                         help="save the execution picture (PNG; default "
                         "renders/simulate_area_<map>.png)")
@@ -118,7 +124,8 @@ def _clean(obj):
 
 
 def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
-             engine: str = "kinematic", seed: int = 0, warmup: float | None = None) -> dict:
+             engine: str = "kinematic", seed: int = 0, warmup: float | None = None,
+             video: str | None = None) -> dict:
     """Run and measure: returns ``(results, run_plan, log)`` — the JSON-able results
     (docs/simulate-schema.md), the controller's :class:`RunPlan` and the VisitLog."""
     from .. import metrics
@@ -141,7 +148,8 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
             raise UserError("the mujoco engine is not available yet",
                             "use --engine kinematic") from err
         run = run_area_plan(plan, duration, kills=list(kills), events=list(events),
-                            strategy=strategy, seed=seed, timelines=rp.timelines)
+                            strategy=strategy, seed=seed, timelines=rp.timelines,
+                            video=video, progress=sys.stderr.isatty())
         log = run.log
     start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
     warm = start if warmup is None else float(warmup)
@@ -214,12 +222,24 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"negative or zero --duration {args.duration:g}",
                         "give --duration T > 0")
     amap, costs = load_inputs(args)
+    if (args.video or args.calibrate) and args.engine != "mujoco":
+        raise UserError("--video and --calibrate need the physics engine",
+                        "add --engine mujoco")
+    if args.calibrate:
+        if args.costs or args.heightmap:
+            raise UserError("--calibrate measures the costs itself",
+                            "drop --costs / --heightmap, or --calibrate")
+        from ..sim.mujoco.calibrate import planning_costs
+
+        costs = planning_costs(amap)
     starts = [parse_cell(s) for s in args.starts] if args.starts else None
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,
-                            args.seed, args.warmup)
+                            args.seed, args.warmup, video=args.video)
+    if args.video:
+        res["video"] = args.video
     if args.json:
         text = json.dumps(res)
         if args.json == "-":

@@ -37,6 +37,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="also measure each point's worst-case response time (kinematic)")
     parser.add_argument("--plot", metavar="PATH",
                         help="save the space-time diagram to PATH and interval bars beside it")
+    parser.add_argument("--video", metavar="PATH",
+                        help="--engine mujoco: write a top-view video of the run (.mp4), "
+                             "e.g. renders/fence.mp4")
 
 
 def parse_event(text: str, shares: str):
@@ -77,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     robots = make_robots(layout, bus, args.strategy, o, seed=args.seed,
                          turn_time=motion.turn_time, error=motion.error)
     inj = [(ev.time, ev.message()) for ev in events]
+    if args.video and args.engine != "mujoco":
+        raise UserError("--video needs the physics engine", "add --engine mujoco")
     if args.engine == "kinematic":
         from ..sim.fence_kinematic import run_fence
 
@@ -88,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
         except ImportError as err:
             raise UserError("the mujoco engine is not available yet",
                             "use --engine kinematic") from err
-        sim = run_mujoco(robots, layout, pts, duration, bus, injections=inj, seed=args.seed)
+        sim = run_mujoco(robots, layout, pts, duration, bus, injections=inj, seed=args.seed,
+                         video=args.video, progress=sys.stderr.isatty())
         pieces = getattr(sim, "pieces", None)
     log = sim.log
     win = log.window(warmup, log.t_end)
@@ -126,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
            "segments": segments_json(layout, None, o), "points": points,
            "summary": {k: (_f(v) if isinstance(v, float) else v) for k, v in summ.items()},
            "events": ev_out}
+    if args.video:
+        out["video"] = args.video
     if args.plot and pieces is not None:
         from pathlib import Path
 
@@ -152,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
               f"{fmt(pt['interval_std'])}")
     print(f"fence: mean {summ['interval_mean']:.2f} s, max {summ['interval_max']:.2f} s, std "
           f"{summ['interval_std']:.2f} s, std_within {summ['interval_std_within']:.2f} s")
+    if args.video:
+        print(f"video: {args.video}")
     for row in ev_out:
         print(f"event seg {row['segment']} p={row['p']:g}: {row['case']}; handled "
               f"{row.get('handled_by_deadline', float('nan')):.2f} of {row['handling']:g} s by "
