@@ -104,8 +104,9 @@ def test_strategy_a_reinitializes_and_restores_theorem5(k, frac, seed):
     rp, ex = _run(plan, T, [controller.Kill(int(rng.integers(0, k)), t_kill)], "a")
     (reo,) = rp.reorganizations
     assert reo.duration >= 0
-    late = [c for c in ex.collisions if c.time > reo.end]
-    assert late == []          # once the new patrol starts nobody shares a cell
+    # the re-placement walks are planned against each other (space-time reservations):
+    # nobody shares a cell, before or after the new start
+    assert ex.collisions == [] and rp.reservation["fallback"] == 0
     s = metrics.summary(ex.log, warmup=reo.end + C)
     assert s["interval_mean"] == pytest.approx(C / (k - 1), rel=1e-9)
     assert s["interval_std"] == pytest.approx(0.0, abs=1e-9 * C)
