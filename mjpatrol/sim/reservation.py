@@ -69,6 +69,7 @@ class Grid:
         self.h, self.width = self.free.shape
         self._ok = move_mask(self.free)
         self._graph = graph
+        self._rev = None
         self._out: dict[int, tuple[tuple[int, float], ...]] = {}
 
     def out(self, u: int) -> tuple[tuple[int, float], ...]:
@@ -93,8 +94,9 @@ class Grid:
         if self._graph is None:
             from ..area.placement import grid_graph
             self._graph = grid_graph(self.free, self.costs)
-        rev = self.__dict__.setdefault("_rev", self._graph.T.tocsr())
-        return dijkstra(rev, directed=True, indices=int(goal))
+        if self._rev is None:
+            self._rev = self._graph.T.tocsr()
+        return dijkstra(self._rev, directed=True, indices=int(goal))
 
 
 class Reservations:
