@@ -12,6 +12,10 @@ Rows (all measured in this run, on this machine):
 The machine is shared, so executor and bare runs alternate ``--repeat`` times and the
 fastest of each counts (the usual timeit practice: the minimum is the least disturbed).
 - render: ms per frame, "nice" (video) and "fast" (sensor camera) presets.
+- model reuse: per-run time of short fence runs (``--reuse-duration``, a Table 8.1 run's
+  length) on one compiled scene reset between runs (``run_fence(scene=...)``, what a
+  runner worker does) against rebuilding the scene for each run (the default path),
+  alternating, fastest of each; and whether the two gave bit-identical trajectories.
 """
 
 from __future__ import annotations
@@ -32,6 +36,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames", type=int, default=20,
                         help="frames per rendering measurement (default 20)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--reuse-runs", type=int, default=6,
+                        help="runs each with and without model reuse (default 6)")
+    parser.add_argument("--reuse-duration", type=float, default=70.0,
+                        help="simulated seconds per reuse run (default 70, a Table 8.1 run)")
 
 
 def _fence_team(overlap: int, seed: int):
@@ -81,6 +89,36 @@ def render_cost(quality: str, width: int, height: int, frames: int) -> float:
         return (time.perf_counter() - t0) / frames * 1000.0
 
 
+def reuse_cost(runs: int, duration: float, overlap: int, seed: int
+               ) -> tuple[float, float, float, bool]:
+    """(fastest s/run reusing one compiled scene, fastest s/run rebuilding it, fastest
+    scene build alone, trajectories identical)."""
+    from ..sim.mujoco.executor import fence_spec_for, run_fence
+    from ..sim.mujoco.scenes.fence import build_fence_scene
+
+    machines, layout, bus = _fence_team(overlap, seed)
+    starts = [(m.initial_position, m.initial_heading) for m in machines]
+    spec = fence_spec_for(layout)
+    t0 = time.perf_counter()
+    scene = build_fence_scene(spec, starts)
+    builds = [time.perf_counter() - t0]
+    reused, rebuilt, same = [], [], True
+    for k in range(runs):
+        machines, layout, bus = _fence_team(overlap, seed + k)
+        t0 = time.perf_counter()
+        a = run_fence(machines, layout, None, duration, bus, seed=seed + k, scene=scene)
+        reused.append(time.perf_counter() - t0)
+        machines, layout, bus = _fence_team(overlap, seed + k)
+        t0 = time.perf_counter()
+        b = run_fence(machines, layout, None, duration, bus, seed=seed + k)
+        rebuilt.append(time.perf_counter() - t0)
+        same = same and bool((a.poses == b.poses).all())
+        t0 = time.perf_counter()
+        build_fence_scene(spec, starts)
+        builds.append(time.perf_counter() - t0)
+    return min(reused), min(rebuilt), min(builds), same
+
+
 def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
     verdict = "" if ok is None else ("PASS" if ok else "MISS")
     return f"{name:<44} {value:>16} {ratio:>10} {target:>12} {verdict:>5}"
@@ -90,8 +128,10 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import UserError
     from ..sim.mujoco.executor import fence_spec_for, run_fence
 
-    if args.duration <= 0 or args.frames <= 0 or args.repeat <= 0:
-        raise UserError("duration, repeat and frames must be positive", "e.g. --duration 120")
+    if min(args.duration, args.frames, args.repeat, args.reuse_runs,
+           args.reuse_duration) <= 0:
+        raise UserError("duration, repeat, frames, reuse-runs and reuse-duration must be "
+                        "positive", "e.g. --duration 120")
     spec = None
     loops, totals, bares, bares_ns = [], [], [], []
     for _ in range(max(1, args.repeat)):
@@ -128,4 +168,14 @@ def run(args: argparse.Namespace) -> int:
         ms = render_cost(quality, w, h, args.frames)
         print(_row(f"render {quality} {w}x{h} (top view)", f"{ms:.1f} ms/frame", "", "",
                    None))
-    return 0
+    reused, rebuilt, build, same = reuse_cost(args.reuse_runs, args.reuse_duration,
+                                              args.overlap, args.seed)
+    print(f"model reuse: {args.reuse_runs} runs of {args.reuse_duration:g} s each way, "
+          f"fastest counts; trajectories bit-identical: {'yes' if same else 'NO'}")
+    print(_row("run rebuilding its scene (default)", f"{rebuilt:.3f} s/run", "1.00x", "",
+               None))
+    print(_row("run on a reused scene (runner worker)", f"{reused:.3f} s/run",
+               f"{reused / rebuilt:.2f}x", "", None))
+    print(_row("  scene build + compile alone", f"{build:.3f} s", f"{build / rebuilt:.2f}x",
+               "", None))
+    return 0 if same else 1

@@ -13,7 +13,9 @@ by two-tailed z-tests over the runs (Table 8.1).
 Here the robots are the MuJoCo RV-400-like robots (:mod:`mjpatrol.sim.mujoco.executor`;
 sonar noise and odometry errors drawn from the run's seed). t and d(x) are measured once
 per worker from a separate calibration run (``calib_seed``, o = 1: the model's
-parameters are measured apart from the runs they predict, as in the dissertation).
+parameters are measured apart from the runs they predict, as in the dissertation). The
+worker also compiles the fence scene once (the ``build``); every run resets and reuses
+it (``run_fence(scene=...)``), which gives bit for bit the run on a fresh scene.
 
 Sample points every 5 cm, except within one robot size of a segment boundary or a fence
 end: there the robots turn, and the two executors count visits differently (the
@@ -39,7 +41,8 @@ PARAMS = {"o": 1, "length": 5.40, "robots": 3, "speed": 0.25, "periods": 6,
 CRITERIA = ("mean", "max", "std")
 SEGMENTS = ("edge", "middle")
 METRICS = tuple(f"{src}_{c}_{seg}" for src in ("meas", "new", "old") for c in CRITERIA
-                for seg in SEGMENTS) + ("turn_time", "period", "max_lateral_error")
+                for seg in SEGMENTS) + ("turn_time", "period", "max_lateral_error",
+                                        "scene_compiles")
 
 
 def _layout(model: dict[str, Any]) -> Any:
@@ -51,16 +54,25 @@ def _layout(model: dict[str, Any]) -> Any:
 
 
 def build_models(model: dict[str, Any]) -> dict[str, Any]:
-    """Calibrate t and d(x) in physics once per worker; return the two motion models."""
+    """Once per worker: calibrate t and d(x) in physics (the two motion models), and
+    compile the fence scene the runs reuse."""
+    from ..fence.bus import Bus
+    from ..fence.fop import make_robots
     from ..fence.motion import MotionModel
     from ..sim.mujoco.calibrate import calibrate_fence
+    from ..sim.mujoco.executor import fence_spec_for
+    from ..sim.mujoco.scenes.fence import build_fence_scene
 
     layout = _layout(model)
     fit = calibrate_fence(layout, overlap=1, horizon=model["calib_horizon"],
                           seed=model["calib_seed"])
+    # compiled at FOP's starts (any starts would do: a run resets the robots to its own)
+    starts = [(m.initial_position, m.initial_heading)
+              for m in make_robots(layout, Bus(layout.r), "fop", 1)]
     return {"layout": layout, "turn_time": fit.turn_time,
             "new": fit.motion_model(layout.speed, layout.robot_size),
-            "old": MotionModel(layout.speed, fit.turn_time, robot_size=layout.robot_size)}
+            "old": MotionModel(layout.speed, fit.turn_time, robot_size=layout.robot_size),
+            "scene": build_fence_scene(fence_spec_for(layout), starts)}
 
 
 def _pooled(intervals: list[np.ndarray]) -> dict[str, float]:
@@ -79,6 +91,7 @@ def table81(params: dict[str, Any], seed: int, model: dict[str, Any]) -> dict[st
     from ..fence.bus import Bus
     from ..fence.fop import make_robots
     from ..sim.mujoco.executor import run_fence
+    from ..sim.mujoco.scenes.common import compile_count
 
     layout, o = model["layout"], params["o"]
     points = sample_points(layout)
@@ -89,7 +102,7 @@ def table81(params: dict[str, Any], seed: int, model: dict[str, Any]) -> dict[st
     horizon = (1 + params["periods"]) * period
     bus = Bus(layout.r, seed=seed)
     run = run_fence(make_robots(layout, bus, "fop", o, seed=seed), layout, points, horizon,
-                    bus, seed=seed)
+                    bus, seed=seed, scene=model["scene"])
     out: dict[str, float] = {}
     for s, name in enumerate(SEGMENTS):
         qs = np.flatnonzero(seg_of == s)
@@ -107,7 +120,10 @@ def table81(params: dict[str, Any], seed: int, model: dict[str, Any]) -> dict[st
             for c in CRITERIA:
                 out[f"{src}_{c}_{name}"] = pooled[c]
     out.update(turn_time=model["turn_time"], period=period,
-               max_lateral_error=float(np.abs(run.lateral_error).max()))
+               max_lateral_error=float(np.abs(run.lateral_error).max()),
+               # scenes this worker has compiled so far: constant over its runs when the
+               # model is reused (tests/test_model_reuse.py)
+               scene_compiles=compile_count())
     return out
 
 

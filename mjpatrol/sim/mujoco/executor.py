@@ -26,7 +26,7 @@ from ...visits import VisitLog
 from .area_executor import AreaRun, run_area_plan  # noqa: F401  (one entry point)
 from .fence_drive import HOLD, OBSTACLE_GAP, FenceDriver
 from .robots.rv400 import BODY_RADIUS
-from .scenes.fence import FenceSpec, build_fence_scene
+from .scenes.fence import FenceScene, FenceSpec, build_fence_scene, start_key
 from .world import PhysicsParams, World, footprint_entries
 
 #: Fastest cruise the wheel motors sustain with margin for steering (m/s); 12 rad/s x R.
@@ -138,7 +138,8 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
               params: PhysicsParams | None = None, spec: FenceSpec | None = None,
               video: str | None = None, camera: str = "top", progress: bool = False,
               t_start: float = 0.0, fps: int = 15, speedup: float = 4.0,
-              video_size: tuple[int, int] = (640, 360)) -> FenceRun:
+              video_size: tuple[int, int] = (640, 360),
+              scene: FenceScene | None = None) -> FenceRun:
     """Drive FOP (or non-synchronized) machines with physical robots along the fence.
 
     The arguments mirror :func:`mjpatrol.sim.fence_kinematic.run_fence` (minus the motion
@@ -162,6 +163,11 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
         progress: show a progress bar on stderr.
         t_start: start of the observed window of the log (e.g. to drop a warm-up).
         fps, speedup, video_size: video frame rate, time-lapse factor, (width, height).
+        scene: a compiled fence scene to reuse: :func:`build_fence_scene` of this fence
+            and the machines' starts (a MuJoCo model's constants depend on the compiled
+            pose, see ``Compiled.reset``). It is reset first (model fields a run changes
+            restored, ``mj_resetData``), so the run is bit for bit the run on a freshly
+            built scene. Default: build one.
     """
     from ...fence.bus import EXTERNAL, Bus, Message
 
@@ -191,7 +197,14 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
               if points is None else np.asarray(points, dtype=float).ravel())
     rng = np.random.default_rng(seed)
     starts = [(m.initial_position, m.initial_heading) for m in machines]
-    scene = build_fence_scene(spec, starts)
+    if scene is None:
+        scene = build_fence_scene(spec, starts)
+    elif scene.spec != spec or scene.starts != start_key(starts):
+        raise UserError(f"the prebuilt scene is a {scene.spec.length:g} m fence with robots "
+                        f"at {list(scene.starts)}; this run needs {spec.length:g} m and "
+                        f"{list(start_key(starts))}",
+                        "build the scene with this run's FenceSpec and starts, or pass none")
+    scene.compiled.reset()
     world = World(scene.compiled, params.control_dt,
                   capacity=int(duration / params.control_dt) + 8)
     driver = FenceDriver(world, spec, params, rng)

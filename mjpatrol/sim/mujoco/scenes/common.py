@@ -8,7 +8,7 @@ A scene is an ``mjcf.RootElement`` (dm_control) holding only the environment; ro
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -80,23 +80,68 @@ def make_robots(n: int, prefix: str = "rv400") -> list[RV400]:
     return [RV400(f"{prefix}_{i}", MARKER_COLORS[i % len(MARKER_COLORS)]) for i in range(n)]
 
 
+#: Model fields a run may change (``World.lock_wheels``: a dead robot's gearbox) and
+#: ``Compiled.reset`` restores, so that a reused model starts every run as compiled.
+RUN_MUTABLE_FIELDS = ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange")
+
+_compiles = 0  # compile_scene calls in this process (see compile_count)
+
+
+def compile_count() -> int:
+    """How many scenes this process has compiled (to check that a model is reused)."""
+    return _compiles
+
+
 @dataclass
 class Compiled:
-    """A compiled scene: raw model and data, robot handles and their stacked indices."""
+    """A compiled scene: raw model and data, robot handles and their stacked indices.
+
+    One compiled scene serves many runs from the same starts: :meth:`reset` puts model
+    and data back to the state :func:`compile_scene` left them in, so a run on a reused
+    scene is bit for bit a run on a fresh one.
+    """
 
     model: object  # mujoco.MjModel
     data: object  # mujoco.MjData
     robots: tuple[RV400Handles, ...]
     fleet: FleetIndex
     xml: str
+    pristine: dict = field(default_factory=dict, repr=False)  # RUN_MUTABLE_FIELDS copies
+
+    def __post_init__(self) -> None:
+        if not self.pristine:
+            self.pristine = {k: getattr(self.model, k).copy() for k in RUN_MUTABLE_FIELDS}
+            self.pristine["disableflags"] = int(self.model.opt.disableflags)
+
+    def reset(self) -> None:
+        """Restore the run-mutable model fields, ``mj_resetData`` (qpos0, zero velocity,
+        controls, time, warnings, warm start), then ``mj_forward``: the state a fresh
+        :func:`compile_scene` has.
+
+        Robots restart where they were compiled. Moving them elsewhere would not give a
+        fresh compile's physics: the compiler derives constants from qpos0
+        (``body_invweight0``, ``dof_length``, the massless attach bodies' ``body_ipos``),
+        and ``body_invweight0`` enters the contact solver; so a scene is reused only for
+        runs from its own starts (tests/test_model_reuse.py).
+        """
+        import mujoco
+
+        m, d = self.model, self.data
+        for k in RUN_MUTABLE_FIELDS:
+            getattr(m, k)[:] = self.pristine[k]
+        m.opt.disableflags = self.pristine["disableflags"]
+        mujoco.mj_resetData(m, d)
+        mujoco.mj_forward(m, d)
 
 
 def compile_scene(root, robots: list[RV400]) -> Compiled:
     """Compile an mjcf scene to raw mujoco objects; robots keep their attach poses."""
     import mujoco
 
+    global _compiles
     xml = root.to_xml_string()
     model = mujoco.MjModel.from_xml_string(xml, assets=root.get_assets())
+    _compiles += 1
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     handles = tuple(r.bind(model) for r in robots)

@@ -60,19 +60,29 @@ class FenceSpec:
 
 @dataclass
 class FenceScene:
+    """A compiled fence scene; ``starts`` (:func:`start_key`) are the robots' compiled
+    starts, the only ones a reuse of it may run from (see ``Compiled.reset``)."""
+
     spec: FenceSpec
     compiled: Compiled
+    starts: tuple = ()
 
     @property
     def follow_y(self) -> float:
         return self.spec.follow_y
 
 
+def start_key(starts: list[tuple[float, float]] | np.ndarray) -> tuple:
+    """Starts as a comparable key: ((s, heading_sign), ...) with the sign +1 or -1."""
+    return tuple((float(s), 1 if sign > 0 else -1) for s, sign in starts)
+
+
 def build_fence_scene(spec: FenceSpec, starts: list[tuple[float, float]] | np.ndarray,
                       timestep: float | None = None) -> FenceScene:
     """Build and compile the fence scene with one robot per ``(s, heading_sign)`` start.
 
-    ``heading_sign`` +1 faces +x (fence on the robot's left), -1 faces -x.
+    ``heading_sign`` +1 faces +x (fence on the robot's left), -1 faces -x. The compiled
+    scene can serve many runs from these starts (``run_fence(..., scene=...)``).
     """
     from .common import TIMESTEP
 
@@ -92,4 +102,4 @@ def build_fence_scene(spec: FenceSpec, starts: list[tuple[float, float]] | np.nd
     robots = make_robots(len(starts))
     for robot, (s, sign) in zip(robots, starts):
         attach_robot(root, robot, float(s), spec.follow_y, 0.0 if sign > 0 else np.pi)
-    return FenceScene(spec, compile_scene(root, robots))
+    return FenceScene(spec, compile_scene(root, robots), start_key(starts))
