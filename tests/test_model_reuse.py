@@ -135,3 +135,36 @@ def test_runner_compiles_once_per_worker(tmp_path):
     for k, r in rows[1].items():
         assert r["seed"] == rows[2][k]["seed"]
         assert r["metrics"] == rows[2][k]["metrics"]
+
+
+def test_reused_area_scene_gives_the_fresh_runs():
+    """The area executor reuses a scene the same way (a dead robot, odometry drawn from
+    the seed, two seeds in sequence)."""
+    from mjpatrol.area.plan import plan_area
+    from mjpatrol.area.types import AreaMap
+    from mjpatrol.errors import UserError
+    from mjpatrol.sim.controller import Kill
+    from mjpatrol.sim.mujoco.area_executor import area_scene_for, run_area_plan
+
+    free = np.ones((4, 6), dtype=bool)
+    free[1:3, 2:4] = False
+    plan = plan_area(AreaMap(free, 0.5, (0.0, 0.0), "reuse-room"), k=2, seed=0)
+    horizon, kills = 25.0, [Kill(1, 8.0)]
+    scene = area_scene_for(plan, horizon, kills=kills)
+    compiles = compile_count()
+
+    def run(seed, sc=None):
+        return run_area_plan(plan, horizon, kills=kills, seed=seed, dead="obstacle",
+                             localization="odometry", scene=sc)
+
+    reused = [run(seed, scene) for seed in (1, 2)]
+    assert compile_count() == compiles
+    for seed, a in zip((1, 2), reused):
+        b = run(seed)
+        assert np.array_equal(a.times, b.times) and np.array_equal(a.poses, b.poses)
+        assert np.array_equal(a.log.time, b.log.time)
+        assert np.array_equal(a.log.robot, b.log.robot)
+    assert not np.array_equal(reused[0].poses, reused[1].poses)
+    with pytest.raises(UserError, match="prebuilt area scene"):
+        run_area_plan(plan, horizon, scene=area_scene_for(plan, horizon, kills=kills,
+                                                          height=np.zeros(free.shape)))

@@ -112,13 +112,38 @@ class AreaRun:
         return float(np.mean(np.concatenate(gaps)))
 
 
+def start_poses(legs: list) -> list[tuple[float, float, float]]:
+    """Each robot's (x, y, yaw) at t = 0 (its first point, facing the next distinct one),
+    from its legs (:func:`legs_of`): the starts its scene is built with."""
+    starts = []
+    for lg in legs:
+        p = lg[0].points
+        nxt = next((q for leg in lg for q in leg.points if np.hypot(*(q - p[0])) > 1e-9),
+                   p[0] + np.array([1.0, 0.0]))
+        starts.append((p[0][0], p[0][1], float(np.arctan2(nxt[1] - p[0][1],
+                                                          nxt[0] - p[0][0]))))
+    return starts
+
+
+def area_scene_for(plan, duration: float, *, kills=(), events=(), strategy: str = "b",
+                   height: np.ndarray | None = None, timelines=None):
+    """The compiled scene :func:`run_area_plan` builds for these arguments, to build once
+    and pass as ``scene=`` to many runs of the same plan."""
+    from ..controller import plan_run
+
+    if timelines is None:
+        timelines = plan_run(plan, duration, list(kills), list(events), strategy).timelines
+    return build_area_scene(plan.area, start_poses([legs_of(tl, plan.area)
+                                                    for tl in timelines]), height=height)
+
+
 def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str = "b",
                   seed: int = 0, params: PhysicsParams | None = None,
                   height: np.ndarray | None = None, dead: str = "removed",
                   localization: str = "truth", video: str | None = None,
                   camera: str = "top", progress: bool = False, t_start: float = 0.0,
                   fps: int = 15, speedup: float = 8.0, timelines=None,
-                  video_size: tuple[int, int] = (640, 480)) -> AreaRun:
+                  video_size: tuple[int, int] = (640, 480), scene=None) -> AreaRun:
     """Carry out an area plan in physics for ``duration`` seconds.
 
     Args:
@@ -136,6 +161,9 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
         video, camera, progress, fps, speedup, video_size: as the fence executor.
         t_start: start of the log's observed window.
         timelines: precomputed timelines (default: ``plan_run``).
+        scene: a compiled :class:`~mjpatrol.sim.mujoco.scenes.area.AreaScene` to reuse:
+            built for this map, terrain and the timelines' starts (as the fence
+            executor's ``scene``); reset first, so the run is the fresh one bit for bit.
     """
     from ..controller import plan_run
     from ..kinematic import cycle_points
@@ -158,14 +186,14 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
     area = plan.area
     n = len(timelines)
     legs = [legs_of(tl, area) for tl in timelines]
-    starts = []
-    for lg in legs:
-        p = lg[0].points
-        nxt = next((q for leg in lg for q in leg.points if np.hypot(*(q - p[0])) > 1e-9),
-                   p[0] + np.array([1.0, 0.0]))
-        starts.append((p[0][0], p[0][1], float(np.arctan2(nxt[1] - p[0][1],
-                                                          nxt[0] - p[0][0]))))
-    scene = build_area_scene(area, starts, height=height)
+    starts = start_poses(legs)
+    if scene is None:
+        scene = build_area_scene(area, starts, height=height)
+    elif not scene.fits(area, starts, height):
+        raise UserError("the prebuilt area scene was built for another map, terrain or "
+                        "robot starts", "build it with build_area_scene(area, starts, "
+                        "height) for this plan, or pass none")
+    scene.compiled.reset()
     world = World(scene.compiled, params.control_dt,
                   capacity=int(duration / params.control_dt) + 8)
     rng = np.random.default_rng(seed)

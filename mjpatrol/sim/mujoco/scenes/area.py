@@ -34,9 +34,27 @@ HFIELD_SAMPLES = 4
 
 @dataclass
 class AreaScene:
+    """A compiled area scene; ``starts`` are the robots' compiled (x, y, yaw), the only
+    ones a reuse of it may run from (see ``Compiled.reset``)."""
+
     area: AreaMap
     height: np.ndarray | None
     compiled: Compiled
+    starts: tuple = ()
+
+    def fits(self, area: AreaMap, starts, height: np.ndarray | None) -> bool:
+        """Whether this scene is the one :func:`build_area_scene` would build for these."""
+        same_map = self.area is area or (
+            np.array_equal(self.area.free, area.free) and self.area.tool_size == area.tool_size
+            and tuple(self.area.origin) == tuple(area.origin))
+        same_terrain = ((self.height is None) == (height is None)
+                        and (height is None or np.array_equal(self.height, height)))
+        return same_map and same_terrain and self.starts == area_start_key(starts)
+
+
+def area_start_key(starts) -> tuple:
+    """Starts ``(x, y, yaw)`` as a comparable key."""
+    return tuple((float(x), float(y), float(yaw)) for x, y, yaw in starts)
 
 
 def hill(area: AreaMap, peak: float = 0.1, center: tuple[float, float] | None = None,
@@ -147,7 +165,7 @@ def build_area_scene(area: AreaMap, starts: list[tuple[float, float, float]],
             rc = ((oy + h * d - y) / d - 0.5, (x - ox) / d - 0.5)
             z0 = float(_bilinear(height, rc)) + 0.002
         attach_robot(root, robot, float(x), float(y), float(yaw), z0)
-    return AreaScene(area, height, compile_scene(root, robots))
+    return AreaScene(area, height, compile_scene(root, robots), area_start_key(starts))
 
 
 def _bilinear(height: np.ndarray, rc: tuple[float, float]) -> float:
