@@ -12,6 +12,7 @@ from mjpatrol.sim.mujoco.calibrate import (
     calibrate_area_costs,
     calibrate_corner_delta,
     cycle_corners,
+    planning_costs,
 )
 from mjpatrol.sim.mujoco.robots.rv400 import WHEEL_RADIUS
 from mjpatrol.sim.mujoco.scenes.area import hill
@@ -45,6 +46,14 @@ def test_flat_calibration_is_distance_over_speed(flat_costs):
 
     assert np.all(used[move_mask(FREE)])
     np.testing.assert_allclose(flat_costs[used], D / SPEED, rtol=0.01)
+
+
+def test_flat_planning_costs_from_a_patch_equal_driving_the_whole_map(flat_costs):
+    """On a flat floor the open-patch calibration stands for driving every run of the map."""
+    patch = planning_costs(AREA)
+    assert patch.shape == (4, *FREE.shape)
+    used = np.isfinite(flat_costs)
+    np.testing.assert_allclose(patch[used], flat_costs[used], rtol=0.01)
 
 
 def test_hill_makes_costs_directional():

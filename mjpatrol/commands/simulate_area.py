@@ -52,9 +52,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--video", metavar="PATH",
                         help="--engine mujoco: write a top-view video (.mp4), e.g. "
                         "renders/area.mp4")
-    parser.add_argument("--calibrate", action="store_true",
+    parser.add_argument("--calibrate", action=argparse.BooleanOptionalAction, default=None,
                         help="--engine mujoco: plan on directional costs measured by driving "
-                        "the robot across the scene (mjpatrol.sim.mujoco.calibrate)")
+                        "the robot across the scene (mjpatrol.sim.mujoco.calibrate); the "
+                        "default with --engine mujoco unless --costs/--heightmap is given, "
+                        "since a plan at 1 s per cell would not match the robot's pace")
     parser.add_argument("--plot", nargs="?", const="", metavar="PATH",
                         help="save the execution picture (PNG; default "
                         "renders/simulate_area_<map>.png)")
@@ -164,6 +166,7 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
         "strategy": strategy, "seed": seed,
         "metrics": metrics.summary(log, warmup=warm),
         "reorganizations": [], "events": [], "collisions": collisions,
+        "reservation": dict(rp.reservation),
     }
     for ro in rp.reorganizations:
         d = ro.as_dict()
@@ -222,6 +225,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"negative or zero --duration {args.duration:g}",
                         "give --duration T > 0")
     amap, costs = load_inputs(args)
+    if args.calibrate is None:
+        args.calibrate = args.engine == "mujoco" and not (args.costs or args.heightmap)
     if (args.video or args.calibrate) and args.engine != "mujoco":
         raise UserError("--video and --calibrate need the physics engine",
                         "add --engine mujoco")

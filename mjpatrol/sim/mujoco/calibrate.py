@@ -267,11 +267,26 @@ def calibrate_corner_delta(tool_size: float = 0.5, params=None, cells: int = 4) 
     return float(times[1] - times[0])
 
 
-def planning_costs(area, height: np.ndarray | None = None, params=None) -> np.ndarray:
+def planning_costs(area, height: np.ndarray | None = None, params=None,
+                   patch: int = 8) -> np.ndarray:
     """Calibrated costs ready for ``plan_area``: moves no run measured (into walls, off the
-    grid; the planner never takes them) get the flat cost D / v instead of NaN."""
+    grid; the planner never takes them) get the flat cost D / v instead of NaN.
+
+    On a flat floor (``height is None``) a move's cost depends on its direction only, so
+    the robot is driven on an open ``patch`` x ``patch`` floor of the same tool size and
+    each direction's median measured move is used everywhere: the same physics as
+    driving every row and column of the map, without one robot per run of a large map
+    (a 1000-cell map needed 200 s of calibration that way, this needs a few seconds).
+    """
+    from ...area.types import AreaMap
     from .area_executor import area_params
 
     params = params or area_params()
+    if height is None:
+        open_floor = AreaMap(np.ones((patch, patch), dtype=bool), area.tool_size,
+                             (0.0, 0.0), "calibration patch")
+        measured, _ = calibrate_area_costs(open_floor, None, params)
+        per_dir = np.nanmedian(measured.reshape(4, -1), axis=1)
+        return np.broadcast_to(per_dir[:, None, None], (4, *area.free.shape)).copy()
     costs, _ = calibrate_area_costs(area, height, params)
     return np.where(np.isfinite(costs), costs, area.tool_size / params.speed)
