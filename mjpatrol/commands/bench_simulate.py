@@ -43,7 +43,7 @@ def ours(plan, periods: float) -> tuple[float, int, float]:
     t, c = time.perf_counter(), time.process_time()
     rp = controller.plan_run(plan, T)
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T)
-    metrics.summary(ex.log, warmup=plan.bottleneck + max(r.start_wait for r in plan.robots))
+    metrics.summary(ex.log, warmup=rp.t_start_patrol + max(r.start_wait for r in plan.robots))
     return time.perf_counter() - t, len(ex.log), time.process_time() - c
 
 

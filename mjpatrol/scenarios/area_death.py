@@ -97,7 +97,8 @@ def theorem5_death(params: dict[str, Any], seed: int, model: tuple[Any, np.ndarr
     rng = np.random.default_rng(seed)
     plan = plan_area(decomp, k, costs=costs, seed=int(rng.integers(2**31)))
     C, cyc, laps = plan.cycle.cost, plan.cycle, params["laps"]
-    t_patrol = plan.bottleneck + max(r.start_wait for r in plan.robots)
+    # the common start after the collision-free placement walks (>= plan.bottleneck)
+    t_patrol = kinematic.patrol_start(plan) + max(r.start_wait for r in plan.robots)
     t_death = t_patrol + float(rng.uniform(0, C))
     dead = sorted(int(r) for r in rng.choice(k, size=deaths, replace=False))
     k_after = k - deaths

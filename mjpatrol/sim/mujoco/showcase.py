@@ -133,6 +133,7 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
               video: bool = True, progress: bool = True) -> dict:
     """Calibrate costs on a hilly crop, plan on them, patrol in physics."""
     from ...area.plan import plan_area
+    from ...sim.kinematic import patrol_start
     from .area_executor import run_area_plan
     from .calibrate import calibrate_area_costs, calibrate_corner_delta, cycle_corners
     from .scenes.area import hill
@@ -147,7 +148,8 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
     used = np.isfinite(raw)
     costs = np.where(used, raw, TOOL_SIZE / 0.25)  # moves into walls: never used
     plan = plan_area(area, k=robots, costs=costs, seed=seed)
-    horizon = plan.bottleneck + periods * plan.period + plan.period / robots
+    t_patrol = patrol_start(plan)  # after the collision-free placement walks (>= bottleneck)
+    horizon = t_patrol + periods * plan.period + plan.period / robots
     _say(f"area: cycle of {len(plan.cycle)} cells, {robots} robots, predicted visit "
          f"interval {plan.period:.1f} s; {horizon:.0f} s of physics"
          + (", with video" if video else ""))
@@ -157,7 +159,7 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
     measured = run.measured_period()
     delta = calibrate_corner_delta(TOOL_SIZE)
     corrected = (plan.cycle.cost + cycle_corners(plan.cycle) * delta) / plan.k
-    after = run.log.window(plan.bottleneck)
+    after = run.log.window(t_patrol)
     plot = _area_plot(area, plan, run, out / "demo_area_physics.png")
     flat = TOOL_SIZE / 0.25
     return {
