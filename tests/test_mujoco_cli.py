@@ -34,6 +34,31 @@ def test_simulate_area_mujoco_calibrated_plan_predicts_the_period(tmp_path, caps
     assert res["period"] == pytest.approx(res["metrics"]["interval_mean"], rel=0.06)
 
 
+def test_simulate_area_mujoco_drives_the_heightmap_and_plans_on_measured_costs(tmp_path,
+                                                                                capsys):
+    """--heightmap with the physics engine: the hill is in the scene, the costs are measured
+    on it, and the plan still predicts the period."""
+    import numpy as np
+
+    from mjpatrol.area.grid import load_ascii
+    from mjpatrol.sim.mujoco.scenes.area import hill
+
+    room = tmp_path / "room.txt"
+    room.write_text("\n".join(["." * 12] * 8) + "\n")
+    heights = tmp_path / "hill.npy"
+    np.save(heights, hill(load_ascii(str(room), 0.5), 0.06, (3.5, 5.5), 1.2))
+    runs = {}
+    for extra in ([], ["--heightmap", str(heights)]):
+        assert cli.main(["simulate", "area", str(room), "-D", "0.5", "-k", "2", "--engine",
+                         "mujoco", "--duration", "200", "--json", *extra]) == 0
+        runs[bool(extra)] = json.loads(capsys.readouterr().out)
+    flat, hilly = runs[False], runs[True]
+    # measured on the hill: different costs (up slower, down faster: nearly cancelling
+    # around a closed cycle, as a DC motor's linear droop predicts)
+    assert hilly["cycle_cost"] != pytest.approx(flat["cycle_cost"], rel=1e-6)
+    assert hilly["period"] == pytest.approx(hilly["metrics"]["interval_mean"], rel=0.05)
+
+
 def test_mujoco_only_options_need_the_mujoco_engine(capsys):
     assert cli.main(["simulate", "fence", "--length", "5.4", "--robots", "3",
                      "--video", "x.mp4"]) == 2

@@ -116,10 +116,9 @@ def heightmap_costs(height: np.ndarray, tool_size: float, speed: float = 1.0,
     return costs
 
 
-def load_heightmap(path: str | Path, free: np.ndarray, tool_size: float, speed: float = 1.0,
-                   alpha: float = 2.0, max_speedup: float = 2.0) -> np.ndarray:
-    """Costs from a heightmap file: ``.npy`` (one (H, W) array, metres) or ``.npz`` with an
-    array ``height``. See :func:`heightmap_costs` for the speed model."""
+def read_heightmap(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
+    """Heights (m) per fine cell from ``.npy`` (one (H, W) array) or ``.npz`` with an array
+    ``height``, fitted to the fine grid ``shape`` (the loaders' even-padding included)."""
     path = Path(path)
     try:
         if path.suffix.lower() == ".npz":
@@ -136,6 +135,14 @@ def load_heightmap(path: str | Path, free: np.ndarray, tool_size: float, speed: 
     if height.ndim != 2:
         raise UserError(f"heightmap {str(path)!r} is {height.ndim}-D", "give an (H, W) array")
     edge = float(height[-1, -1]) if height.size else 0.0
-    height = _fit_to_grid(height, free.shape, "heightmap", edge)
+    return _fit_to_grid(height, shape, "heightmap", edge)
+
+
+def load_heightmap(path: str | Path, free: np.ndarray, tool_size: float, speed: float = 1.0,
+                   alpha: float = 2.0, max_speedup: float = 2.0) -> np.ndarray:
+    """Costs from a heightmap file (:func:`read_heightmap`). See :func:`heightmap_costs` for
+    the speed model."""
+    path = Path(path)
+    height = read_heightmap(path, free.shape)
     costs = heightmap_costs(height, tool_size, speed, alpha, max_speedup)
     return validate_costs(costs, free, f"costs from heightmap {path.name}")

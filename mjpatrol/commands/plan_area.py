@@ -32,7 +32,10 @@ def parse_bw(text: str) -> float | str:
     return value
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
+def add_map_arguments(parser: argparse.ArgumentParser,
+                      seed_help: str = "seed for default starts") -> None:
+    """The map, robot and terrain-cost arguments that ``plan area`` and ``simulate area``
+    share; :func:`load_inputs` reads them back."""
     parser.add_argument("map", metavar="MAP",
                         help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
                         " or a bundled map name, e.g. DIAG_labs")
@@ -43,7 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--starts", nargs="+", metavar="R,C",
                         help="fine start cells row,col (default: K seeded random free cells "
                         "connected to the patrolled area)")
-    parser.add_argument("--seed", type=int, default=0, help="seed for default starts")
+    parser.add_argument("--seed", type=int, default=0, help=seed_help)
     costs = parser.add_mutually_exclusive_group()
     costs.add_argument("--costs", metavar="FILE",
                        help=".npz with arrays N, E, S, W: seconds to move from each fine cell")
@@ -54,12 +57,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="flat speed in m/s for --heightmap (default 1)")
     parser.add_argument("--slope-alpha", type=float, default=2.0,
                         help="uphill slow-down exponent for --heightmap (default 2)")
+    parser.add_argument("--cell-size", type=float, default=None,
+                        help="ASCII maps: metres per character (default: D)")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_map_arguments(parser)
     parser.add_argument("--bw", type=parse_bw, default=None, metavar="BW|exact",
                         help="Initialization's phase step BW in seconds (default: 1 for integer "
                         "costs, else the mean step cost); 'exact' tries every phase where a "
                         "position meets a cell")
-    parser.add_argument("--cell-size", type=float, default=None,
-                        help="ASCII maps: metres per character (default: D)")
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
                         help="write the plan as JSON (docs/plan-schema.md) to PATH or stdout")
     parser.add_argument("--plot", metavar="PATH", help="save a picture of the plan (PNG)")

@@ -14,24 +14,9 @@ SCHEMA_VERSION = 1
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("map", metavar="MAP",
-                        help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
-                        " or a bundled map name, e.g. DIAG_labs")
-    parser.add_argument("--tool-size", "-D", type=float, required=True, metavar="D",
-                        help="tool size D in metres (fine cells DxD)")
-    parser.add_argument("--robots", "-k", type=int, metavar="K",
-                        help="number of robots (default: the number of --starts)")
-    parser.add_argument("--starts", nargs="+", metavar="R,C", help="fine start cells row,col")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed for the default starts and the physics (default 0)")
-    costs = parser.add_mutually_exclusive_group()
-    costs.add_argument("--costs", metavar="FILE", help=".npz with arrays N, E, S, W")
-    costs.add_argument("--heightmap", metavar="FILE", help=".npy heights (m) per fine cell")
-    parser.add_argument("--speed", type=float, default=1.0, help="flat speed for --heightmap")
-    parser.add_argument("--slope-alpha", type=float, default=2.0,
-                        help="uphill slow-down exponent for --heightmap")
-    parser.add_argument("--cell-size", type=float, default=None,
-                        help="ASCII maps: metres per character (default: D)")
+    from .plan_area import add_map_arguments
+
+    add_map_arguments(parser, "seed for the default starts and the physics (default 0)")
     parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic",
                         help="executor (default kinematic)")
     parser.add_argument("--duration", type=float, required=True, metavar="T",
@@ -55,8 +40,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibrate", action=argparse.BooleanOptionalAction, default=None,
                         help="--engine mujoco: plan on directional costs measured by driving "
                         "the robot across the scene (mjpatrol.sim.mujoco.calibrate); the "
-                        "default with --engine mujoco unless --costs/--heightmap is given, "
-                        "since a plan at 1 s per cell would not match the robot's pace")
+                        "default with --engine mujoco unless --costs is given (with "
+                        "--heightmap the robot drives the hills), since a plan at 1 s per "
+                        "cell would not match the robot's pace")
     parser.add_argument("--plot", nargs="?", const="", metavar="PATH",
                         help="save the execution picture (PNG; default "
                         "renders/simulate_area_<map>.png)")
@@ -127,7 +113,7 @@ def _clean(obj):
 
 def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
              engine: str = "kinematic", seed: int = 0, warmup: float | None = None,
-             video: str | None = None) -> dict:
+             video: str | None = None, height=None) -> dict:
     """Run and measure: returns ``(results, run_plan, log)`` — the JSON-able results
     (docs/simulate-schema.md), the controller's :class:`RunPlan` and the VisitLog."""
     from .. import metrics
@@ -151,7 +137,7 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
                             "use --engine kinematic") from err
         run = run_area_plan(plan, duration, kills=list(kills), events=list(events),
                             strategy=strategy, seed=seed, timelines=rp.timelines,
-                            video=video, progress=sys.stderr.isatty())
+                            video=video, height=height, progress=sys.stderr.isatty())
         log = run.log
     start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
     warm = start if warmup is None else float(warmup)
@@ -225,24 +211,30 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"negative or zero --duration {args.duration:g}",
                         "give --duration T > 0")
     amap, costs = load_inputs(args)
+    height = None
+    if args.engine == "mujoco" and args.heightmap:
+        from ..area.terrain import read_heightmap
+
+        height = read_heightmap(args.heightmap, amap.free.shape)  # the physics terrain
     if args.calibrate is None:
-        args.calibrate = args.engine == "mujoco" and not (args.costs or args.heightmap)
+        args.calibrate = args.engine == "mujoco" and not args.costs
     if (args.video or args.calibrate) and args.engine != "mujoco":
         raise UserError("--video and --calibrate need the physics engine",
                         "add --engine mujoco")
     if args.calibrate:
-        if args.costs or args.heightmap:
+        if args.costs:
             raise UserError("--calibrate measures the costs itself",
-                            "drop --costs / --heightmap, or --calibrate")
+                            "drop --costs, or --calibrate")
         from ..sim.mujoco.calibrate import planning_costs
 
-        costs = planning_costs(amap)
+        # with --heightmap the robot drives the hills: measured, not modelled, costs
+        costs = planning_costs(amap, height)
     starts = [parse_cell(s) for s in args.starts] if args.starts else None
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,
-                            args.seed, args.warmup, video=args.video)
+                            args.seed, args.warmup, video=args.video, height=height)
     if args.video:
         res["video"] = args.video
     if args.json:
