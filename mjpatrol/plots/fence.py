@@ -55,7 +55,7 @@ def space_time(pieces, layout: FenceLayout, path: str | Path, t0: float = 0.0,
                 continue
             ls = "-" if p.kind == "move" else ":"
             ax.plot([p.x0, p.x1], [p.t0, p.t1], ls, color=cmap(j % 10), lw=1.6,
-                    label=f"robot {j + 1}" if p is ps[0] else None)
+                    label=f"robot {j}" if p is ps[0] else None)
             if p.kind == "hold":
                 ax.plot([p.x0], [p.t0], "s", color=cmap(j % 10), ms=4)
     ax.set_ylim(t1, t0)

@@ -194,7 +194,7 @@ def _area_plot(area, plan, run, path: Path) -> Path:
     ax.plot(np.r_[cyc[:, 0], cyc[:1, 0]], np.r_[cyc[:, 1], cyc[:1, 1]], "-", color="0.6",
             lw=0.8, label="planned cycle")
     for i in range(run.poses.shape[1]):
-        ax.plot(run.poses[:, i, 0], run.poses[:, i, 1], lw=1.2, label=f"robot {i + 1}")
+        ax.plot(run.poses[:, i, 0], run.poses[:, i, 1], lw=1.2, label=f"robot {i}")
     ax.set_aspect("equal")
     ax.set_title(f"physics patrol: interval {run.measured_period():.1f} s, "
                  f"plan {plan.period:.1f} s")
