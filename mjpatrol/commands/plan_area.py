@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
+
+from .output import add_json_argument, emit_json
 
 HELP = "plan an area patrol: cheapest spanning-tree cycle and optimal equidistant placement"
 
@@ -67,8 +67,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="Initialization's phase step BW in seconds (default: 1 for integer "
                         "costs, else the mean step cost); 'exact' tries every phase where a "
                         "position meets a cell")
-    parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
-                        help="write the plan as JSON (docs/plan-schema.md) to PATH or stdout")
+    add_json_argument(parser, "the plan", "docs/plan-schema.md")
     parser.add_argument("--plot", metavar="PATH", help="save a picture of the plan (PNG)")
 
 
@@ -121,12 +120,7 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
                      bw=args.bw)
     if args.json:
-        text = json.dumps(to_json(plan))
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        emit_json(to_json(plan), args.json)
     if args.json != "-":
         print(summary(plan))
     if args.plot:

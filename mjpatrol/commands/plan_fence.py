@@ -5,12 +5,11 @@ JSON schema: docs/fence-schema.md."""
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
 import numpy as np
 
 from ..errors import UserError
+from .output import add_json_argument, emit_json
 
 HELP = "plan a fence patrol (FOP): segments, trajectories, predicted criteria, best overlap"
 
@@ -33,7 +32,7 @@ def add_fence_args(parser: argparse.ArgumentParser) -> None:
                         help="robot length w (m), taken off the distances (Chapter 8)")
     parser.add_argument("--points", help="sample points x1,x2,... (m from the left end); "
                                          "default: 5 per segment")
-    parser.add_argument("--json", action="store_true", help="print JSON (docs/fence-schema.md)")
+    add_json_argument(parser, "the results", "docs/fence-schema.md")
 
 
 def fence_from_args(args):
@@ -140,9 +139,9 @@ def run(args: argparse.Namespace) -> int:
         out["plot"] = str(space_time(sim.pieces, layout, args.plot,
                                      title=f"FOP o = {o}, r = {layout.r} (two periods)"))
     if args.json:
-        json.dump(out, sys.stdout, indent=1)
-        print()
-        return 0
+        emit_json(out, args.json, indent=1)
+        if args.json == "-":
+            return 0
     print(f"fence {layout.length:.3f} m, {layout.r} robots, overlap {o}; segment time "
           f"{layout.segment_time:.3f} s, period {period:.3f} s")
     for s in out["segments"]:

@@ -4,9 +4,10 @@ measure visit frequencies (JSON keys: docs/simulate-schema.md)."""
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
+
+from .output import add_json_argument, emit_json
 
 HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
 
@@ -32,8 +33,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warmup", type=float, default=None,
                         help="seconds left out of the metrics (default: until every robot "
                         "follows the cycle)")
-    parser.add_argument("--json", nargs="?", const="-", metavar="PATH",
-                        help="write the results as JSON to PATH or stdout")
+    add_json_argument(parser, "the results", "docs/simulate-schema.md")
     parser.add_argument("--video", metavar="PATH",
                         help="--engine mujoco: write a top-view video (.mp4), e.g. "
                         "renders/area.mp4")
@@ -238,12 +238,7 @@ def run(args: argparse.Namespace) -> int:
     if args.video:
         res["video"] = args.video
     if args.json:
-        text = json.dumps(res)
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        emit_json(res, args.json)
     if args.json != "-":
         print(_text(res))
     if args.plot is not None:

@@ -5,12 +5,12 @@ mjpatrol.metrics), events handled, and optional plots. JSON schema: docs/fence-s
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
 from ..errors import UserError
+from .output import emit_json
 from .plan_fence import _f, add_fence_args, fence_from_args, fence_json, segments_json
 
 HELP = "simulate a fence patrol (kinematic or MuJoCo) and measure visit frequencies"
@@ -146,9 +146,9 @@ def run(args: argparse.Namespace) -> int:
         out["plot_intervals"] = str(interval_bars(
             pts, lo, st["mean"], st["max"], p.with_name(p.stem + "_intervals" + p.suffix)))
     if args.json:
-        json.dump(out, sys.stdout, indent=1)
-        print()
-        return 0
+        emit_json(out, args.json, indent=1)
+        if args.json == "-":
+            return 0
     print(f"{args.engine} {args.strategy}: {layout.r} robots, overlap {o}, {duration:.1f} s "
           f"(warm-up {warmup:.1f} s), {len(log)} visits")
     def fmt(v: float | None) -> str:
