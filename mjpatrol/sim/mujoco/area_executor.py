@@ -214,22 +214,16 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
             holding[i], hold_start[i] = True, 0.0
             hold_until[i] = max(legs[i][0].depart, legs[i][0].wait)
 
-    renderer = recorder = None
-    if video:
-        from .render import SceneRenderer, VideoRecorder
+    from .render import RunMonitor
 
-        renderer = SceneRenderer(world.model, *video_size, "nice")
-        h, w = area.shape
-        d = area.tool_size
-        ox, oy = area.origin
-        cam = (renderer.top_camera((ox + w * d / 2, oy + h * d / 2), (w * d + 0.4, h * d + 0.4))
-               if camera == "top" else renderer.follow_camera(scene.compiled.robots[0].body))
-        recorder = VideoRecorder(renderer, cam, fps=fps, speedup=speedup)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(duration), desc="physics (area)", unit="sim s", leave=False)
+    h, w = area.shape
+    d = area.tool_size
+    ox, oy = area.origin
+    monitor = RunMonitor(
+        world.model, video,
+        lambda r: (r.top_camera((ox + w * d / 2, oy + h * d / 2), (w * d + 0.4, h * d + 0.4))
+                   if camera == "top" else r.follow_camera(scene.compiled.robots[0].body)),
+        duration, progress, "physics (area)", fps=fps, speedup=speedup, video_size=video_size)
     park = np.array([area.origin[0] - 3.0, area.origin[1] - 3.0])
     wall0 = _time.perf_counter()
     v = np.zeros(n)
@@ -288,16 +282,9 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
             omega[i] = v[i] * kappa
         world.set_wheels(wheel_speeds(v, omega))
         world.step()
-        if recorder is not None:
-            recorder.maybe_capture(world.data)
-        if bar is not None and int(world.time) > bar.n:
-            bar.update(int(world.time) - bar.n)
+        monitor.tick(world.data)
     wall = _time.perf_counter() - wall0
-    if bar is not None:
-        bar.close()
-    if recorder is not None:
-        recorder.write(video)
-        renderer.close()
+    monitor.close()
 
     times, poses = world.trajectory
     lookup, cells = cycle_points(plan.cycle, area.shape)

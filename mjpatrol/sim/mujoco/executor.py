@@ -249,21 +249,14 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
     for i, m in enumerate(machines):
         apply(i, m.start(t0), t0)
 
-    renderer = recorder = None
-    if video:
-        from .render import SceneRenderer, VideoRecorder
+    from .render import RunMonitor
 
-        renderer = SceneRenderer(world.model, *video_size, "nice")
-        cam = (renderer.top_camera((spec.length / 2, spec.follow_y / 2 + 0.1),
-                                   (spec.length + 0.8, 1.6)) if camera == "top"
-               else renderer.follow_camera(scene.compiled.robots[0].body))
-        recorder = VideoRecorder(renderer, cam, fps=fps, speedup=speedup)
-
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(duration), desc="physics (fence)", unit="sim s", leave=False)
+    monitor = RunMonitor(
+        world.model, video,
+        lambda r: (r.top_camera((spec.length / 2, spec.follow_y / 2 + 0.1),
+                                (spec.length + 0.8, 1.6)) if camera == "top"
+                   else r.follow_camera(scene.compiled.robots[0].body)),
+        duration, progress, "physics (fence)", fps=fps, speedup=speedup, video_size=video_size)
     wall0 = _time.perf_counter()
     from .fence_drive import TURN
 
@@ -335,16 +328,9 @@ def run_fence(robots, layout, points: np.ndarray | None, horizon: float, bus=Non
                 apply(int(i), machines[i].on_halted(t, float(s_est[i])), t)
         for k in np.flatnonzero(~alive):
             driver.mode[k] = HOLD
-        if recorder is not None:
-            recorder.maybe_capture(world.data)
-        if bar is not None and int(t) > bar.n:
-            bar.update(int(t) - bar.n)
+        monitor.tick(world.data)
     wall = _time.perf_counter() - wall0
-    if bar is not None:
-        bar.close()
-    if recorder is not None:
-        recorder.write(video)
-        renderer.close()
+    monitor.close()
 
     times, poses = world.trajectory
     log = fence_visits(times, poses, points, spec.follow_y, deaths, t_start, world.time,

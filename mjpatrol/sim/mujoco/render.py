@@ -166,3 +166,44 @@ def write_video(path: str | Path, frames: list[np.ndarray], fps: int) -> Path:
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     mediapy.write_video(str(path), np.asarray(frames), fps=fps)
     return path
+
+
+class RunMonitor:
+    """What an executor's loop shows while it runs: an optional video and a progress bar.
+
+    Args:
+        model: the compiled model (a video needs a renderer on it).
+        video: .mp4 path, or None for no video.
+        camera: ``camera(renderer) -> camera`` picks the view once the renderer exists.
+        duration: simulated seconds, the progress bar's total.
+        progress: show a tqdm bar on stderr labelled ``label``.
+    """
+
+    def __init__(self, model, video: str | None, camera, duration: float, progress: bool,
+                 label: str, fps: int = 15, speedup: float = 1.0,
+                 video_size: tuple[int, int] = (640, 360)) -> None:
+        self.video = video
+        self.renderer = self.recorder = self.bar = None
+        if video:
+            self.renderer = SceneRenderer(model, *video_size, "nice")
+            self.recorder = VideoRecorder(self.renderer, camera(self.renderer), fps=fps,
+                                          speedup=speedup)
+        if progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=round(duration), desc=label, unit="sim s", leave=False)
+
+    def tick(self, data) -> None:
+        """After a control tick: capture a frame when due, advance the bar."""
+        if self.recorder is not None:
+            self.recorder.maybe_capture(data)
+        if self.bar is not None and int(data.time) > self.bar.n:
+            self.bar.update(int(data.time) - self.bar.n)
+
+    def close(self) -> None:
+        """Close the bar, write the video and free the renderer."""
+        if self.bar is not None:
+            self.bar.close()
+        if self.recorder is not None:
+            self.recorder.write(self.video)
+            self.renderer.close()
