@@ -57,3 +57,21 @@ def make_plan(h: int, w: int, k: int, rng: np.random.Generator, integer: bool = 
     area = AreaMap(np.ones((h, w), bool), 1.0)
     cov = np.ones((h, w), bool)
     return AreaPlan(area, costs, cyc, tuple(robots), cov, ~cov)
+
+
+def small_grid_events(n_seeds: int):
+    """Random events on the small serpentine grids where Lemma 11 fails: yields
+    ``(plan, tau, cell, t, rng)`` per seed whose period exceeds every edge (τ after the
+    start, on a random cycle cell, t up to one spacing; ``rng`` continues the seed's
+    stream for the caller's further draws)."""
+    for seed in range(n_seeds):
+        rng = np.random.default_rng(seed)
+        h, w = [(2, 6), (4, 4), (4, 6), (2, 8), (6, 6)][seed % 5]
+        plan = make_plan(h, w, int(rng.integers(2, 5)), rng)
+        C = plan.cycle.cost
+        if plan.period < plan.cycle.edge_cost.max():
+            continue
+        tau = plan.bottleneck + max(r.start_wait for r in plan.robots) + rng.uniform(1, 2) * C
+        cell = tuple(int(v) for v in plan.cycle.cells[rng.integers(len(plan.cycle))])
+        t = float(rng.uniform(0.1, 1) * C / plan.k)
+        yield plan, tau, cell, t, rng

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from _patrol_helpers import make_plan
+from _patrol_helpers import make_plan, small_grid_events
 
 from mjpatrol import metrics
 from mjpatrol.area.events import Event, cooperate_rounds, patrol_event, single_round_robots
@@ -250,16 +250,8 @@ def test_lemma11_fails_and_a_crossing_free_detour_is_chosen():
     from mjpatrol.area.placement import shortest_paths
 
     printed_collides = avoided = 0
-    for seed in range(60):
-        rng = np.random.default_rng(seed)
-        h, w = [(2, 6), (4, 4), (4, 6), (2, 8), (6, 6)][seed % 5]
-        plan = make_plan(h, w, int(rng.integers(2, 5)), rng)
+    for plan, tau, cell, t, _rng in small_grid_events(60):
         C = plan.cycle.cost
-        if plan.period < plan.cycle.edge_cost.max():
-            continue
-        tau = plan.bottleneck + max(r.start_wait for r in plan.robots) + rng.uniform(1, 2) * C
-        cell = tuple(int(v) for v in plan.cycle.cells[rng.integers(len(plan.cycle))])
-        t = float(rng.uniform(0.1, 1) * C / plan.k)
         n = _numbers(plan, tau, cell, t)
         if n["d_nmin"] - n["d_min"] < 1e-6:
             continue

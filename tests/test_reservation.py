@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from _patrol_helpers import make_plan
+from _patrol_helpers import small_grid_events
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -259,16 +259,8 @@ def test_detours_on_small_grids_meet_nobody():
     serpentine grids where Lemma 11 fails: no collision, no fallback; an event is late
     only when handled from the cycle because every detour would meet someone."""
     seen = 0
-    for seed in range(120):
-        rng = np.random.default_rng(seed)
-        h, w = [(2, 6), (4, 4), (4, 6), (2, 8), (6, 6)][seed % 5]
-        plan = make_plan(h, w, int(rng.integers(2, 5)), rng)
+    for plan, tau, cell, t, rng in small_grid_events(120):
         C = plan.cycle.cost
-        if plan.period < plan.cycle.edge_cost.max():
-            continue
-        tau = plan.bottleneck + max(r.start_wait for r in plan.robots) + rng.uniform(1, 2) * C
-        cell = tuple(int(v) for v in plan.cycle.cells[rng.integers(len(plan.cycle))])
-        t = float(rng.uniform(0.1, 1) * C / plan.k)
         n = controller.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)]
                                 ).events[0].decisions[0]["numbers"]
         d_short = n["d_min_shortest_path"]
@@ -278,7 +270,7 @@ def test_detours_on_small_grids_meet_nobody():
         T = t + d_short + rng.uniform(0.05, 0.95) * (n["d_nmin"] - d_short)
         T_end = tau + T + 2 * C
         rp = controller.plan_run(plan, T_end, events=[Event(cell, t, float(T), tau)])
-        assert find_collisions(rp.timelines, w, T_end) == []
+        assert find_collisions(rp.timelines, plan.area.shape[1], T_end) == []
         assert rp.reservation["fallback"] == 0
         rep = rp.events[0]
         if rep.outcome != "cannot_handle":
