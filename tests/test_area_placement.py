@@ -262,3 +262,19 @@ def test_min_total_below_is_the_cheapest_matching_under_the_threshold_k8(seed):
     assert sorted(cols) == list(range(8))
     assert W[np.arange(8), cols].max() <= b
     assert np.isclose(W[np.arange(8), cols].sum(), vals[ok].sum(axis=1).min())
+
+
+def test_pmpm_float_weights_overflow_from_k17():
+    """PMPM's weights 1, k, k^2, ... over k^2 edges end at k^(k^2 - 1): in float64 the
+    last is finite for k = 16 (16^255 = 2^1020 ~ 1.1e307) and overflows from k = 17."""
+    def last_weight(k: int) -> float:
+        w = np.float64(1.0)
+        with np.errstate(over="ignore"):
+            for _ in range(k * k - 1):
+                w = w * np.float64(k)
+        return float(w)
+
+    assert last_weight(16) == pytest.approx(2.0 ** 1020)
+    assert np.isfinite(last_weight(16)) and last_weight(16) > 1e307
+    assert all(np.isinf(last_weight(k)) for k in (17, 18, 20))
+    assert max(k for k in range(2, 40) if np.isfinite(last_weight(k))) == 16

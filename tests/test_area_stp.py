@@ -74,30 +74,39 @@ def crossing_costs(h: int, w: int) -> np.ndarray:
 
 def hamiltonian_cycles(h: int, w: int) -> list[list[tuple[int, int]]]:
     """All undirected Hamiltonian cycles of the h x w grid graph, by DFS from (0, 0), each
-    once (the two orientations are identified by requiring cell 1 < last cell)."""
+    once (the two orientations are identified by requiring cell 1 < last cell). Pruned:
+    a branch dies when an unvisited cell next to the path keeps fewer than two free
+    neighbours (it could not be passed through); 6 x 6 (1072 cycles) takes ~0.3 s."""
     n = h * w
+    nb = [[] for _ in range(n)]
+    for r in range(h):
+        for c in range(w):
+            for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
+                if 0 <= r + dr < h and 0 <= c + dc < w:
+                    nb[r * w + c].append((r + dr) * w + c + dc)
+    seen = [False] * n
+    seen[0] = True
+    path = [0]
     out = []
-    path = [(0, 0)]
-    seen = {(0, 0)}
 
-    def nbrs(cell):
-        r, c = cell
-        for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
-            if 0 <= r + dr < h and 0 <= c + dc < w:
-                yield (r + dr, c + dc)
+    def free_degree(x: int, head: int) -> int:
+        return sum(1 for y in nb[x] if not seen[y] or y == head or y == 0)
 
     def dfs():
+        cur = path[-1]
         if len(path) == n:
-            if abs(path[-1][0]) + abs(path[-1][1]) == 1 and path[1] < path[-1]:
-                out.append(list(path))
+            if 0 in nb[cur] and path[1] < cur:
+                out.append([divmod(x, w) for x in path])
             return
-        for nb in nbrs(path[-1]):
-            if nb not in seen:
-                seen.add(nb)
-                path.append(nb)
+        for y in nb[cur]:
+            if seen[y]:
+                continue
+            seen[y] = True
+            path.append(y)
+            if all(seen[z] or free_degree(z, y) >= 2 for z in nb[cur] + nb[y]):
                 dfs()
-                path.pop()
-                seen.discard(nb)
+            path.pop()
+            seen[y] = False
 
     dfs()
     return out
@@ -262,3 +271,64 @@ def test_lemma1_counterexample_4x4():
                        independent_cost(np.array(c[::-1]), costs)) for c in cycles)
     got = stp.generate_cycle(np.ones((4, 4), bool), costs)
     assert got.cost == 22 > best_any == 20  # optimal among tree cycles only
+
+
+# ----------------------------------------------------------------------------- Corollary 2
+
+
+def cw_world(a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Is the move a -> b an edge of the CW world (every block circled clockwise)? E on
+    even rows, W on odd rows, S in odd columns, N in even columns."""
+    (r, c), (r2, c2) = a, b
+    if r == r2:
+        return (c2 > c) == (r % 2 == 0)
+    return (r2 > r) == (c % 2 == 1)
+
+
+def world_of(cycle) -> str:
+    n = len(cycle)
+    cw = [cw_world(cycle[i], cycle[(i + 1) % n]) for i in range(n)]
+    return "cw" if all(cw) else "ccw" if not any(cw) else "mixed"
+
+
+def _step_index(cycle, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(direction, row, col) of every move, for costs[d, r, c] sums over many maps."""
+    cells = np.array(cycle)
+    nxt = np.roll(cells, -1, axis=0)
+    d = [[tuple(s) for s in STEPS.tolist()].index(tuple(x)) for x in (nxt - cells).tolist()]
+    return np.array(d), cells[:, 0], cells[:, 1]
+
+
+@pytest.mark.parametrize(("h", "w", "n_cycles", "n_trees", "cheaper"),
+                         [(4, 4, 6, 4, None), (4, 6, 37, 15, 13), (6, 6, 1072, 192, 17)])
+def test_corollary2_fails_non_tree_cycles_mix_worlds(h, w, n_cycles, n_trees, cheaper):
+    """Corollary 2 (a Hamiltonian cycle uses only CW or only CCW edges) is false: the
+    cycles that stay in one world are exactly the spanning-tree cycles; every other one
+    mixes the worlds. Lemma 1's step "a forces b" is valid inside one world; its converse
+    fails because Corollary 2 does. Under random directional costs (uniform 0.1-5 s,
+    seed 0, 20 maps) a non-tree cycle is strictly cheaper than every tree cycle in 13 of
+    20 maps at 4x6 and 17 of 20 at 6x6."""
+    cycles = hamiltonian_cycles(h, w)
+    assert len(cycles) == n_cycles
+    worlds = [world_of(c) for c in cycles]
+    assert worlds.count("ccw") == 0 and worlds.count("cw") == n_trees  # DFS starts east
+    blocks = np.ones((h // 2, w // 2), bool)
+    u, _, kind = stp.coarse_edges(blocks)
+    trees = list(spanning_trees(blocks))
+    assert len(trees) == n_trees
+    tree_sets = {canonical(ordered(stp.tree_cycle(blocks, u[t], kind[t], np.ones((4, h, w)),
+                                                  "cw"), w)) for t in trees}
+    one_world = {canonical(c) for c, wd in zip(cycles, worlds) if wd != "mixed"}
+    assert one_world == tree_sets
+    if cheaper is None:
+        return
+    idx = [_step_index(c, w) for c in cycles]
+    ridx = [_step_index(c[::-1], w) for c in cycles]
+    is_tree = np.array([wd != "mixed" for wd in worlds])
+    rng = np.random.default_rng(0)
+    wins = 0
+    for _ in range(20):
+        costs = rng.uniform(0.1, 5.0, (4, h, w))
+        cost = np.array([min(costs[a].sum(), costs[b].sum()) for a, b in zip(idx, ridx)])
+        wins += bool(cost[~is_tree].min() < cost[is_tree].min() - 1e-9)
+    assert wins == cheaper

@@ -7,6 +7,8 @@ fails, the test asserts that the counterexample exists (docs/fence-model.md has 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -241,20 +243,53 @@ def test_theorem15_sync_has_only_the_two_ends(r: int) -> None:
     assert worst[mid].max() <= ts / 2 + 1e-9
 
 
-def test_theorem13_equal_time_is_optimal_but_not_the_only_optimum() -> None:
-    """Theorem 13: an edge segment longer than t_s makes its end point wait longer
-    ([2.5, 1.5, 2.0] m: 12.5 s > t_s = 10 s); but the minimizer is not unique: with
-    [1.5, 2.5, 2.0] m the worst case stays t_s (the long middle segment is helped by its
-    short neighbour). Non-synchronized robots with drifting phases, a long run."""
-    r = 3
-    ts = FenceLayout(Polyline.straight(6.0), V, r).segment_time
-    out = {}
-    for b in ((0.0, 2.5, 4.0, 6.0), (0.0, 1.5, 4.0, 6.0)):
-        lay = FenceLayout(Polyline.straight(6.0), V, r)
-        object.__setattr__(lay, "boundaries", np.array(b))
-        robots = [NonSyncRobot(i, lay, 0.0 if i % 2 == 0 else 0.5) for i in range(r)]
-        pts = np.linspace(0, 6.0, 121)
-        run = run_fence(robots, lay, MotionModel(V), pts, 3000.0, Bus(r))
-        out[b] = run.response_times(pts, 0.0, 3000.0, n_samples=30000).max()
-    assert out[(0.0, 2.5, 4.0, 6.0)] == pytest.approx(12.5, abs=1e-6) and 12.5 > ts
-    assert out[(0.0, 1.5, 4.0, 6.0)] == pytest.approx(ts, abs=1e-3)
+def _worst_over_phases(b: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Worst arrival at points x over all start phases of non-synchronized robots (t = 0):
+    each robot can be at its farthest turning point at once, so the worst case at x is
+    min over robots of the distance to the robot's farther segment end, over v."""
+    far = np.maximum(np.abs(x[:, None] - b[None, :-1]), np.abs(x[:, None] - b[None, 1:]))
+    return far.min(axis=1) / V
+
+
+def _run_worst(b, phases, horizon: float = 80.0) -> tuple[float, float]:
+    """(worst arrival, where) of one executor run with given boundaries and phases."""
+    r = len(b) - 1
+    lay = FenceLayout(Polyline.straight(float(b[-1])), V, r)
+    object.__setattr__(lay, "boundaries", np.array(b, dtype=float))
+    robots = [NonSyncRobot(i, lay, ph) for i, ph in enumerate(phases)]
+    pts = np.linspace(0, float(b[-1]), 121)
+    run = run_fence(robots, lay, MotionModel(V), pts, horizon, Bus(r))
+    w = run.response_times(pts, 0.0, horizon, n_samples=2000)
+    return float(w.max()), float(pts[w.argmax()])
+
+
+def test_theorem13_equal_split_is_the_unique_worst_case_optimum_r3() -> None:
+    """Theorem 13 is a worst case over phases. [1.5, 2.5, 2.0] m on 6 m reaches t_s = 10 s
+    only for phases (0, 0.5, 0); with (0, 0, 0.5) it gives 11.25 s at x = 3.75 m. Over
+    every split on a 0.1 m grid the worst-over-phases arrival is minimal (10 s) only for
+    the equal split."""
+    ts = FenceLayout(Polyline.straight(6.0), V, 3).segment_time
+    assert ts == pytest.approx(10.0)
+    b = (0.0, 1.5, 4.0, 6.0)
+    lucky, _ = _run_worst(b, (0.0, 0.5, 0.0), horizon=600.0)  # periods 15/25/20 s: LCM 300
+    assert lucky == pytest.approx(ts, abs=1e-3)          # the old "not unique" example
+    worst, at = _run_worst(b, (0.0, 0.0, 0.5))
+    assert worst == pytest.approx(11.25, abs=1e-6) and at == pytest.approx(3.75)
+    # the closed form = the executor's maximum over a grid of phases (turning points)
+    x = np.linspace(0.0, 6.0, 121)
+    grid = max(_run_worst(b, ph)[0] for ph in itertools.product((0.0, 0.5), repeat=3))
+    assert grid == pytest.approx(_worst_over_phases(np.array(b), x).max(), abs=1e-6)
+    eq = max(_run_worst((0.0, 2.0, 4.0, 6.0), ph)[0]
+             for ph in itertools.product((0.0, 0.5), repeat=3))
+    assert eq == pytest.approx(ts, abs=1e-6)
+    # every split (b1, b2) on a 0.1 m grid; x on 0.05 m holds every breakpoint
+    x = np.linspace(0.0, 6.0, 121)
+    best = []
+    for b1 in np.arange(1, 60) / 10:
+        for b2 in np.arange(int(round(b1 * 10)) + 1, 60) / 10:
+            val = _worst_over_phases(np.array([0.0, b1, b2, 6.0]), x).max()
+            best.append((round(val, 9), b1, b2))
+    best.sort()
+    assert best[0] == (pytest.approx(ts), pytest.approx(2.0), pytest.approx(4.0))
+    assert best[1][0] == pytest.approx(ts + 0.25)         # a 0.1 m shift costs 0.25 s
+    assert sum(v <= ts + 1e-9 for v, _, _ in best) == 1   # the optimum is unique
