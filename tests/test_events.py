@@ -274,3 +274,145 @@ def test_lemma11_fails_and_a_crossing_free_detour_is_chosen():
             assert [c for c in ex.collisions if c.time >= tau] == []
     assert printed_collides >= 5       # counterexamples to Lemma 11
     assert avoided >= 1
+
+
+def _centre(tl, w: int, t: np.ndarray) -> np.ndarray:
+    """Continuous (row, col) of a robot at times t: in its cell from arrive to depart,
+    then moving at constant speed to the next cell until it arrives there."""
+    r, c = np.divmod(tl.flat, w)
+    i = np.clip(np.searchsorted(tl.arrive, t, side="right") - 1, 0, len(tl.flat) - 1)
+    j = np.minimum(i + 1, len(tl.flat) - 1)
+    f = np.where((t > tl.depart[i]) & (j > i),
+                 (t - tl.depart[i]) / np.maximum(tl.arrive[j] - tl.depart[i], 1e-12), 0.0)
+    return np.stack([r[i] + f * (r[j] - r[i]), c[i] + f * (c[j] - c[i])], axis=-1)
+
+
+def test_lemma11_conflicts_split_into_handover_and_en_route():
+    """The fastest robot's shortest-path detour, checked against the others' timelines
+    (a cell is held from entry until the next cell is entered, plus one largest edge at
+    l): of 233 detour-forcing events 56 are flagged, but 46 of those are only the
+    intended hand-over (the next cycle robot enters l within one edge after the detour
+    robot arrived). 10 conflict en route; in none do the centres meet (point robots
+    never share a place), but the centres pass 0.08-0.69 cells apart: cell-sized
+    robots overlap. 6 follow a cycle robot down the same edge just ahead of or behind
+    it, 4 cut a corner across its path; none is head-on. The mechanism that fails is
+    the proof's notion of meeting: it compares distances to l at a common place,
+    while bodies collide at centre distances below one cell."""
+    from mjpatrol.area.placement import shortest_paths
+    from mjpatrol.sim.schedule import Timeline, find_collisions
+
+    n_events = flagged = handover = 0
+    en_route = []
+    for plan, tau, cell, t, _rng in small_grid_events(400):
+        C, w = plan.cycle.cost, plan.area.shape[1]
+        n = _numbers(plan, tau, cell, t)
+        if n["d_nmin"] - n["d_min"] < 1e-6:
+            continue
+        n_events += 1
+        T = t + n["d_min"] + 0.5 * (n["d_nmin"] - n["d_min"])
+        ctl = controller.Controller(plan, tau + T + 2 * C)
+        ids = ctl.alive()
+        for i in ids:
+            ctl.commit(i, tau)
+        src = np.array([ctl.state(i)[2] for i in ids])
+        dist, pred = shortest_paths(ctl.graph, src)
+        lf = cell[0] * w + cell[1]
+        j = int(np.argmin([ctl.state(i)[1] - tau + dist[q, lf] for q, i in enumerate(ids)]))
+        leg = ctl._detour(ids[j], pred[j], int(src[j]), lf, int(ctl.index[lf]))
+        if not ctl._detour_collides(ids[j], leg):
+            continue
+        flagged += 1
+        at_l = float(leg.arrive[-1])
+        until = at_l + float(np.max(plan.cycle.edge_cost))
+        probe = Timeline(ids[j], leg.flat, leg.arrive, leg.depart, leg.step, death=until)
+        others = [ctl.timeline(q, until) for q in ids if q != ids[j]]
+        cols = find_collisions([probe, *others], w, until, limit=1000)
+        if all(c.cell == cell and c.time >= at_l - 1e-9 for c in cols):
+            handover += 1
+            continue
+        ts = np.linspace(float(leg.arrive[0]), at_l, 4001)
+        p = _centre(probe, w, ts)
+        gap, o = min((float(np.linalg.norm(_centre(o, w, ts) - p, axis=1).min()), k)
+                     for k, o in enumerate(others))
+        q = _centre(others[o], w, ts)
+        at = int(np.argmin(np.linalg.norm(q - p, axis=1)))
+        v1, v2 = p[min(at + 1, ts.size - 1)] - p[at - 1], q[min(at + 1, ts.size - 1)] - q[at - 1]
+        en_route.append((gap, "same edge" if v1 @ v2 > 0 else "head-on" if v1 @ v2 < 0
+                         else "corner"))
+    assert (n_events, flagged, handover, len(en_route)) == (233, 56, 46, 10)
+    gaps = np.array([g for g, _ in en_route])
+    assert gaps.min() > 0.05 and gaps.max() < 1.0      # no exact meeting; bodies overlap
+    kinds = [k for _, k in en_route]
+    assert (kinds.count("same edge"), kinds.count("corner"), kinds.count("head-on")) == (6, 4, 0)
+
+
+def printed_cooperate(C: float, k: int, d: float, t: float, T: float) -> dict:
+    """Algorithm 4 exactly as printed, in continuous time (point robots, spacing C/k):
+    r = ⌊(T - t)/HC⌋, x = t/(r k); if x <= HC/k every robot stands x at each of r visits,
+    else each robot counts visitCounter = r x down by min(HC/k, visitCounter) per visit
+    (the counter read per robot: "for each robot R_i"). A robot is back at l C after it
+    left, and never passes the one ahead (it waits for it to leave l)."""
+    s = C / k
+    r = math.floor((T - t) / C)
+    x = t / (r * k)
+    capped = x > s
+    left = [r * x] * k                           # each robot's share, t/k
+    stands, last_leave, prev_leave = [], [None] * k, -math.inf
+    i = 0
+    while any(v > 1e-12 for v in left):
+        if left[i] > 1e-12:
+            arrive = d + i * s if last_leave[i] is None else last_leave[i] + C
+            arrive = max(arrive, prev_leave)
+            h = min(s, left[i]) if capped else x
+            left[i] -= h
+            stands.append((i, arrive, arrive + h))
+            last_leave[i] = prev_leave = arrive + h
+        i = (i + 1) % k
+    return {"r": r, "x": x, "capped": capped, "end": max(e for _, _, e in stands),
+            "stands": stands}
+
+
+def test_printed_lemma7_fails_in_the_capped_branch():
+    """C = 100, k = 2, t = 500, T = 650: NoDivision is false (50 + 0 + 500 <= 650), the
+    printed r = 1 gives x = 250 > HC/k = 50, and in the capped branch each robot's own
+    stand delays its return: a round of k stands of HC/k takes C + HC/k, so the relay
+    loses HC/k per round and the last stand ends at 700 > 650."""
+    C, k, d, t, T = 100.0, 2, 0.0, 500.0, 650.0
+    assert not (C * (1 - 1 / k) + d + t > T)
+    out = printed_cooperate(C, k, d, t, T)
+    assert (out["r"], out["x"], out["capped"]) == (1, 250.0, True)
+    assert sum(e - a for _, a, e in out["stands"]) == pytest.approx(t)
+    assert out["end"] == pytest.approx(700.0) and out["end"] > T
+    # ours: no equal division fits (x(r_max) = 62.5 > x_cap), so the event is shared
+    # by a relay, which loses only c_l per hand-over (and falls back to a hold if late)
+    c_l = 1.0
+    assert cooperate_rounds(t, T, d, k, C) == 4 and t / (4 * k) > C / k - c_l
+    dec = patrol_event(Event((0, 0), t, T, 0.0), k, C, c_l, np.array([0, 50.0]),
+                       np.array([0, 50.0]))
+    assert dec.outcome == "relay"
+
+
+def test_printed_lemma9_round_count_is_not_maximal():
+    """C = 100, k = 4, d = 0, t = 8, T = 180: the printed r = ⌊(T - t)/HC⌋ = 1 (x = 2),
+    but two equal rounds (x = 1) end at 177 <= 180 with recovery 0: a division with a
+    smaller x exists, so the printed Lemma 9 is false; our r_max = 2 is the maximum."""
+    C, k, d, t, T = 100.0, 4, 0.0, 8.0, 180.0
+    printed = printed_cooperate(C, k, d, t, T)
+    assert (printed["r"], printed["x"], printed["capped"]) == (1, 2.0, False)
+    assert cooperate_rounds(t, T, d, k, C) == 2
+
+    def equal_rounds(r: int) -> float:           # the last stand's end with r rounds
+        x, end, prev = t / (r * k), 0.0, -math.inf
+        for rho in range(r):
+            for i in range(k):
+                a = max(d + i * C / k + rho * (C + x), prev)
+                end = prev = a + x
+        return end
+
+    assert equal_rounds(1) == pytest.approx(printed["end"]) == pytest.approx(77.0)
+    assert equal_rounds(2) == pytest.approx(177.0) and equal_rounds(2) <= T
+    assert equal_rounds(3) > T                   # 3 rounds are late: 2 is the maximum
+    dec = patrol_event(Event((0, 0), t, T, 0.0), k, C, 1.0, np.array([0, 25, 50, 75.0]),
+                       np.array([0, 25, 50, 75.0]))
+    assert dec.outcome == "cooperate" and dec.rounds == 2 and dec.share == pytest.approx(1.0)
+    assert dec.predicted_finish == pytest.approx(177.0)
