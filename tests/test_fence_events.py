@@ -161,3 +161,78 @@ def test_event_with_motion_error(error) -> None:
     assert last == pytest.approx(plan.finish, abs=1e-6 if exact else 1.0)
     period = float(base.turns[0][2] - base.turns[0][0])
     assert _changed(base, run, pts, lay, after=last + period) == set()
+
+
+# ---------------------------------------------------------------- Algorithm 10, four readings
+READINGS = (("double", "else"), ("double", "after"), ("for", "else"), ("for", "after"))
+
+
+def algorithm10(t_p, iv, start, T_j, t_j, step, where, cap=300):
+    """Algorithm 10 under one literal reading, or None if a loop passes ``cap`` rounds.
+
+    step: "double" = line 15 is an extra increment on top of the for loop's own step;
+    "for" = the for loop's step only (line 15 is the step printed out). where: lines
+    14-15 inside the else branch ("else", as indented) or after the if/else ("after")."""
+    n, count, total, outer = len(iv), 1, t_p, 0
+    while T_j - t_j >= total:
+        outer += 1
+        if outer > cap:
+            return None
+        total, i, count = t_p, start, count + 1
+        h = t_j / count
+        visits, inner = 1, 0
+        while visits <= count - 1:
+            inner += 1
+            if inner > cap:
+                return None
+            i %= n
+            special = i == 0 or i == n // 2
+            total = total + iv[i] if special else total - h
+            if where == "after" or not special:
+                i += 1
+                if step == "double":
+                    visits += 1
+            visits += 1
+    return count - 1
+
+
+def _last_pass_misses(t_p, iv, start, T_j, t_j, N) -> bool:
+    arrival = t_p + sum(iv[(start + k) % len(iv)] for k in range(N - 1))
+    return arrival + t_j / N > T_j + 1e-9
+
+
+def test_algorithm10_four_readings_all_fail() -> None:
+    """The printed example gives 5, 5, 3, 3 under the four readings (the derived count is
+    3): only the "double" readings over-count there. Series 6, 10, 10, 34, 10, 10,
+    t_p = 1 s, startIndex 0, T_j = 15 s, t_j = 2 s fails under every reading (3, 7, 3, 4
+    visits; the 3rd pass arrives at 17 s > 15 s); the derived 2 end at 8 s. Over 1000
+    random series 7.2 the last promised pass misses T_j in 41.3 / 84.4 / 32.2 / 60.8 %
+    of the cases. With p = 0, t = 0 (first interval 0) the two "else" readings never end."""
+    iv = [6.0, 10.0, 10.0, 34.0, 10.0, 10.0]
+    assert [algorithm10(3.0, iv, 1, 30.0, 6.0, *r) for r in READINGS] == [5, 5, 3, 3]
+    assert remainder_event(3.0, iv, 1, 30.0, 6.0) == 3
+    got = [algorithm10(1.0, iv, 0, 15.0, 2.0, *r) for r in READINGS]
+    assert got == [3, 7, 3, 4]
+    assert all(_last_pass_misses(1.0, iv, 0, 15.0, 2.0, N) for N in got)
+    assert remainder_event(1.0, iv, 0, 15.0, 2.0) == 2
+    assert not _last_pass_misses(1.0, iv, 0, 15.0, 2.0, 2)
+    # random cases: series 7.2 with T = 10 s, s = 1..4, o = s..s+2, t in [0, 6] s
+    rng = np.random.default_rng(0)
+    miss = np.zeros(4, int)
+    for _ in range(1000):
+        s, T, t, p = int(rng.integers(1, 5)), 10.0, float(rng.uniform(0, 6)), rng.uniform()
+        o = s + int(rng.integers(0, 3))
+        ser = [2 * p * T + t] + [T] * (s - 1) + [2 * (1 - p + o - s) * T + t] + [T] * (s - 1)
+        start = int(rng.integers(0, len(ser)))
+        t_p = float(rng.uniform(0, ser[start - 1]))
+        t_j = float(rng.uniform(1, 40))
+        T_j = t_p + t_j + float(rng.uniform(0, 2 * sum(ser)))
+        for q, r in enumerate(READINGS):
+            N = algorithm10(t_p, ser, start, T_j, t_j, *r)
+            miss[q] += N is not None and N >= 1 and _last_pass_misses(t_p, ser, start, T_j,
+                                                                       t_j, N)
+    np.testing.assert_allclose(miss / 10.0, [41.3, 84.4, 32.2, 60.8], atol=0.05)
+    # p = 0, t = 0: once the walk sits at index 0 it adds 0 forever and the sum stays <= t_p
+    iv0 = [0.0, 10.0, 10.0, 20.0, 10.0, 10.0]
+    ends = [algorithm10(3.0, iv0, 4, 30.0, 6.0, *r) for r in READINGS]
+    assert ends[0] is None and ends[2] is None and ends[1] is not None and ends[3] is not None
