@@ -129,3 +129,39 @@ def test_figure_8_8_shape_of_the_claim() -> None:
     mx1 = model.series(lay, mm, 1, x).stats()["max"]
     assert 2.2 < mx2[0] / mx2[1:].max() and mx2[0] / mx2[1:].min() < 3.0
     assert mx1[0] / mx1[1:].max() < 1.01
+
+
+def test_section_8_2_3_with_measured_and_seed_parameters() -> None:
+    """Section 8.2.3 rerun with the t and d(x) measured on our MuJoCo RV-400 (v = 0.25 m/s,
+    t = 3.81 s, d tabulated, mjpatrol.fence.measured), with the seed's t = 6 s on the same
+    d, and with t = 6 s and a concave d = 0.8 x^0.5 (robot 0.35 m, eq 6.13). Verdicts:
+    3 robots on 5.40 m prefer o = 1 under all three. "5 robots: o = 2" holds on 9.0 m only
+    with the measured t (4.116 vs 4.146 s), fails there with t = 6 s (4.524 vs 4.146) and
+    on 5.40 m always. Larger o on longer fences: r >= 4 with the measured t and d (r = 4
+    from 12.6 m, where d = 0 keeps o = 1: an effect of d), r >= 5 with t = 6 s, never r = 3."""
+    from mjpatrol.fence import measured
+    from mjpatrol.fence.motion import NoError, PowerError
+
+    lengths, robots = [5.4, 9.0, 12.6, 18.0, 36.0], [3, 4, 5]
+    common = dict(lengths=lengths, robots=robots, speed=measured.SPEED, robot_size=0.35)
+    mj = fplots.best_o_sweep_data(turn_time=measured.TURN_TIME, error=measured.rv400_error(),
+                                  **common)
+    t6 = fplots.best_o_sweep_data(turn_time=6.0, error=measured.rv400_error(), **common)
+    pw = fplots.best_o_sweep_data(turn_time=6.0, error=PowerError(0.8, 0.5), **common)
+    nod = fplots.best_o_sweep_data(turn_time=measured.TURN_TIME, error=NoError(), **common)
+    for sw, o1, o2 in ((mj, 4.146, 4.712), (t6, 4.146, 5.033), (pw, 4.526, 5.308)):
+        v = sw.value[(3, 5.4)]
+        assert (v[1], v[2]) == (pytest.approx(o1, abs=1e-3), pytest.approx(o2, abs=1e-3))
+        assert v[1] < v[2] and v[1] < v[3]
+        assert sw.value[(5, 5.4)][1] < sw.value[(5, 5.4)][2]
+        assert (sw.best[0] == 1).all()                        # r = 3: o = 1 up to 36 m
+    v = mj.value[(5, 9.0)]
+    assert v[2] == pytest.approx(4.116, abs=1e-3) and v[2] < v[1]
+    v = t6.value[(5, 9.0)]
+    assert v[2] == pytest.approx(4.524, abs=1e-3) and v[2] > v[1]
+    assert mj.best[1].tolist() == [1, 1, 2, 2, 2]             # r = 4, measured t and d
+    assert nod.best[1].tolist() == [1, 1, 1, 1, 1]            # same t, d = 0
+    assert mj.best[2].tolist() == [1, 2, 2, 2, 2]             # r = 5
+    assert t6.best[2].tolist() == [1, 1, 1, 2, 2]
+    assert pw.best[2].tolist() == [1, 1, 2, 2, 2]
+    assert t6.best[1].tolist() == [1, 1, 1, 1, 2]

@@ -237,3 +237,15 @@ def test_section_8_2_3_overlap_one_is_more_uniform_in_physics():
     assert std[1] < 0.6 * std[2]
     worst2 = [g.max() for g in out[2]]
     assert worst2[0] > 1.7 * max(worst2[1:])
+
+
+def test_stored_rv400_motion_is_what_calibration_measures():
+    """mjpatrol.fence.measured (used for section 8.2.3 in docs/claims.md) = a fresh
+    calibration: FOP o = 2, 60 s, seed 11."""
+    from mjpatrol.fence import measured
+    from mjpatrol.sim.mujoco.calibrate import calibrate_fence
+
+    fit = calibrate_fence(LAYOUT, 2, 60.0, seed=11)
+    assert fit.turn_time == pytest.approx(measured.TURN_TIME, abs=0.05)
+    d = measured.rv400_error()
+    np.testing.assert_allclose(d(np.array(fit.xs)), fit.ds, atol=0.02)
