@@ -52,7 +52,8 @@ class OneLineParser(argparse.ArgumentParser):
     """argparse, but usage errors are one line naming the problem and where help is."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        # the same prefix as a UserError: every one-line error reads "mjpatrol: error: ..."
+        self.exit(2, f"mjpatrol: error: {message} (see '{self.prog} --help')\n")
 
 
 def _common() -> argparse.ArgumentParser:
@@ -73,8 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     root = OneLineParser(
         prog="mjpatrol",
         description="A MuJoCo physics testbed for multi-robot frequency-based patrolling.",
-        parents=[common],
     )
+    # the subcommands' own --verbose default would overwrite a top-level one: keep it apart
+    root.add_argument("--verbose", dest="verbose_root", action="store_true",
+                      help="print tracebacks on errors")
     root.add_argument("--version", action="version", version=f"mjpatrol {__version__}")
     top = root.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     groups: dict[str, argparse._SubParsersAction] = {}
@@ -103,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.verbose = bool(getattr(args, "verbose", False) or getattr(args, "verbose_root", False))
     run = getattr(args, "_run", None)
     if run is None:
         (getattr(args, "_group_parser", None) or parser).print_help()

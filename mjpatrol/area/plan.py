@@ -62,10 +62,23 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
             raise UserError(f"{k} robots but {starts.shape[0]} start cells",
                             "give one --starts cell per robot")
         k = starts.shape[0]
+        cells, counts = np.unique(starts, axis=0, return_counts=True)
+        if (counts > 1).any():
+            r, c = (int(v) for v in cells[np.argmax(counts > 1)])
+            raise UserError(f"start cell ({r}, {c}) is given to {int(counts.max())} robots",
+                            "give each robot its own start cell")
     cycle, world_costs = generate_cycles(decomp, costs)
     if k > len(cycle):
         raise UserError(f"{k} robots for a cycle of only {len(cycle)} positions",
                         f"use at most {len(cycle)} robots or a smaller --tool-size")
+    # Robots cycle.cost / k apart must not share a cell: the follower enters a cell only
+    # after the leader has entered the next one (kinematic.check_spacing, at plan time).
+    c_max = float(np.max(cycle.edge_cost))
+    if cycle.cost / k < c_max - 1e-12:
+        k_max = max(1, int(cycle.cost // c_max))
+        raise UserError(f"{k} robots are too many for this cycle: they would be "
+                        f"{cycle.cost / k:.4g} s apart but one cycle edge takes {c_max:.4g} s",
+                        f"use at most {k_max} robots, or gentler costs")
     if starts is None:
         starts = default_starts(decomp, k, seed)
     init = initialization(amap.free, costs, cycle, starts, bw=bw, graph=grid_graph(amap.free,

@@ -21,14 +21,18 @@ import time
 
 import numpy as np
 
+from .validate import positive_int
+
 HELP = "benchmark the analytic fence model (10^5 points, every o) and the kinematic executor"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--points", type=int, default=100_000, help="sample points (10^5)")
-    parser.add_argument("--robots", type=int, default=8, help="robots r (8)")
-    parser.add_argument("--periods", type=int, default=1000, help="executor periods (1000)")
-    parser.add_argument("--repeat", type=int, default=3, help="best of N timings (3)")
+    parser.add_argument("--points", type=positive_int(10_000_000), default=100_000,
+                        help="sample points (10^5)")
+    parser.add_argument("--robots", type=positive_int(10_000), default=8, help="robots r (8)")
+    parser.add_argument("--periods", type=positive_int(1_000_000), default=1000,
+                        help="executor periods (1000)")
+    parser.add_argument("--repeat", type=positive_int(100), default=3, help="best of N timings (3)")
 
 
 def _best(fn, repeat: int) -> float:

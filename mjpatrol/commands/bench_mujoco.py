@@ -24,21 +24,23 @@ import argparse
 import os
 import time
 
+from .validate import duration, positive_int, seed
+
 HELP = "benchmark the MuJoCo executor against bare mj_step, and rendering per frame"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--duration", type=float, default=120.0,
+    parser.add_argument("--duration", type=duration(36_000), default=120.0,
                         help="simulated seconds of fence patrol per repeat (default 120)")
-    parser.add_argument("--repeat", type=int, default=3,
+    parser.add_argument("--repeat", type=positive_int(100), default=3,
                         help="alternating executor / bare runs; the fastest counts (3)")
-    parser.add_argument("--overlap", type=int, default=1, help="FOP overlap factor o")
-    parser.add_argument("--frames", type=int, default=20,
+    parser.add_argument("--overlap", type=positive_int(), default=1, help="FOP overlap factor o")
+    parser.add_argument("--frames", type=positive_int(100_000), default=20,
                         help="frames per rendering measurement (default 20)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--reuse-runs", type=int, default=6,
+    parser.add_argument("--seed", type=seed(), default=0)
+    parser.add_argument("--reuse-runs", type=positive_int(1000), default=6,
                         help="runs each with and without model reuse (default 6)")
-    parser.add_argument("--reuse-duration", type=float, default=70.0,
+    parser.add_argument("--reuse-duration", type=duration(36_000), default=70.0,
                         help="simulated seconds per reuse run (default 70, a Table 8.1 run)")
 
 

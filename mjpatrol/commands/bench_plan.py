@@ -5,19 +5,21 @@ from __future__ import annotations
 import argparse
 import time
 
+from .validate import positive_int, seed
+
 HELP = "benchmark the area planner (Generate_Cycle, Initialization, bottleneck assignment)"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--repeats", type=int, default=3,
+    parser.add_argument("--repeats", type=positive_int(100), default=3,
                         help="timed repetitions per row; the best (minimum) is reported")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random instances")
-    parser.add_argument("--cycle-size", type=int, default=1024,
+    parser.add_argument("--seed", type=seed(), default=0, help="seed of the random instances")
+    parser.add_argument("--cycle-size", type=positive_int(100_000), default=1024,
                         help="fine grid side for Generate_Cycle (default 1024)")
-    parser.add_argument("--init-size", type=int, default=256,
+    parser.add_argument("--init-size", type=positive_int(100_000), default=256,
                         help="fine grid side for Initialization (default 256)")
-    parser.add_argument("--init-robots", type=int, default=64)
-    parser.add_argument("--assign-k", type=int, default=1000)
+    parser.add_argument("--init-robots", type=positive_int(100_000), default=64)
+    parser.add_argument("--assign-k", type=positive_int(1_000_000), default=1000)
 
 
 def best_time(fn, repeats: int) -> float:

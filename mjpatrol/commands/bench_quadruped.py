@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+
+from .validate import duration, finite_float, nonneg_float, output_dir, seed
 
 HELP = "quadruped: walking speed error, turn accuracy, falls, odometry, real-time factor"
 
@@ -18,17 +21,18 @@ TURNS_DEG = (15.0, 30.0, 90.0, 180.0)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--walk-seconds", type=float, default=20.0,
+    parser.add_argument("--walk-seconds", type=duration(36_000), default=20.0,
                         help="measured seconds per straight walk (default 20)")
-    parser.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS),
+    parser.add_argument("--speeds", type=finite_float(0, 0.3, unit="m/s", min_open=True), nargs="+",
+                        default=list(SPEEDS),
                         help="commanded speeds in m/s (default 0.10 0.15 0.20 0.25)")
-    parser.add_argument("--random-minutes", type=float, default=10.0,
+    parser.add_argument("--random-minutes", type=nonneg_float("min", 6000), default=10.0,
                         help="minutes of random commands for the fall count (default 10)")
-    parser.add_argument("--speed-seconds", type=float, default=10.0,
+    parser.add_argument("--speed-seconds", type=duration(36_000), default=10.0,
                         help="simulated seconds per real-time-factor row (default 10)")
     parser.add_argument("--mode", choices=("physics", "assisted"), default="physics",
                         help="locomotion mode (physics is the realistic default)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed(), default=0)
     parser.add_argument("--quick", action="store_true",
                         help="short version: 5 s walks, 1 min random, 3 s speed rows")
     parser.add_argument("--renders", default="renders",
@@ -49,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("durations must be positive", "pass e.g. --walk-seconds 20")
     if any(not 0.0 < v <= 0.3 for v in args.speeds):
         raise UserError("speeds must lie in (0, 0.3] m/s", "pass e.g. --speeds 0.1 0.25")
+    if args.renders:
+        args.renders = str(output_dir(args.renders, "--renders"))  # before the work
     if args.quick:
         args.walk_seconds, args.random_minutes, args.speed_seconds = 5.0, 1.0, 3.0
 
@@ -98,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes
-        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False) as bar:
+        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False,
+                  disable=not sys.stderr.isatty()) as bar:
             def advance(s: float) -> None:
                 bar.update(min(s, bar.total - bar.n))
 

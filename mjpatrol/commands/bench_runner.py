@@ -19,6 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .validate import positive_int
+
 HELP = "benchmark the experiment runner: overhead per run, 1 -> 2 worker speed-up"
 
 OVERHEAD_TARGET_S = 0.020
@@ -26,10 +28,11 @@ EFFICIENCY_TARGET = 0.80
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--runs", type=int, default=300, help="no-op runs (default 300)")
-    parser.add_argument("--spin-runs", type=int, default=16,
+    parser.add_argument("--runs", type=positive_int(1_000_000), default=300,
+                        help="no-op runs (default 300)")
+    parser.add_argument("--spin-runs", type=positive_int(100_000), default=16,
                         help="CPU-bound runs for the speed-up (default 16)")
-    parser.add_argument("--work", type=int, default=5_000_000,
+    parser.add_argument("--work", type=positive_int(10**12), default=5_000_000,
                         help="loop iterations per CPU-bound run (default 5M)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
 

@@ -6,20 +6,23 @@ from __future__ import annotations
 import argparse
 import time
 
+from .validate import positive_float, positive_int, seed
+
 HELP = "benchmark the kinematic area executor with metrics (16 robots, 256x256, 10 periods)"
 
 TARGET_S = 5.0
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--size", type=int, default=256, help="map side in fine cells")
-    parser.add_argument("--robots", type=int, default=16)
-    parser.add_argument("--periods", type=float, default=10.0,
+    parser.add_argument("--size", type=positive_int(100_000), default=256,
+                        help="map side in fine cells")
+    parser.add_argument("--robots", type=positive_int(100_000), default=16)
+    parser.add_argument("--periods", type=positive_float("", 1e6), default=10.0,
                         help="run length in cycle periods (cycle cost)")
-    parser.add_argument("--repeats", type=int, default=2,
+    parser.add_argument("--repeats", type=positive_int(100), default=2,
                         help="timed repetitions; the best (minimum) is reported")
     parser.add_argument("--no-table", action="store_true", help="skip the scaling table")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed(), default=0)
 
 
 def _plan(n: int, k: int, seed: int):

@@ -8,7 +8,10 @@ Each step is a small function so later issues can add runs (kinematic, MuJoCo) a
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+from .validate import output_dir, positive_float, positive_int, seed
 
 HELP = ("plan a patrol on a bundled floor plan (DIAG_labs), run fence and area patrols in "
         "MuJoCo physics; pictures, videos and metrics to renders/")
@@ -20,15 +23,17 @@ DEFAULT_ROBOTS = 4
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default=DEFAULT_MAP, help=f"map (default {DEFAULT_MAP})")
-    parser.add_argument("--tool-size", "-D", type=float, default=DEFAULT_TOOL_SIZE,
+    parser.add_argument("--tool-size", "-D", type=positive_float("m"), default=DEFAULT_TOOL_SIZE,
                         help=f"tool size D in metres (default {DEFAULT_TOOL_SIZE})")
-    parser.add_argument("--robots", "-k", type=int, default=DEFAULT_ROBOTS,
+    parser.add_argument("--robots", "-k", type=positive_int(100_000), default=DEFAULT_ROBOTS,
                         help=f"number of robots (default {DEFAULT_ROBOTS})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the robots' start cells")
+    parser.add_argument("--seed", type=seed(), default=0, help="seed of the robots' start cells")
     parser.add_argument("--out", default="renders", help="folder for pictures (default renders)")
     parser.add_argument("--no-physics", action="store_true",
                         help="skip the MuJoCo part (fence experiment and area patrol)")
     parser.add_argument("--no-video", action="store_true", help="MuJoCo part without videos")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (they are shown only when stderr is a terminal)")
 
 
 def plan_step(args: argparse.Namespace):
@@ -61,12 +66,14 @@ def physics_step(args: argparse.Namespace) -> dict:
     a metrics summary (mjpatrol.sim.mujoco.showcase)."""
     from ..sim.mujoco.showcase import physics_demo, print_summary
 
-    summary = physics_demo(args.out, args.seed, video=not args.no_video, progress=True)
+    progress = sys.stderr.isatty() and not args.no_progress  # bars never go to logs
+    summary = physics_demo(args.out, args.seed, video=not args.no_video, progress=progress)
     print_summary(summary)
     return summary
 
 
 def run(args: argparse.Namespace) -> int:
+    args.out = str(output_dir(args.out, "--out"))  # checked before the work
     plan = plan_step(args)
     picture = picture_step(plan, Path(args.out))
     report_step(plan, picture)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .validate import output_dir
+
 HELP = "write a sweep's figures (PNG+SVG), Markdown summary with CIs and z/t-tests"
 
 
@@ -20,6 +22,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from mjpatrol.runner.report import write_report
 
-    path = write_report(args.dir, args.figures, args.spec)
+    figures = output_dir(args.figures, "--figures")  # checked before the work
+    path = write_report(args.dir, figures, args.spec)
     print(f"summary: {path}")
     return 0

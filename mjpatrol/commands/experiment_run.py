@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+from .validate import output_dir, positive_int
 
 HELP = "run a spec's parameter sweep (local process pool or Ray); resumes where it stopped"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", help="experiment spec, .toml or .yaml (see experiments/)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int(4096), default=None,
                         help="parallel workers (default: CPU count, or the Ray cluster's CPUs)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local",
                         help="local: spawned process pool (default); ray: Ray actors")
@@ -24,23 +27,31 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--report", action="store_true",
                         help="also write the report (summary.md, figures) when done")
+    change = parser.add_mutually_exclusive_group()
+    change.add_argument("--extend", action="store_true",
+                        help="DIR holds a sweep of another spec: keep its runs and add these")
+    change.add_argument("--overwrite", action="store_true",
+                        help="DIR holds a sweep of another spec: move its files to "
+                             "DIR/replaced-<time>/ and start afresh")
+    parser.add_argument("--quarantine", action="store_true",
+                        help="move corrupt lines of DIR/results.jsonl to "
+                             "results.jsonl.quarantine before running")
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjpatrol.errors import UserError
     from mjpatrol.runner import load_spec, run_sweep
 
     spec = load_spec(args.spec)  # validated completely before anything runs
-    if args.workers is not None and args.workers < 1:
-        raise UserError("--workers must be at least 1", "e.g. --workers 2")
     if args.backend == "ray":
         from mjpatrol.runner.backends import import_ray
 
         import_ray()
-    out = args.out or Path("results") / spec.name
+    out = output_dir(args.out or Path("results") / spec.name, "--out")
+    on_change = "extend" if args.extend else "overwrite" if args.overwrite else "refuse"
     res = run_sweep(spec, out, backend=args.backend, workers=args.workers,
                     ray_address=args.ray_address, retry_failed=args.retry_failed,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress and sys.stderr.isatty(),
+                    on_change=on_change, quarantine=args.quarantine)
     print(f"{spec.name}: {res.total} runs, {res.skipped} already stored, {res.ran} run now "
           f"({res.failed} failed) in {res.elapsed_s:.1f} s -> {out / 'results.jsonl'}")
     if args.report:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 
@@ -14,11 +15,35 @@ def add_json_argument(parser: argparse.ArgumentParser, what: str, schema: str) -
                         "(instead of the text summary) when PATH is left out")
 
 
+def check_json_path(dest: str | None) -> str | None:
+    """Check ``--json PATH`` before the work (validate.output_file); "-" is stdout."""
+    from .validate import JSON_EXTS, output_file
+
+    if dest is None or dest == "-":
+        return dest
+    return str(output_file(dest, "--json", JSON_EXTS, default_ext=".json"))
+
+
 def emit_json(obj: object, dest: str, indent: int | None = None) -> None:
-    """Write ``obj`` as one JSON document to ``dest`` ("-": stdout)."""
-    text = json.dumps(obj, indent=indent)
+    """Write ``obj`` as one JSON document to ``dest`` ("-": stdout), atomically (a reader
+    never sees half a file). NaN and infinities become null: the file is always valid JSON."""
+    from .validate import atomic_write
+
+    text = json.dumps(_finite(obj), indent=indent, allow_nan=False)
     if dest == "-":
         sys.stdout.write(text + "\n")
     else:
-        with open(dest, "w") as fh:
-            fh.write(text + "\n")
+        atomic_write(dest, text + "\n")
+
+
+def _finite(obj):
+    """``obj`` with non-finite floats as None and numpy scalars as Python numbers."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        return _finite(obj.item())
+    return obj

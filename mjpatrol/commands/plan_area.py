@@ -3,8 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import math
 
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .validate import (
+    PLOT_EXTS,
+    Outputs,
+    finite_float,
+    output_file,
+    positive_float,
+    positive_int,
+    seed,
+)
 
 HELP = "plan an area patrol: cheapest spanning-tree cycle and optimal equidistant placement"
 
@@ -27,8 +37,9 @@ def parse_bw(text: str) -> float | str:
         value = float(text)
     except ValueError as err:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'exact'") from err
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"BW {text} is not > 0")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"BW {text} is not a finite number > 0; give e.g. "
+                                         "--bw 1 (seconds) or --bw exact")
     return value
 
 
@@ -39,25 +50,25 @@ def add_map_arguments(parser: argparse.ArgumentParser,
     parser.add_argument("map", metavar="MAP",
                         help="map file (.yaml ROS map_server, .json polygon, else ASCII '.'/'#')"
                         " or a bundled map name, e.g. DIAG_labs")
-    parser.add_argument("--tool-size", "-D", type=float, required=True, metavar="D",
+    parser.add_argument("--tool-size", "-D", type=positive_float("m"), required=True, metavar="D",
                         help="tool size D in metres: fine cells are DxD, coarse blocks 2Dx2D")
-    parser.add_argument("--robots", "-k", type=int, metavar="K",
+    parser.add_argument("--robots", "-k", type=positive_int(100_000), metavar="K",
                         help="number of robots (default: the number of --starts)")
     parser.add_argument("--starts", nargs="+", metavar="R,C",
                         help="fine start cells row,col (default: K seeded random free cells "
                         "connected to the patrolled area)")
-    parser.add_argument("--seed", type=int, default=0, help=seed_help)
+    parser.add_argument("--seed", type=seed(), default=0, help=seed_help)
     costs = parser.add_mutually_exclusive_group()
     costs.add_argument("--costs", metavar="FILE",
                        help=".npz with arrays N, E, S, W: seconds to move from each fine cell")
     costs.add_argument("--heightmap", metavar="FILE",
                        help=".npy heights (m) per fine cell (or .npz with 'height'); "
                        "time = D/speed * max(exp(alpha*slope), 1/2)")
-    parser.add_argument("--speed", type=float, default=1.0,
+    parser.add_argument("--speed", type=positive_float("m/s"), default=None,
                         help="flat speed in m/s for --heightmap (default 1)")
-    parser.add_argument("--slope-alpha", type=float, default=2.0,
+    parser.add_argument("--slope-alpha", type=finite_float(0, 50), default=None,
                         help="uphill slow-down exponent for --heightmap (default 2)")
-    parser.add_argument("--cell-size", type=float, default=None,
+    parser.add_argument("--cell-size", type=positive_float("m"), default=None,
                         help="ASCII maps: metres per character (default: D)")
 
 
@@ -76,9 +87,19 @@ def load_inputs(args: argparse.Namespace):
     from pathlib import Path
 
     from ..area import grid, terrain
+    from ..errors import UserError
 
-    if args.cell_size is not None and Path(args.map).suffix.lower() not in (".yaml", ".yml",
-                                                                              ".json"):
+    for opt, value in (("--speed", args.speed), ("--slope-alpha", args.slope_alpha)):
+        if value is not None and not args.heightmap:
+            raise UserError(f"{opt} applies to --heightmap only and would be ignored",
+                            f"add --heightmap FILE or drop {opt}")
+    if args.cell_size is not None:
+        path = Path(args.map)
+        if not path.is_file() or path.suffix.lower() in (".yaml", ".yml", ".json", ".pgm",
+                                                          ".png"):
+            raise UserError(f"--cell-size applies to ASCII map files only, not {args.map!r}",
+                            "drop --cell-size: YAML maps carry their resolution, polygons "
+                            "are in metres")
         amap = grid.load_ascii(args.map, args.tool_size, cell_size=args.cell_size)
     else:
         amap = grid.load_map(args.map, args.tool_size)
@@ -86,8 +107,10 @@ def load_inputs(args: argparse.Namespace):
     if args.costs:
         costs = terrain.load_costs_npz(args.costs, amap.free)
     elif args.heightmap:
-        costs = terrain.load_heightmap(args.heightmap, amap.free, amap.tool_size,
-                                       speed=args.speed, alpha=args.slope_alpha)
+        costs = terrain.load_heightmap(
+            args.heightmap, amap.free, amap.tool_size,
+            speed=1.0 if args.speed is None else args.speed,
+            alpha=2.0 if args.slope_alpha is None else args.slope_alpha)
     return amap, costs
 
 
@@ -112,21 +135,30 @@ def summary(plan) -> str:
     return "\n".join(lines)
 
 
+def parse_starts(texts: list[str] | None) -> list[tuple[int, int]] | None:
+    """``--starts`` as cells (plan_area refuses a cell given twice)."""
+    return [parse_cell(s) for s in texts] if texts else None
+
+
 def run(args: argparse.Namespace) -> int:
     from ..area.plan import plan_area, to_json
 
+    args.json = check_json_path(args.json)  # outputs checked before the work
+    plot = output_file(args.plot, "--plot", PLOT_EXTS, default_ext=".png")
     amap, costs = load_inputs(args)
-    starts = [parse_cell(s) for s in args.starts] if args.starts else None
+    starts = parse_starts(args.starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
                      bw=args.bw)
-    if args.json:
-        emit_json(to_json(plan), args.json)
     if args.json != "-":
-        print(summary(plan))
-    if args.plot:
+        print(summary(plan), flush=True)
+    outputs = Outputs()
+    if args.json:
+        outputs.attempt(f"--json {args.json}", lambda: emit_json(to_json(plan), args.json))
+    if plot:
         from ..plots.area import plot_plan
 
-        plot_plan(plan, args.plot)
-        if args.json != "-":
-            print(f"plot: {args.plot}")
+        if outputs.attempt(f"--plot {plot}", lambda: plot_plan(plan, plot)) is not None \
+                and args.json != "-":
+            print(f"plot: {plot}")
+    outputs.finish()
     return 0

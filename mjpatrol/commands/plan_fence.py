@@ -9,7 +9,8 @@ import argparse
 import numpy as np
 
 from ..errors import UserError
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .validate import PLOT_EXTS, Outputs, nonneg_float, output_file, positive_float, positive_int
 
 HELP = "plan a fence patrol (FOP): segments, trajectories, predicted criteria, best overlap"
 
@@ -17,18 +18,23 @@ HELP = "plan a fence patrol (FOP): segments, trajectories, predicted criteria, b
 def add_fence_args(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by ``plan fence`` and ``simulate fence``."""
     g = parser.add_mutually_exclusive_group(required=True)
-    g.add_argument("--length", type=float, help="straight fence of this length (m)")
+    g.add_argument("--length", type=positive_float("m", 1e7),
+                   help="straight fence of this length (m)")
     g.add_argument("--vertices", metavar="FILE",
                    help="polyline file: JSON {'vertices': [[x, y], ...], 'speed_limits': "
                         "[...]} or lines 'x y [limit of the edge starting here]'")
-    parser.add_argument("--robots", type=int, required=True, help="number of robots r")
-    parser.add_argument("--overlap", type=int, default=1, help="FOP overlap factor o (1..r)")
-    parser.add_argument("--speed", type=float, default=0.2, help="cruise speed v (m/s)")
-    parser.add_argument("--turn-time", type=float, default=0.0, help="turning time t (s)")
+    parser.add_argument("--robots", type=positive_int(100_000), required=True,
+                        help="number of robots r")
+    parser.add_argument("--overlap", type=positive_int(), default=1,
+                        help="FOP overlap factor o (1..r)")
+    parser.add_argument("--speed", type=positive_float("m/s", 1e6), default=0.2,
+                        help="cruise speed v (m/s)")
+    parser.add_argument("--turn-time", type=nonneg_float("s"), default=0.0,
+                        help="turning time t (s)")
     parser.add_argument("--error", default="none", metavar="MODEL",
                         help="motion error d(x): none | linear:K | power:A,B | "
                              "table:X:D,X:D,... | table:FILE")
-    parser.add_argument("--robot-size", type=float, default=0.0,
+    parser.add_argument("--robot-size", type=nonneg_float("m"), default=0.0,
                         help="robot length w (m), taken off the distances (Chapter 8)")
     parser.add_argument("--points", help="sample points x1,x2,... (m from the left end); "
                                          "default: 5 per segment")
@@ -100,6 +106,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..fence import model
 
+    args.json = check_json_path(args.json)  # outputs checked before the work
+    plot = output_file(args.plot, "--plot", PLOT_EXTS, default_ext=".png")
     layout, motion, pts = fence_from_args(args)
     o = args.overlap
     ser = model.series(layout, motion, o, pts)
@@ -110,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     period = float(sch["period"][0])
     robots = []
     for j in range(layout.r):
-        robots.append({"id": j + 1, "base": float(sch["a"][j]), "end": float(sch["e"][j]),
+        robots.append({"id": j, "base": float(sch["a"][j]), "end": float(sch["e"][j]),
                        "segments": [j + 1, min(j + o, layout.r)],
                        "leaves_end_after": float(sch["dep"][j] - sch["dep"][0]),
                        "waits_at_right_end": bool(j + o > layout.r and j > 0)})
@@ -127,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
            "points": points, "fence_criteria": {k: _f(v) for k, v in crit["fence"].items()},
            "best_overlap": {"criterion": args.criterion, "o": best,
                             "values": {str(k): v for k, v in vals.items()}}}
-    if args.plot:
+    outputs = Outputs()
+    if plot:
         from ..fence.bus import Bus
         from ..fence.fop import make_robots
         from ..plots.fence import space_time
@@ -136,11 +145,14 @@ def run(args: argparse.Namespace) -> int:
         bus = Bus(layout.r)
         sim = run_fence(make_robots(layout, bus, "fop", o, turn_time=motion.turn_time), layout,
                         motion, pts[:1], 2 * period, bus)
-        out["plot"] = str(space_time(sim.pieces, layout, args.plot,
-                                     title=f"FOP o = {o}, r = {layout.r} (two periods)"))
+        done = outputs.attempt(f"--plot {plot}", lambda: space_time(
+            sim.pieces, layout, plot, title=f"FOP o = {o}, r = {layout.r} (two periods)"))
+        if done is not None:
+            out["plot"] = str(done)
     if args.json:
-        emit_json(out, args.json, indent=1)
+        outputs.attempt(f"--json {args.json}", lambda: emit_json(out, args.json, indent=1))
         if args.json == "-":
+            outputs.finish()
             return 0
     print(f"fence {layout.length:.3f} m, {layout.r} robots, overlap {o}; segment time "
           f"{layout.segment_time:.3f} s, period {period:.3f} s")
@@ -160,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
           f"std_within {fc['std_within']:.2f} s")
     print(f"best overlap by {args.criterion}: o = {best}  ("
           + ", ".join(f"o={k}: {v:.2f}" for k, v in vals.items()) + ")")
-    if args.plot:
+    if "plot" in out:
         print(f"plot: {out['plot']}")
+    outputs.finish()
     return 0

@@ -6,8 +6,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file
 
 HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
 
@@ -20,7 +22,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_map_arguments(parser, "seed for the default starts and the physics (default 0)")
     parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic",
                         help="executor (default kinematic)")
-    parser.add_argument("--duration", type=float, required=True, metavar="T",
+    parser.add_argument("--duration", type=duration(), required=True, metavar="T",
                         help="simulated seconds from t = 0 (placement included)")
     parser.add_argument("--kill", action="append", default=[], metavar="ID@T",
                         help="robot ID dies at time T (repeatable)")
@@ -30,7 +32,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", choices=("a", "b"), default="b",
                         help="death reorganization: a = re-run Initialization, b = wait-only "
                         "along-cycle respacing (default)")
-    parser.add_argument("--warmup", type=float, default=None,
+    parser.add_argument("--warmup", type=nonneg_float("s"), default=None,
                         help="seconds left out of the metrics (default: until every robot "
                         "follows the cycle)")
     add_json_argument(parser, "the results", "docs/simulate-schema.md")
@@ -65,6 +67,10 @@ def parse_kill(text: str, k: int, duration: float):
     return Kill(robot, time)
 
 
+def _why(v: float, negative: str = "is negative") -> str:
+    return "is not a finite number" if not math.isfinite(v) else negative
+
+
 def parse_event(text: str, plan, duration: float):
     from ..area.events import Event
     from ..errors import UserError
@@ -87,12 +93,12 @@ def parse_event(text: str, plan, duration: float):
         raise UserError(f"--event {text}: cell ({r}, {c}) is free but not on the patrol cycle",
                         "put events on patrolled cells (see `mjpatrol plan area --plot`)")
     if not (t >= 0 and math.isfinite(t)):
-        raise UserError(f"--event {text}: negative handling duration t = {t:g}",
-                        "give t >= 0")
+        raise UserError(f"--event {text}: handling duration t = {t:g} {_why(t)}",
+                        "give t >= 0 seconds")
     if not (T >= 0 and math.isfinite(T)):
-        raise UserError(f"--event {text}: deadline T = {T:g} s is before its arrival",
-                        "T counts from the arrival tau: give T >= 0")
-    if not (0.0 <= tau <= duration):
+        raise UserError(f"--event {text}: deadline T = {T:g} {_why(T, 'is before its arrival')}",
+                        "T counts from the arrival tau: give T >= 0 seconds")
+    if not (0.0 <= tau <= duration):  # NaN fails too
         raise UserError(f"--event {text}: arrival {tau:g} is outside the run [0, {duration:g}]",
                         "let events arrive within --duration")
     return Event((r, c), t, T, tau)
@@ -121,9 +127,23 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
     from ..sim import controller, kinematic
 
     if not (duration > 0 and math.isfinite(duration)):
-        raise UserError(f"negative or zero --duration {duration:g}", "give --duration T > 0")
+        raise UserError(f"--duration {duration:g} is not a finite time > 0",
+                        "give --duration T in seconds, T > 0")
+    if warmup is not None and not (warmup >= 0 and math.isfinite(warmup)):
+        raise UserError(f"--warmup {warmup:g} is not a finite time >= 0",
+                        "give --warmup in seconds, >= 0")
     kinematic.check_spacing(plan)
+    check_log_size(plan, duration)
     rp = controller.plan_run(plan, duration, list(kills), list(events), strategy)
+    # the metrics window is known before the run: refuse an empty one before the work
+    start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
+    warm = start if warmup is None else float(warmup)
+    if warm >= duration:
+        if warmup is None:
+            raise UserError(f"the patrol only starts at {start:.6g} s but the run lasts "
+                            f"{duration:g} s", f"give --duration > {start:.6g}")
+        raise UserError(f"--warmup {warm:g} s leaves nothing of the {duration:g} s run to "
+                        "measure", f"give --warmup < {duration:g} or a longer --duration")
     collisions = []
     if engine == "kinematic":
         ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, duration,
@@ -139,11 +159,6 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
                             strategy=strategy, seed=seed, timelines=rp.timelines,
                             video=video, height=height, progress=sys.stderr.isatty())
         log = run.log
-    start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
-    warm = start if warmup is None else float(warmup)
-    if warm >= duration:
-        raise UserError(f"the patrol only starts at {start:.6g} s but the run lasts "
-                        f"{duration:g} s", f"give --duration > {start:.6g}")
     out = {
         "schema": "mjpatrol.simulate-area", "version": SCHEMA_VERSION, "engine": engine,
         "map": plan.area.name, "shape": list(plan.area.shape), "k": plan.k,
@@ -177,16 +192,44 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
     return _clean(out), rp, log
 
 
+#: Bytes the kinematic executor and the metrics keep per visit (measured: ~60 B/visit for
+#: the log's arrays and the metrics' copies, rounded up).
+BYTES_PER_VISIT = 80
+#: Refuse runs whose visit log alone would pass this (bytes).
+MAX_LOG_BYTES = 8 * 2**30
+
+
+def check_log_size(plan, duration: float) -> None:
+    """Refuse a run whose visit log cannot fit in memory, before the work: every cell of
+    the cycle is visited k times per period, so visits ~ duration * k * L / cycle cost."""
+    from ..errors import UserError
+
+    visits = duration * plan.k * len(plan.cycle) / plan.cycle.cost
+    need = visits * BYTES_PER_VISIT
+    if need > MAX_LOG_BYTES:
+        fit = MAX_LOG_BYTES / BYTES_PER_VISIT * plan.cycle.cost / (plan.k * len(plan.cycle))
+        raise UserError(f"--duration {duration:g} s means about {visits:.3g} visits "
+                        f"({need / 2**30:.3g} GiB of visit log)",
+                        f"give --duration <= {fit:.3g} s")
+
+
+def _q(v, unit: str = "s", fmt: str = ".4g") -> str:
+    """A metric with its unit; None (no data) as 'n/a'."""
+    return "n/a" if v is None else f"{v:{fmt}} {unit}".rstrip()
+
+
 def _text(res: dict) -> str:
     m = res["metrics"]
     lines = [
         f"{res['engine']}: {res['k']} robots, cycle {res['cycle_cost']:.6g} s, period "
         f"{res['period']:.6g} s, patrol starts {res['patrol_start']:.6g} s, run "
         f"{res['duration']:g} s (metrics after {res['warmup']:.6g} s)",
-        f"  intervals: mean {m['interval_mean']} max {m['interval_max']} std "
-        f"{m['interval_std']}; frequency avg {m['frequency_avg']} min {m['frequency_min']}",
-        f"  idleness: at visits avg {m['idleness_avg']} worst-avg {m['idleness_worst_avg']}; "
-        f"over time avg {m['idleness_time_avg']} max {m['idleness_time_max']}",
+        f"  intervals: mean {_q(m['interval_mean'])}, max {_q(m['interval_max'])}, std "
+        f"{_q(m['interval_std'])}; frequency avg {_q(m['frequency_avg'], '1/s')}, min "
+        f"{_q(m['frequency_min'], '1/s')}",
+        f"  idleness: at visits avg {_q(m['idleness_avg'])}, worst-avg "
+        f"{_q(m['idleness_worst_avg'])}; over time avg {_q(m['idleness_time_avg'])}, max "
+        f"{_q(m['idleness_time_max'])}",
     ]
     for r in res["reorganizations"]:
         lines.append(f"  death of robot {r['robot']} at {r['time']:.6g} s ({r['strategy']}): "
@@ -205,11 +248,18 @@ def _text(res: dict) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..area.plan import plan_area
     from ..errors import UserError
-    from .plan_area import load_inputs, parse_cell
+    from .plan_area import load_inputs, parse_starts
 
-    if not (args.duration > 0):
-        raise UserError(f"negative or zero --duration {args.duration:g}",
-                        "give --duration T > 0")
+    args.json = check_json_path(args.json)  # outputs checked before the work
+    video = output_file(args.video, "--video", VIDEO_EXTS, default_ext=".mp4")
+    plot = None
+    if args.plot is not None:
+        plot = output_file(args.plot or f"renders/simulate_area_{Path(args.map).stem}.png",
+                           "--plot", PLOT_EXTS, default_ext=".png")
+    if args.warmup is not None and args.warmup >= args.duration:
+        raise UserError(f"--warmup {args.warmup:g} s leaves nothing of the {args.duration:g} s "
+                        "run to measure", f"give --warmup < {args.duration:g} or a longer "
+                        "--duration")
     amap, costs = load_inputs(args)
     height = None
     if args.engine == "mujoco" and args.heightmap:
@@ -218,7 +268,7 @@ def run(args: argparse.Namespace) -> int:
         height = read_heightmap(args.heightmap, amap.free.shape)  # the physics terrain
     if args.calibrate is None:
         args.calibrate = args.engine == "mujoco" and not args.costs
-    if (args.video or args.calibrate) and args.engine != "mujoco":
+    if (video or args.calibrate) and args.engine != "mujoco":
         raise UserError("--video and --calibrate need the physics engine",
                         "add --engine mujoco")
     if args.calibrate:
@@ -229,24 +279,26 @@ def run(args: argparse.Namespace) -> int:
 
         # with --heightmap the robot drives the hills: measured, not modelled, costs
         costs = planning_costs(amap, height)
-    starts = [parse_cell(s) for s in args.starts] if args.starts else None
+    starts = parse_starts(args.starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,
-                            args.seed, args.warmup, video=args.video, height=height)
-    if args.video:
-        res["video"] = args.video
-    if args.json:
-        emit_json(res, args.json)
+                            args.seed, args.warmup, video=video and str(video), height=height)
+    if video:
+        res["video"] = str(video)
     if args.json != "-":
-        print(_text(res))
-    if args.plot is not None:
+        print(_text(res), flush=True)
+    outputs = Outputs()
+    if args.json:
+        outputs.attempt(f"--json {args.json}", lambda: emit_json(res, args.json))
+    if plot is not None:
         from ..plots.execution import plot_execution
 
-        path = args.plot or f"renders/simulate_area_{plan.area.name}.png"
-        plot_execution(plan, log, rp.timelines, path, rp.reorganizations, rp.events,
-                       title=f"{plan.area.name}: {plan.k} robots, {args.engine}")
-        if args.json != "-":
-            print(f"plot: {path}")
+        done = outputs.attempt(f"--plot {plot}", lambda: plot_execution(
+            plan, log, rp.timelines, plot, rp.reorganizations, rp.events,
+            title=f"{plan.area.name}: {plan.k} robots, {args.engine}"))
+        if done is not None and args.json != "-":
+            print(f"plot: {plot}")
+    outputs.finish()
     return 0

@@ -10,8 +10,9 @@ import sys
 import numpy as np
 
 from ..errors import UserError
-from .output import emit_json
+from .output import check_json_path, emit_json
 from .plan_fence import _f, add_fence_args, fence_from_args, fence_json, segments_json
+from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file, seed
 
 HELP = "simulate a fence patrol (kinematic or MuJoCo) and measure visit frequencies"
 
@@ -21,9 +22,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
     parser.add_argument("--strategy", choices=("fop", "nonsync"), default="fop",
                         help="fop (Algorithm 9; o = 1 is synchronized) or nonsync")
-    parser.add_argument("--duration", type=float,
+    parser.add_argument("--duration", type=duration(),
                         help="simulated seconds (default: 12 periods of the plan)")
-    parser.add_argument("--warmup", type=float,
+    parser.add_argument("--warmup", type=nonneg_float("s"),
                         help="seconds left out of the measurement (default: 2 periods)")
     parser.add_argument("--event", action="append", default=[], metavar="i,p,t,T@tau",
                         help="Chapter 7 event: segment i (1-based), point p in [0,1], "
@@ -31,8 +32,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--shares", choices=("capped", "equal"), default="capped",
                         help="how passes share an event's handling (equal = section 7 as "
                              "written)")
-    parser.add_argument("--latency", type=float, default=0.0, help="bus latency (s)")
-    parser.add_argument("--seed", type=int, default=0, help="seed (phases, bus, physics)")
+    parser.add_argument("--latency", type=nonneg_float("s"), default=0.0, help="bus latency (s)")
+    parser.add_argument("--seed", type=seed(), default=0, help="seed (phases, bus, physics)")
     parser.add_argument("--response", action="store_true",
                         help="also measure each point's worst-case response time (kinematic)")
     parser.add_argument("--plot", metavar="PATH",
@@ -42,16 +43,41 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "e.g. renders/fence.mp4")
 
 
+#: Refuse runs that would record more visits than this (about 24 B each, plus pieces).
+MAX_VISITS = 200_000_000
+
+
+def check_visit_count(duration: float, period: float, robots: int, points: int) -> None:
+    """Refuse, before the work, a run whose visit log cannot fit: each of the ``points``
+    is passed about twice per period by each robot covering it (<= ``robots``)."""
+    visits = 2.0 * duration / period * points * robots
+    if visits > MAX_VISITS:
+        fit = MAX_VISITS * period / (2.0 * points * robots)
+        raise UserError(f"--duration {duration:g} s means up to {visits:.3g} visits "
+                        f"(period {period:.4g} s)", f"give --duration <= {fit:.3g} s")
+
+
 def parse_event(text: str, shares: str):
     from ..fence.events import FenceEvent
 
+    body, at, tau = text.partition("@")
+    if not at:
+        raise UserError(f"--event {text!r} has no arrival time @tau",
+                        "write i,p,t,T@tau, e.g. --event 2,0.5,20,200@100")
     try:
-        body, _, tau = text.partition("@")
         i, p, t, T = (float(v) for v in body.split(","))
-        return FenceEvent(int(i) - 1, p, t, T, float(tau or 0.0), shares)
+        tau_v = float(tau)
     except ValueError as err:
         raise UserError(f"cannot read --event {text!r}",
                         "write i,p,t,T@tau, e.g. --event 2,0.5,20,200@100") from err
+    for name, v in (("i", i), ("p", p), ("t", t), ("T", T), ("tau", tau_v)):
+        if not np.isfinite(v):
+            raise UserError(f"--event {text}: {name} = {v:g} is not a finite number",
+                            "write i,p,t,T@tau with finite numbers")
+    if i != int(i):
+        raise UserError(f"--event {text}: segment i = {i:g} is not an integer",
+                        "segments are numbered 1..r")
+    return FenceEvent(int(i) - 1, p, t, T, tau_v, shares)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,6 +87,11 @@ def run(args: argparse.Namespace) -> int:
     from ..fence.events import plan_event
     from ..fence.fop import make_robots
 
+    args.json = check_json_path(args.json)  # outputs checked before the work
+    plot = output_file(args.plot, "--plot", PLOT_EXTS, default_ext=".png")
+    video = output_file(args.video, "--video", VIDEO_EXTS, default_ext=".mp4")
+    if video and args.engine != "mujoco":
+        raise UserError("--video needs the physics engine", "add --engine mujoco")
     layout, motion, pts = fence_from_args(args)
     o = args.overlap if args.strategy == "fop" else 1
     sync = args.strategy == "fop"
@@ -71,17 +102,21 @@ def run(args: argparse.Namespace) -> int:
     if duration <= warmup:
         raise UserError(f"--duration {duration:g} s leaves nothing after the warm-up "
                         f"{warmup:g} s", "give a longer --duration or a shorter --warmup")
+    check_visit_count(duration, period, layout.r, pts.size)
+    if args.response and args.engine != "kinematic":
+        raise UserError("--response needs the kinematic engine", "drop --response")
     events = [parse_event(e, args.shares) for e in args.event]
     for ev in events:
         ev.position(layout)
+        if not 0.0 <= ev.time <= duration:
+            raise UserError(f"--event at tau = {ev.time:g} s is outside the run [0, "
+                            f"{duration:g}] s", "let the event arrive within --duration")
         if args.strategy != "fop":
             raise UserError("events need the FOP strategy", "drop --event or use --strategy fop")
     bus = Bus(layout.r, latency=args.latency, seed=args.seed)
     robots = make_robots(layout, bus, args.strategy, o, seed=args.seed,
                          turn_time=motion.turn_time, error=motion.error)
     inj = [(ev.time, ev.message()) for ev in events]
-    if args.video and args.engine != "mujoco":
-        raise UserError("--video needs the physics engine", "add --engine mujoco")
     if args.engine == "kinematic":
         from ..sim.fence_kinematic import run_fence
 
@@ -94,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("the mujoco engine is not available yet",
                             "use --engine kinematic") from err
         sim = run_mujoco(robots, layout, pts, duration, bus, injections=inj, seed=args.seed,
-                         video=args.video, progress=sys.stderr.isatty())
+                         video=video and str(video), progress=sys.stderr.isatty())
         pieces = getattr(sim, "pieces", None)
     log = sim.log
     win = log.window(warmup, log.t_end)
@@ -108,8 +143,6 @@ def run(args: argparse.Namespace) -> int:
         gaps = np.diff(win.times(q))
         points[q]["interval_min"] = _f(gaps.min()) if gaps.size else None
     if args.response:
-        if args.engine != "kinematic":
-            raise UserError("--response needs the kinematic engine", "drop --response")
         resp = sim.response_times(pts, warmup, duration)
         for q in range(pts.size):
             points[q]["response_time"] = float(resp[q])
@@ -132,22 +165,26 @@ def run(args: argparse.Namespace) -> int:
            "segments": segments_json(layout, None, o), "points": points,
            "summary": {k: (_f(v) if isinstance(v, float) else v) for k, v in summ.items()},
            "events": ev_out}
-    if args.video:
-        out["video"] = args.video
-    if args.plot and pieces is not None:
-        from pathlib import Path
-
+    if video:
+        out["video"] = str(video)
+    outputs = Outputs()
+    if plot and pieces is not None:
         from ..plots.fence import interval_bars, space_time
 
-        p = Path(args.plot)
-        out["plot"] = str(space_time(pieces, layout, p, 0.0, min(duration, warmup + 2 * period),
-                                     title=f"{args.strategy} o = {o}, r = {layout.r}"))
-        lo = np.array([pt["interval_min"] or np.nan for pt in points])
-        out["plot_intervals"] = str(interval_bars(
-            pts, lo, st["mean"], st["max"], p.with_name(p.stem + "_intervals" + p.suffix)))
+        done = outputs.attempt(f"--plot {plot}", lambda: space_time(
+            pieces, layout, plot, 0.0, min(duration, warmup + 2 * period),
+            title=f"{args.strategy} o = {o}, r = {layout.r}"))
+        lo = np.array([np.nan if pt["interval_min"] is None else pt["interval_min"]
+                       for pt in points])
+        bars = outputs.attempt(f"--plot {plot}", lambda: interval_bars(
+            pts, lo, st["mean"], st["max"], plot.with_name(plot.stem + "_intervals"
+                                                           + plot.suffix)))
+        if done is not None and bars is not None:
+            out["plot"], out["plot_intervals"] = str(done), str(bars)
     if args.json:
-        emit_json(out, args.json, indent=1)
+        outputs.attempt(f"--json {args.json}", lambda: emit_json(out, args.json, indent=1))
         if args.json == "-":
+            outputs.finish()
             return 0
     print(f"{args.engine} {args.strategy}: {layout.r} robots, overlap {o}, {duration:.1f} s "
           f"(warm-up {warmup:.1f} s), {len(log)} visits")
@@ -168,4 +205,5 @@ def run(args: argparse.Namespace) -> int:
               f"the deadline {row['time'] + row['deadline']:g} s")
     if "plot" in out:
         print(f"plots: {out['plot']}, {out['plot_intervals']}")
+    outputs.finish()
     return 0

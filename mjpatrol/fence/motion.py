@@ -16,6 +16,7 @@ Error models are small frozen callables, vectorized over numpy arrays:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,8 +41,9 @@ class LinearError:
     k: float
 
     def __post_init__(self) -> None:
-        if self.k < 0:
-            raise UserError(f"linear error slope must be >= 0, got {self.k}")
+        if not (self.k >= 0 and math.isfinite(self.k)):  # NaN fails too
+            raise UserError(f"linear error slope must be a finite number >= 0, got {self.k}",
+                            "e.g. --error linear:0.1")
 
     def __call__(self, x):
         return self.k * np.asarray(x, dtype=float)
@@ -59,8 +61,9 @@ class PowerError:
     b: float
 
     def __post_init__(self) -> None:
-        if self.a < 0 or self.b <= 0:
-            raise UserError(f"power error needs a >= 0 and b > 0, got a={self.a}, b={self.b}")
+        if not (0 <= self.a < math.inf and 0 < self.b < math.inf):  # NaN fails too
+            raise UserError(f"power error needs finite a >= 0 and b > 0, got a={self.a}, "
+                            f"b={self.b}", "e.g. --error power:0.5,1.2")
 
     def __call__(self, x):
         x = np.maximum(np.asarray(x, dtype=float), 0.0)
@@ -82,6 +85,9 @@ class TableError:
         xs, ds = np.asarray(self.xs, float), np.asarray(self.ds, float)
         if xs.size < 2 or xs.shape != ds.shape:
             raise UserError("an error table needs at least two (x, d) pairs")
+        if not (np.isfinite(xs).all() and np.isfinite(ds).all()):
+            raise UserError("an error table has a NaN or infinite entry",
+                            "give finite x (m) and d (s)")
         if xs[0] != 0 or ds[0] != 0:
             raise UserError("an error table must start at (0, 0): no extra time for no motion")
         if np.any(np.diff(xs) <= 0) or np.any(np.diff(ds) < 0):
@@ -111,12 +117,15 @@ class MotionModel:
     robot_size: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.speed > 0:
-            raise UserError(f"speed must be positive, got {self.speed}", "give --speed > 0")
-        if self.turn_time < 0:
-            raise UserError(f"turning time must be >= 0, got {self.turn_time}")
-        if self.robot_size < 0:
-            raise UserError(f"robot size must be >= 0, got {self.robot_size}")
+        if not 0 < self.speed < math.inf:  # NaN fails too
+            raise UserError(f"speed must be a finite number > 0, got {self.speed}",
+                            "give --speed in m/s, > 0")
+        if not 0 <= self.turn_time < math.inf:
+            raise UserError(f"turning time must be a finite number >= 0, got {self.turn_time}",
+                            "give --turn-time in seconds, >= 0")
+        if not 0 <= self.robot_size < math.inf:
+            raise UserError(f"robot size must be a finite number >= 0, got {self.robot_size}",
+                            "give --robot-size in metres, >= 0")
 
     def d(self, x):
         return self.error(x)
@@ -136,6 +145,14 @@ def parse_error(spec: str | None) -> ErrorModel:
             a, b = (float(v) for v in arg.split(","))
             return PowerError(a, b)
         if kind == "table":
+            if Path(arg).is_dir():
+                raise UserError(f"--error table:{arg}: {arg!r} is a folder",
+                                "give a file of 'x d' lines, or table:X:D,X:D,...")
+            looks_like_file = not any(ch.isdigit() for ch in arg.split(",")[0].split(":")[0]) \
+                or "/" in arg or arg.endswith((".txt", ".csv", ".dat"))
+            if not Path(arg).is_file() and looks_like_file:
+                raise UserError(f"--error table:{arg}: no such file",
+                                "give an existing file of 'x d' lines, or table:X:D,X:D,...")
             if Path(arg).is_file():
                 rows = [ln.replace(",", " ").split() for ln in Path(arg).read_text().splitlines()
                         if ln.strip() and not ln.lstrip().startswith("#")]
@@ -145,7 +162,7 @@ def parse_error(spec: str | None) -> ErrorModel:
             xs, ds = zip(*pairs)
             return TableError(tuple(xs), tuple(ds))
     except (ValueError, TypeError) as err:
-        raise UserError(f"cannot read motion error {spec!r}: {err}",
+        raise UserError(f"cannot read motion error {spec!r} (numbers expected)",
                         "use none | linear:K | power:A,B | table:X:D,X:D,...") from err
     raise UserError(f"unknown motion error model {kind!r}",
                     "use none | linear:K | power:A,B | table:X:D,X:D,...")

@@ -56,6 +56,10 @@ def load(out_dir: str | Path, spec_file: str | Path | None = None
         spec = load_spec(spec_file)
     latest = ResultStore(out / RESULTS).latest()
     tasks = spec.tasks()
+    if spec_file is not None and latest and not any(t.run_id in latest for t in tasks):
+        raise UserError(f"none of the {len(tasks)} runs of {str(spec_file)!r} is stored in "
+                        f"{out}", "give the spec this folder was run with (runs are matched "
+                        "by scenario, params, repetition and base_seed), or run it first")
     cells, per_cell = [], spec.repetitions
     for i, values in enumerate(spec.cells()):
         ids = [t.run_id for t in tasks[i * per_cell:(i + 1) * per_cell]]

@@ -12,6 +12,8 @@ from __future__ import annotations
 import difflib
 import itertools
 import json
+import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -171,7 +173,7 @@ def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experim
     if base_seed < 0:
         raise UserError(f"{source}: key 'base_seed' must be non-negative", "e.g. base_seed = 0")
     timeout_s = float(data.get("timeout_s", 600.0))
-    if timeout_s <= 0:
+    if not 0 < timeout_s < math.inf:
         raise UserError(f"{source}: key 'timeout_s' must be positive", "e.g. timeout_s = 60")
     confidence = data.get("confidence", 0.95)
     if not 0 < confidence < 1:
@@ -185,7 +187,9 @@ def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experim
                     for i, f in enumerate(data.get("figures", [])))
     tests = tuple(_test(t, i, scen, metrics, grid, source)
                   for i, t in enumerate(data.get("tests", [])))
-    name = data.get("name", default_name)
+    name = check_name(data["name"] if "name" in data
+                      else re.sub(r"[^A-Za-z0-9._-]", "_", default_name).lstrip("._-")
+                      or "experiment", source)
     norm = {"name": name, "description": data.get("description", ""),
             "scenario": scen.name, "params": params, "grid": grid,
             "repetitions": repetitions, "base_seed": base_seed, "metrics": list(metrics),
@@ -229,6 +233,7 @@ def _check_keys(table: dict, schema: dict, source: str, prefix: str) -> None:
         if not _is(table[key], types):
             raise UserError(f"{source}: key '{prefix}{key}' must be {_type_name(types)}, "
                             f"got {table[key]!r}", "fix its value")
+        _check_finite(table[key], source, f"{prefix}{key}")
 
 
 def _example(default: Any) -> str:
@@ -243,6 +248,7 @@ def _param_value(scen: registry.Scenario, key: str, value: Any, source: str,
             f"its parameters: {', '.join(scen.params) or '(none)'}"
         raise UserError(f"{source}: unknown key '{where}': scenario {scen.name!r} has no "
                         f"parameter {key!r}", hint)
+    _check_finite(value, source, where)
     default = scen.params[key]
     if default is None:
         return value
@@ -253,6 +259,48 @@ def _param_value(scen: registry.Scenario, key: str, value: Any, source: str,
         raise UserError(f"{source}: key '{where}' must be {_type_name(want)}, got {value!r}",
                         f"the default is {default!r}")
     return value
+
+
+def _check_finite(value: Any, source: str, where: str) -> None:
+    """NaN and infinities have no canonical JSON (run ids, seeds): refuse them by key."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UserError(f"{source}: key '{where}' is {value}, not a finite number",
+                        "give a finite number")
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _check_finite(v, source, f"{where}[{i}]")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, source, f"{where}.{k}")
+
+
+#: A spec name is one folder under results/: letters, digits, '.', '_', '-'.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
+def check_name(name: str, source: str) -> str:
+    """A name usable as ``results/<name>``: one path component, never '..' or empty."""
+    if not _NAME.fullmatch(name) or name in (".", ".."):
+        raise UserError(f"{source}: key 'name' is {name!r}, not a plain folder name",
+                        "use letters, digits, '.', '_' and '-' (e.g. name = \"fence_o1\"), "
+                        "and --out for another place")
+    return name
+
+
+#: The spec keys that decide which runs a sweep holds (see spec_identity).
+IDENTITY_KEYS = ("scenario", "params", "grid", "base_seed", "metrics")
+
+
+def spec_identity(data: Mapping[str, Any]) -> str:
+    """SHA-256 (16 hex) of what decides a sweep's runs and their numbers: scenario,
+    params, grid, base_seed, metrics. Left out: names, figures and tests (they change the
+    report, not the runs) and repetitions (more repetitions extend a sweep: run ids of the
+    first ones do not change)."""
+    import hashlib
+
+    keys = IDENTITY_KEYS
+    core = {k: data.get(k) for k in keys}
+    return hashlib.sha256(canonical_json(core).encode()).hexdigest()[:16]
 
 
 def _check_metric(scen: registry.Scenario, metric: Any, source: str, where: str) -> None:

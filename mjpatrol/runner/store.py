@@ -91,13 +91,47 @@ class ResultStore:
             if not line.strip():
                 continue
             try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
+                out.append(_parse_row(line))
+            except ValueError:  # not JSON, not UTF-8, or not a row
                 if i == len(lines) - 1:
                     continue  # torn tail, not yet repaired
-                raise ValueError(f"{self.path}: line {i + 1} is not JSON; the store is "
-                                 "corrupt") from None
+                from ..errors import UserError
+
+                raise UserError(f"{self.path}: line {i + 1} of {len(lines) - 1} is not a JSON "
+                                "row (the store is corrupt there)",
+                                "rerun `experiment run` with --quarantine to move such lines "
+                                f"to {self.quarantine_path.name} (the rest is kept)") from None
         return out
+
+    @property
+    def quarantine_path(self) -> Path:
+        return self.path.with_name(self.path.name + ".quarantine")
+
+    def quarantine(self) -> int:
+        """Move the lines that are not JSON (a torn last line included) to
+        ``<store>.quarantine``, keep the rest in order; return how many moved. The store is
+        rewritten atomically, the quarantined lines are appended, so nothing is lost."""
+        if not self.path.exists():
+            return 0
+        from ..fileio import atomic_write
+
+        lines = self.path.read_bytes().split(b"\n")
+        good, bad = [], []
+        for line in lines:
+            if not line.strip():
+                continue
+            try:
+                _parse_row(line)
+                good.append(line)
+            except ValueError:
+                bad.append(line)
+        if bad:
+            with open(self.quarantine_path, "ab") as f:
+                f.write(b"".join(b + b"\n" for b in bad))
+                f.flush()
+                os.fsync(f.fileno())
+            atomic_write(self.path, "".join(g.decode() + "\n" for g in good))
+        return len(bad)
 
     def latest(self) -> dict[str, dict[str, Any]]:
         """run_id -> its latest row."""
@@ -116,6 +150,14 @@ class ResultStore:
             os.fsync(fd)
         finally:
             os.close(fd)
+
+
+def _parse_row(line: bytes) -> dict[str, Any]:
+    """One stored row; ValueError unless it is a JSON object with a string run_id."""
+    row = json.loads(line)
+    if not isinstance(row, dict) or not isinstance(row.get("run_id"), str):
+        raise ValueError("not a run row")
+    return row
 
 
 def make_row(task: Any, outcome: Mapping[str, Any]) -> dict[str, Any]:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..fileio import atomic_write
 from . import registry
 from .backends import Backend, make_backend
 from .seeds import canonical_json
@@ -82,7 +83,7 @@ def pending_tasks(spec: Spec, store: ResultStore, retry_failed: bool) -> tuple[l
     todo, done = [], 0
     for t in spec.tasks():
         row = latest.get(t.run_id)
-        if row is not None and (row["status"] == "ok" or not retry_failed):
+        if row is not None and (row.get("status") == "ok" or not retry_failed):
             done += 1
         else:
             todo.append(t)
@@ -92,14 +93,26 @@ def pending_tasks(spec: Spec, store: ResultStore, retry_failed: bool) -> tuple[l
 def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
               workers: int | None = None, ray_address: str | None = None,
               retry_failed: bool = False, progress: bool = True,
-              backend_obj: Backend | None = None) -> SweepSummary:
-    """Run every run of ``spec`` that ``out_dir`` does not already hold."""
+              backend_obj: Backend | None = None, on_change: str = "refuse",
+              quarantine: bool = False) -> SweepSummary:
+    """Run every run of ``spec`` that ``out_dir`` does not already hold.
+
+    ``out_dir`` may already hold a sweep of another spec (another scenario, params, grid,
+    base seed or metrics: :func:`~mjpatrol.runner.spec.spec_identity`). Then
+    ``on_change`` decides: "refuse" (UserError, nothing touched), "extend" (keep the stored
+    runs, add this spec's) or "overwrite" (move the old files to ``replaced-<time>/``, then
+    start afresh; nothing is deleted). ``quarantine`` moves corrupt store lines aside.
+    """
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with sweep_lock(out):
-        (out / SPEC_COPY).write_text(json.dumps(spec.data, indent=2) + "\n")  # grid order
+        _check_same_sweep(spec, out, on_change)
         store = ResultStore(out / RESULTS)
+        if quarantine:
+            store.quarantine()
+        store.rows()  # a corrupt line is reported (UserError) before any run starts
+        atomic_write(out / SPEC_COPY, json.dumps(spec.data, indent=2) + "\n")  # grid order
         store.repair()
         todo, done = pending_tasks(spec, store, retry_failed)
         total = done + len(todo)
@@ -122,6 +135,40 @@ def run_sweep(spec: Spec, out_dir: str | Path, *, backend: str = "local",
         export_results(spec, out)
     return SweepSummary(total=total, skipped=done, ran=len(todo), failed=failed,
                         elapsed_s=time.perf_counter() - t0, out_dir=out)
+
+
+def _check_same_sweep(spec: Spec, out: Path, on_change: str) -> None:
+    """Refuse to mix two different sweeps in one folder unless asked (see run_sweep)."""
+    from ..errors import UserError
+    from .spec import IDENTITY_KEYS, spec_identity
+
+    if on_change not in ("refuse", "extend", "overwrite"):
+        raise ValueError(f"on_change {on_change!r}")
+    old_path = out / SPEC_COPY
+    if not old_path.exists():
+        return
+    try:
+        old = json.loads(old_path.read_text())
+    except (OSError, ValueError):
+        old = {}
+    if not isinstance(old, dict):
+        old = {}
+    if spec_identity(old) == spec_identity(spec.data):
+        return
+    has_runs = (out / RESULTS).exists() and (out / RESULTS).stat().st_size > 0
+    if not has_runs or on_change == "extend":
+        return
+    if on_change == "refuse":
+        what = [k for k in IDENTITY_KEYS if old.get(k) != spec.data.get(k)]
+        raise UserError(f"{out} holds a sweep of another spec (changed: "
+                        f"{', '.join(what) or 'spec'})", "give another --out, or --extend to "
+                        "add these runs to it, or --overwrite to set the old ones aside")
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    aside = out / f"replaced-{stamp}"
+    aside.mkdir(exist_ok=True)
+    for name in (RESULTS, SPEC_COPY, CSV, "summary.md", "figures"):
+        if (out / name).exists():
+            os.replace(out / name, aside / name)
 
 
 @contextmanager

@@ -162,6 +162,11 @@ def run_fence(robots: Sequence[FenceRobot], layout: FenceLayout, motion: MotionM
     broadcast to every robot at that time (events from outside, Chapter 7)."""
     if motion.robot_size != layout.robot_size:
         raise ValueError("layout and motion model disagree on the robot size")
+    if not (0.0 <= horizon < np.inf):  # NaN fails too: an endless loop otherwise
+        from ..errors import UserError
+
+        raise UserError(f"run horizon {horizon} is not a finite time >= 0",
+                        "give a finite --duration in seconds")
     pts = np.asarray(points, dtype=float).ravel()
     order = np.argsort(pts, kind="stable")
     spts = pts[order]
