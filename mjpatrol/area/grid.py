@@ -138,7 +138,8 @@ def decompose(area: AreaMap, component: str | tuple[int, int] = "largest") -> De
 # --------------------------------------------------------------------------- resampling
 
 
-def resample_conservative(src_free: np.ndarray, pixel: float, tool_size: float) -> np.ndarray:
+def resample_conservative(src_free: np.ndarray, pixel: float, tool_size: float,
+                          name: str = "map") -> np.ndarray:
     """Resample a source free mask (``pixel`` metres per pixel, row 0 north) onto D×D cells.
 
     The fine grid starts at the source's top-left corner and covers it fully; a fine cell
@@ -150,6 +151,7 @@ def resample_conservative(src_free: np.ndarray, pixel: float, tool_size: float) 
     ratio = tool_size / pixel
     hf = int(np.ceil(h / ratio - _EDGE_EPS))
     wf = int(np.ceil(w / ratio - _EDGE_EPS))
+    check_grid_size(hf, wf, tool_size, name)
     blocked = np.zeros((h + 1, w + 1), dtype=np.int64)
     blocked[1:, 1:] = np.cumsum(np.cumsum(~src_free, axis=0), axis=1)
 
@@ -165,6 +167,25 @@ def resample_conservative(src_free: np.ndarray, pixel: float, tool_size: float) 
     count = (blocked[np.ix_(r1, c1)] - blocked[np.ix_(r0, c1)]
              - blocked[np.ix_(r1, c0)] + blocked[np.ix_(r0, c0)])
     return (count == 0) & rin[:, None] & cin[None, :]
+
+
+#: The largest fine grid the loaders build: planning keeps a few hundred bytes per fine
+#: cell (costs, graph, cycle, placement), so 64 M cells is already tens of GB.
+MAX_FINE_CELLS = 64_000_000
+#: Peak bytes per fine cell of a whole plan (measured on free square maps, plan area).
+PLAN_BYTES_PER_CELL = 360
+
+
+def check_grid_size(hf: int, wf: int, tool_size: float, name: str) -> None:
+    """Refuse, before allocating it, a fine grid too large to plan (with the size it would
+    have, what it would cost, and the tool size that fits)."""
+    cells = float(hf) * float(wf)
+    if cells > MAX_FINE_CELLS:
+        d_min = tool_size * np.sqrt(cells / MAX_FINE_CELLS)
+        raise UserError(f"map {name!r} at tool size {tool_size:g} m is a {hf}x{wf} fine grid "
+                        f"({cells:.3g} cells, about {cells * PLAN_BYTES_PER_CELL / 2**30:.3g} "
+                        f"GiB to plan; the limit is {MAX_FINE_CELLS / 1e6:g} M cells)",
+                        f"give --tool-size >= {d_min:.3g} m")
 
 
 def _check_tool_size(tool_size: float) -> float:
@@ -241,10 +262,10 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
     try:
         width, height, maxval = (int(t) for t in header[1:])
     except ValueError as err:
-        raise UserError(f"malformed PGM header in {str(path)!r}: {header[1:]}",
+        raise UserError(f"malformed PGM header in {str(path)!r}",
                         "width, height and maxval must be integers") from err
     if magic not in (b"P5", b"P2"):
-        raise UserError(f"{str(path)!r} is not a PGM (magic {magic!r})",
+        raise UserError(f"{str(path)!r} is not a PGM (it does not start with P5 or P2)",
                         "give a P5 (binary) or P2 (ASCII) PGM image")
     if width <= 0 or height <= 0 or not 0 < maxval < 65536:
         raise UserError(f"bad PGM size {width}x{height} or maxval {maxval} in {str(path)!r}",
@@ -272,6 +293,38 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         raise UserError(f"PGM {str(path)!r} has pixels above maxval {maxval}",
                         "re-export the image")
     return pix.reshape(height, width), maxval
+
+
+def read_map_image(path: str | Path) -> tuple[np.ndarray, int]:
+    """The map image of a map_server YAML: PGM (P5/P2, :func:`read_pgm`) or any image
+    Pillow reads (PNG, ...). Colour pixels are the mean of their channels, as map_server
+    does; an alpha channel is dropped. Returns (pixels, maxval)."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"map image {str(path)!r} is a folder", "name the image file in the YAML")
+    if not path.is_file():
+        raise UserError(f"map image {str(path)!r} not found", "check the YAML's image key")
+    with open(path, "rb") as f:
+        magic = f.read(2)
+    if path.suffix.lower() == ".pgm" or magic in (b"P5", b"P2"):
+        return read_pgm(path)
+    try:
+        from PIL import Image
+
+        with Image.open(path) as img:
+            img.load()
+            mode = img.mode
+            arr = np.asarray(img)
+    except (OSError, ValueError, ImportError) as err:
+        raise UserError(f"cannot read map image {str(path)!r} ({type(err).__name__})",
+                        "give a PGM or PNG image") from None
+    if arr.ndim == 3:
+        channels = arr[..., :3] if arr.shape[2] >= 3 else arr[..., :1]
+        arr = channels.astype(np.float64).mean(axis=2)
+    if arr.dtype == bool:
+        return arr.astype(np.int64), 1
+    maxval = 65535 if mode.startswith("I;16") or (arr.max(initial=0) > 255) else 255
+    return np.rint(arr).astype(np.int64), maxval
 
 
 def _read_yaml(path: Path) -> dict:
@@ -307,15 +360,26 @@ def load_ros_map(yaml_path: str | Path, tool_size: float, name: str | None = Non
     yaml_path = Path(yaml_path)
     meta = _read_yaml(yaml_path)
     fix = "the YAML needs image, resolution, origin [x, y, yaw], occupied_thresh, free_thresh"
+    missing = [k for k in ("image", "resolution", "origin", "occupied_thresh", "free_thresh")
+               if k not in meta]
+    if missing:
+        raise UserError(f"map YAML {str(yaml_path)!r} lacks the key {missing[0]!r}", fix)
+    key = "image"
     try:
         image = meta["image"]
+        key = "resolution"
         resolution = float(meta["resolution"])
+        key = "origin"
         origin = [float(v) for v in meta["origin"]]
+        key = "occupied_thresh"
         occupied = float(meta["occupied_thresh"])
+        key = "free_thresh"
         free_t = float(meta["free_thresh"])
+        key = "negate"
         negate = bool(int(meta.get("negate", 0)))
     except (KeyError, TypeError, ValueError) as err:
-        raise UserError(f"map YAML {str(yaml_path)!r} lacks or mangles a key ({err})", fix) from err
+        raise UserError(f"map YAML {str(yaml_path)!r}: key {key!r} is not a number "
+                        "(or a list of numbers for origin)", fix) from err
     if not isinstance(image, str) or len(origin) < 2 or resolution <= 0 \
             or not np.isfinite(resolution):
         raise UserError(f"map YAML {str(yaml_path)!r} has a bad image, origin or resolution", fix)
@@ -325,10 +389,15 @@ def load_ros_map(yaml_path: str | Path, tool_size: float, name: str | None = Non
     if len(origin) > 2 and abs(origin[2]) > 1e-12:
         raise UserError(f"map YAML {str(yaml_path)!r} has a rotated origin (yaw {origin[2]})",
                         "only axis-aligned maps (yaw 0) are supported")
+    mode = str(meta.get("mode", "trinary")).lower()
+    if mode not in ("trinary", "scale"):
+        raise UserError(f"map YAML {str(yaml_path)!r} has mode {mode!r}",
+                        "use mode trinary or scale (both give the same free cells: p < "
+                        "free_thresh); raw occupancy values are not supported")
     image_path = Path(image) if Path(image).is_absolute() else yaml_path.parent / image
-    pix, maxval = read_pgm(image_path)
+    pix, maxval = read_map_image(image_path)
     src_free = ros_free_mask(pix, maxval, negate, occupied, free_t)
-    free = pad_even(resample_conservative(src_free, resolution, tool_size))
+    free = pad_even(resample_conservative(src_free, resolution, tool_size, yaml_path.stem))
     h_src = pix.shape[0] * resolution
     # the fine grid hangs from the image's top-left corner; extra rows go below the image.
     oy = origin[1] + h_src - free.shape[0] * tool_size
@@ -343,6 +412,10 @@ def _points_in_polygon(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
     from matplotlib.path import Path as MplPath
 
     return MplPath(poly).contains_points(pts)
+
+
+#: The keys of a polygon map (JSON); any other key is refused.
+POLYGON_KEYS = ("outer", "obstacles", "name", "description")
 
 
 def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
@@ -368,11 +441,25 @@ def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
             raise UserError(f"cannot read polygon map {str(path)!r}: {err}",
                             'give JSON {"outer": [[x, y], ...], "obstacles": [...]}') from err
     fix = 'give {"outer": [[x, y], ...] (>= 3 points, metres), "obstacles": [[[x, y], ...]]}'
+    if not isinstance(spec, dict):
+        raise UserError(f"polygon map {label!r} is JSON {type(spec).__name__}, not an object",
+                        fix)
+    unknown = [k for k in spec if k not in POLYGON_KEYS]
+    if unknown:  # "holes" for "obstacles" would patrol the holes as floor
+        import difflib
+
+        close = difflib.get_close_matches(str(unknown[0]), POLYGON_KEYS, n=1, cutoff=0.3)
+        raise UserError(f"polygon map {label!r} has an unknown key {unknown[0]!r}",
+                        f"did you mean {close[0]!r}?" if close else
+                        f"its keys are {', '.join(POLYGON_KEYS)}")
+    if "outer" not in spec:
+        raise UserError(f"polygon map {label!r} has no key 'outer'", fix)
     try:
         outer = np.asarray(spec["outer"], dtype=float)
         obstacles = [np.asarray(o, dtype=float) for o in spec.get("obstacles", [])]
     except (KeyError, TypeError, ValueError, AttributeError) as err:
-        raise UserError(f"polygon map {label!r} is malformed ({err})", fix) from err
+        raise UserError(f"polygon map {label!r} is malformed (its points are not numbers in "
+                        "[x, y] pairs)", fix) from err
     for poly in [outer, *obstacles]:
         if poly.ndim != 2 or poly.shape[0] < 3 or poly.shape[1] != 2 or \
                 not np.isfinite(poly).all():
@@ -383,6 +470,7 @@ def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
     hf = max(1, int(np.ceil((hi[1] - lo[1]) / tool_size - _EDGE_EPS)))
     hf += hf % 2
     wf += wf % 2
+    check_grid_size(hf, wf, tool_size, label)
     oy = hi[1] - hf * tool_size  # row 0 is at the top of the polygon
     # lattice over every cell: (hf, wf, s+1, s+1) points
     # a hair inside the square: a cell may touch the outline or an obstacle along an edge

@@ -43,14 +43,40 @@ def validate_costs(costs: np.ndarray, free: np.ndarray, source: str = "costs") -
                         f"{free.shape[1]})", "give one (H, W) array per direction N, E, S, W "
                         "matching the fine grid")
     used = move_mask(free)
-    bad = used & ~((costs > 0) & (costs < np.inf))  # NaN fails both
+    bad = used & ~((costs > 0) & (costs <= MAX_MOVE_COST))  # NaN fails both
     if bad.any():
         d, r, c = (int(v[0]) for v in np.nonzero(bad))
-        kind = "NaN" if np.isnan(costs[d, r, c]) else f"{costs[d, r, c]:g}"
-        raise UserError(f"{source}: {int(bad.sum())} move costs are not finite and > 0, e.g. "
-                        f"{DIRECTIONS[d]} from cell ({r}, {c}) costs {kind}",
-                        "every move between free cells must take a positive, finite time")
+        kind = "NaN" if np.isnan(costs[d, r, c]) else f"{costs[d, r, c]:g} s"
+        raise UserError(f"{source}: {int(bad.sum())} move costs are not in (0, "
+                        f"{MAX_MOVE_COST:g}] s, e.g. {DIRECTIONS[d]} from cell ({r}, {c}) costs "
+                        f"{kind}", "every move between free cells must take a positive, finite "
+                        "time (in seconds)")
     return costs
+
+
+#: The longest move accepted (s): a cycle sums millions of moves, and its cost, the
+#: period and every arrival time must stay exact in float64 (1e9 s is 31 years).
+MAX_MOVE_COST = 1e9
+
+
+def _load_array_file(path: Path, what: str, fix: str, npz: bool):
+    """``np.load`` of a user's file with one-line errors: a folder, a missing file, the
+    wrong kind (.npy for .npz and back), a file that is not numpy's. Never unpickles."""
+    if path.is_dir():
+        raise UserError(f"{what} {str(path)!r} is a folder, not a file", fix)
+    if not path.is_file():
+        raise UserError(f"{what} {str(path)!r} not found", fix)
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as err:
+        kind = "an .npz archive" if npz else "a numpy .npy/.npz file"
+        raise UserError(f"{what} {str(path)!r} is not {kind} ({type(err).__name__})",
+                        fix) from None
+    is_npz = isinstance(data, np.lib.npyio.NpzFile)
+    if npz and not is_npz:
+        raise UserError(f"{what} {str(path)!r} holds one array ({path.suffix or 'no suffix'}), "
+                        "not an .npz archive of named arrays", fix)
+    return data
 
 
 def _fit_to_grid(arr: np.ndarray, shape: tuple[int, int], what: str, fill: float) -> np.ndarray:
@@ -67,16 +93,23 @@ def _fit_to_grid(arr: np.ndarray, shape: tuple[int, int], what: str, fill: float
 def load_costs_npz(path: str | Path, free: np.ndarray) -> np.ndarray:
     """An .npz with arrays ``N``, ``E``, ``S``, ``W`` (seconds), each of the fine grid's shape."""
     path = Path(path)
+    fix = "give an .npz saved as np.savez(path, N=..., E=..., S=..., W=...) (seconds)"
+    data = _load_array_file(path, "cost file", fix, npz=True)
     try:
-        with np.load(path) as data:
+        with data:
             missing = [d for d in DIRECTIONS if d not in data]
             if missing:
-                raise UserError(f"cost file {str(path)!r} lacks arrays {missing}",
-                                "save it with np.savez(path, N=..., E=..., S=..., W=...)")
+                raise UserError(f"cost file {str(path)!r} lacks arrays {', '.join(missing)}",
+                                fix)
             arrays = [np.asarray(data[d], dtype=float) for d in DIRECTIONS]
-    except (OSError, ValueError) as err:
-        raise UserError(f"cannot read cost file {str(path)!r}: {err}",
-                        "give an .npz saved as np.savez(path, N=, E=, S=, W=)") from err
+    except UserError:
+        raise
+    except (OSError, ValueError, TypeError, EOFError) as err:
+        raise UserError(f"cannot read cost file {str(path)!r} ({type(err).__name__}: "
+                        "an array is damaged or not numeric)", fix) from err
+    for d, a in zip(DIRECTIONS, arrays):
+        if a.ndim != 2:
+            raise UserError(f"cost array {d} in {str(path)!r} is {a.ndim}-D", fix)
     costs = np.stack([_fit_to_grid(a, free.shape, f"cost array {d}", 1.0)
                       for d, a in zip(DIRECTIONS, arrays)])
     return validate_costs(costs, free, f"costs from {path.name}")
@@ -90,7 +123,8 @@ def slope_speed_factor(slope: np.ndarray, alpha: float = 2.0, max_speedup: float
     < 1 downhill but never faster than ``max_speedup`` times the flat speed. Strictly
     increasing in ``slope`` until the speed cap, so uphill is always slower than downhill.
     """
-    return np.maximum(np.exp(alpha * np.asarray(slope, dtype=float)), 1.0 / max_speedup)
+    with np.errstate(over="ignore", invalid="ignore"):  # inf is refused by validate_costs
+        return np.maximum(np.exp(alpha * np.asarray(slope, dtype=float)), 1.0 / max_speedup)
 
 
 def heightmap_costs(height: np.ndarray, tool_size: float, speed: float = 1.0,
@@ -111,7 +145,8 @@ def heightmap_costs(height: np.ndarray, tool_size: float, speed: float = 1.0,
     for d, (dr, dc) in enumerate(STEPS):
         r0, r1 = max(0, -dr), h - max(0, dr)
         c0, c1 = max(0, -dc), w - max(0, dc)
-        rise = height[r0 + dr:r1 + dr, c0 + dc:c1 + dc] - height[r0:r1, c0:c1]
+        with np.errstate(over="ignore", invalid="ignore"):
+            rise = height[r0 + dr:r1 + dr, c0 + dc:c1 + dc] - height[r0:r1, c0:c1]
         costs[d, r0:r1, c0:c1] = flat * slope_speed_factor(rise / tool_size, alpha, max_speedup)
     return costs
 
@@ -120,18 +155,22 @@ def read_heightmap(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     """Heights (m) per fine cell from ``.npy`` (one (H, W) array) or ``.npz`` with an array
     ``height``, fitted to the fine grid ``shape`` (the loaders' even-padding included)."""
     path = Path(path)
+    fix = "give an .npy array of heights (m) or an .npz with an array 'height'"
+    data = _load_array_file(path, "heightmap", fix, npz=False)
     try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path) as data:
+        if isinstance(data, np.lib.npyio.NpzFile):
+            with data:
                 if "height" not in data:
                     raise UserError(f"heightmap {str(path)!r} lacks an array 'height'",
                                     "save it with np.savez(path, height=H)")
                 height = np.asarray(data["height"], dtype=float)
         else:
-            height = np.asarray(np.load(path), dtype=float)
-    except (OSError, ValueError) as err:
-        raise UserError(f"cannot read heightmap {str(path)!r}: {err}",
-                        "give an .npy array of heights (m) or an .npz with 'height'") from err
+            height = np.asarray(data, dtype=float)
+    except UserError:
+        raise
+    except (OSError, ValueError, TypeError, EOFError) as err:
+        raise UserError(f"cannot read heightmap {str(path)!r} ({type(err).__name__}: the "
+                        "array is damaged or not numeric)", fix) from err
     if height.ndim != 2:
         raise UserError(f"heightmap {str(path)!r} is {height.ndim}-D", "give an (H, W) array")
     edge = float(height[-1, -1]) if height.size else 0.0

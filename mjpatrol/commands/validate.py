@@ -48,7 +48,7 @@ MAX_DURATION = 3.2e9
 
 
 def _g(v: float) -> str:
-    return f"{v:g}"
+    return f"{v:g}" if isinstance(v, float) else str(v)
 
 
 def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool,

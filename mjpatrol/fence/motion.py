@@ -161,6 +161,8 @@ def parse_error(spec: str | None) -> ErrorModel:
                 pairs = [tuple(float(v) for v in p.split(":")) for p in arg.split(",")]
             xs, ds = zip(*pairs)
             return TableError(tuple(xs), tuple(ds))
+    except UserError:
+        raise
     except (ValueError, TypeError) as err:
         raise UserError(f"cannot read motion error {spec!r} (numbers expected)",
                         "use none | linear:K | power:A,B | table:X:D,X:D,...") from err

@@ -1,0 +1,315 @@
+"""Issue 15: bad input never hangs, never crashes, never silently plans wrong, never loses
+finished work. One test per reported failure (each failed before the fix)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mjpatrol import cli
+from mjpatrol.errors import UserError
+
+ROOM = "\n".join(["." * 12] * 12) + "\n"
+
+
+def main(capsys, *argv):
+    """Run the CLI in-process: (exit code, stdout, stderr lines); argparse exits count."""
+    try:
+        rc = cli.main(list(argv))
+    except SystemExit as err:
+        rc = err.code
+    out = capsys.readouterr()
+    return rc, out.out, out.err.strip().splitlines()
+
+
+def one_line(rc, err, *words):
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith("mjpatrol: error:"), err
+    for w in words:
+        assert w in err[0], (w, err[0])
+
+
+# --- 1. non-finite durations ended in an endless loop ---------------------------------
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "0", "-3"])
+def test_fence_duration_must_be_finite_and_positive(capsys, value):
+    rc, out, err = main(capsys, "simulate", "fence", "--length", "3", "--robots", "2",
+                        "--duration", value)
+    one_line(rc, err, "--duration")
+    assert out == ""
+
+
+@pytest.mark.parametrize("horizon", [math.nan, math.inf])
+def test_run_fence_refuses_an_endless_horizon(horizon):
+    from mjpatrol.fence.bus import Bus
+    from mjpatrol.fence.fop import make_robots
+    from mjpatrol.fence.motion import MotionModel
+    from mjpatrol.fence.polyline import FenceLayout, Polyline
+    from mjpatrol.sim.fence_kinematic import run_fence
+
+    layout = FenceLayout(Polyline.straight(2.0), 0.2, 2, 0.0)
+    bus = Bus(2)
+    with pytest.raises(UserError, match="finite"):
+        run_fence(make_robots(layout, bus, "fop", 1), layout, MotionModel(0.2), np.array([1.0]),
+                  horizon, bus)
+
+
+# --- 2. outputs checked before the work; a failed output loses nothing else -----------
+
+def test_json_into_a_missing_folder_is_created(tmp_path, capsys):
+    dest = tmp_path / "new" / "deeper" / "plan.json"
+    rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--json", str(dest))
+    assert rc == 0, err
+    assert json.loads(dest.read_text())["k"] == 2
+    assert "cycle:" in out  # the text summary beside the file
+
+
+@pytest.mark.parametrize("cmd", [
+    ["plan", "area", "grid", "-D", "1", "-k", "2"],
+    ["simulate", "area", "grid", "-D", "1", "-k", "2", "--duration", "200"],
+    ["plan", "fence", "--length", "3", "--robots", "2"],
+    ["simulate", "fence", "--length", "3", "--robots", "2"],
+])
+def test_json_to_a_folder_is_refused_before_the_work(tmp_path, capsys, cmd):
+    rc, out, err = main(capsys, *cmd, "--json", str(tmp_path))
+    one_line(rc, err, "--json", "folder")
+    assert out == ""  # refused before anything was computed
+
+
+@pytest.mark.parametrize("opt,bad", [("--plot", "x.weird"), ("--json", "f/x.json")])
+def test_unwritable_or_unsupported_outputs_are_refused_first(tmp_path, capsys, opt, bad):
+    (tmp_path / "f").write_text("a file, not a folder")
+    rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", opt,
+                        str(tmp_path / bad))
+    one_line(rc, err, opt)
+    assert out == ""
+
+
+def test_a_failing_output_keeps_the_other_outputs(tmp_path, capsys, monkeypatch):
+    import mjpatrol.plots.area as plots
+
+    def broken(plan, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(plots, "plot_plan", broken)
+    dest = tmp_path / "plan.json"
+    rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--json",
+                        str(dest), "--plot", str(tmp_path / "p.png"))
+    one_line(rc, err, "--plot", "No space left")
+    assert "cycle:" in out  # the summary is printed
+    assert json.loads(dest.read_text())["k"] == 2  # and the JSON is written
+
+
+def test_plot_without_suffix_reports_the_real_file(tmp_path, capsys):
+    rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--plot",
+                        str(tmp_path / "name"))
+    assert rc == 0, err
+    assert f"plot: {tmp_path / 'name.png'}" in out
+    assert (tmp_path / "name.png").is_file()
+
+
+# --- 3. one edge costlier than the period gave robots the same goal --------------------
+
+def _steep_plan_inputs():
+    from mjpatrol.area import grid
+
+    amap = grid.load_ascii(ROOM, 1.0)
+    costs = np.ones((4, *amap.shape))
+    costs[:, :, 5] = 60.0  # one column of slow cells: some cycle edges take 60 s
+    return amap, costs
+
+
+def test_plan_refuses_robots_closer_than_the_slowest_edge():
+    from mjpatrol.area.plan import plan_area
+
+    amap, costs = _steep_plan_inputs()
+    plan = plan_area(amap, k=1, costs=costs)
+    c_max = float(plan.cycle.edge_cost.max())
+    k_max = int(plan.cycle.cost // c_max)
+    assert c_max == 60.0 and k_max >= 1
+    with pytest.raises(UserError, match="too many"):
+        plan_area(amap, k=k_max + 1, costs=costs)
+    ok = plan_area(amap, k=k_max, costs=costs)
+    goals = [r.cycle_index for r in ok.robots]
+    assert len(set(goals)) == k_max  # every robot its own goal
+    assert ok.period >= c_max
+
+
+# --- 4. unknown polygon keys were ignored -----------------------------------------------
+
+def test_polygon_with_holes_key_is_refused_with_the_near_key(tmp_path, capsys):
+    poly = {"outer": [[0, 0], [10, 0], [10, 10], [0, 10]],
+            "holes": [[[4, 4], [6, 4], [6, 6], [4, 6]]]}
+    path = tmp_path / "court.json"
+    path.write_text(json.dumps(poly))
+    rc, out, err = main(capsys, "plan", "area", str(path), "-D", "0.5", "-k", "2")
+    one_line(rc, err, "'holes'", "'obstacles'")
+
+
+# --- 5. changed specs and empty reports overwrote finished sweeps ----------------------
+
+SPEC = """
+name = "toy"
+scenario = "toy.noisy"
+base_seed = {seed}
+repetitions = 2
+[params]
+noise = 0.5
+[grid]
+x = [0, 1]
+"""
+
+
+def _spec(tmp_path, name, seed):
+    path = tmp_path / name
+    path.write_text(SPEC.format(seed=seed))
+    return path
+
+
+def test_changed_spec_into_the_same_folder_is_refused_unless_asked(tmp_path):
+    from mjpatrol.runner import load_spec, run_sweep
+    from mjpatrol.runner.store import ResultStore
+
+    out = tmp_path / "o"
+    a = load_spec(_spec(tmp_path, "a.toml", 1))
+    run_sweep(a, out, workers=1, progress=False)
+    stored = (out / "results.jsonl").read_bytes()
+    b = load_spec(_spec(tmp_path, "b.toml", 2))
+    with pytest.raises(UserError, match="base_seed"):
+        run_sweep(b, out, workers=1, progress=False)
+    assert (out / "results.jsonl").read_bytes() == stored  # nothing touched
+    assert json.loads((out / "spec.json").read_text())["base_seed"] == 1
+    res = run_sweep(b, out, workers=1, progress=False, on_change="extend")
+    assert res.ran == 4 and len(ResultStore(out / "results.jsonl").rows()) == 8
+    run_sweep(a, out, workers=1, progress=False, on_change="overwrite")
+    aside = list(out.glob("replaced-*/results.jsonl"))
+    assert len(aside) == 1 and len(ResultStore(aside[0]).rows()) == 8  # set aside, not lost
+
+
+def test_report_with_a_spec_matching_no_run_is_refused(tmp_path, capsys):
+    from mjpatrol.runner import load_spec, run_sweep
+
+    out = tmp_path / "o"
+    run_sweep(load_spec(_spec(tmp_path, "a.toml", 1)), out, workers=1, progress=False)
+    rc, _, err = main(capsys, "experiment", "report", str(out))
+    assert rc == 0, err
+    before = {p: (out / p).read_bytes() for p in ("results.csv", "summary.md")}
+    rc, _, err = main(capsys, "experiment", "report", str(out), "--spec",
+                      str(_spec(tmp_path, "other.toml", 9)))
+    one_line(rc, err, "none of the")
+    assert {p: (out / p).read_bytes() for p in before} == before
+
+
+def test_corrupt_store_line_is_named_and_can_be_quarantined(tmp_path):
+    from mjpatrol.runner.store import ResultStore
+
+    path = tmp_path / "results.jsonl"
+    rows = [{"run_id": f"r{i}", "status": "ok"} for i in range(3)]
+    path.write_text(json.dumps(rows[0]) + "\n{torn\n" + json.dumps(rows[1]) + "\n[1]\n"
+                    + json.dumps(rows[2]) + "\n")
+    store = ResultStore(path)
+    with pytest.raises(UserError, match="line 2 .*--quarantine"):
+        store.rows()
+    assert store.quarantine() == 2
+    assert store.rows() == rows
+    assert store.quarantine_path.read_text().splitlines() == ["{torn", "[1]"]
+
+
+# --- 6. spec names escaped results/ -----------------------------------------------------
+
+@pytest.mark.parametrize("name", ["../../escape", "", ".", "..", "a/b", "/abs"])
+def test_spec_names_are_one_plain_folder(name):
+    from mjpatrol.runner.spec import spec_from_dict
+
+    with pytest.raises(UserError, match="key 'name'"):
+        spec_from_dict({"name": name, "scenario": "toy.noisy", "base_seed": 0})
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_spec_grid_values_must_be_finite(value):
+    from mjpatrol.runner.spec import spec_from_dict
+
+    with pytest.raises(UserError, match="grid.noise"):
+        spec_from_dict({"scenario": "toy.noisy", "base_seed": 0, "grid": {"noise": [value]}})
+
+
+# --- 7. duplicate start cells -----------------------------------------------------------
+
+def test_duplicate_starts_are_refused(capsys):
+    rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "--starts", "8,8", "8,8")
+    one_line(rc, err, "(8, 8)")
+
+
+# --- internal errors that are now one line ---------------------------------------------
+
+@pytest.mark.parametrize("argv", [
+    ["plan", "area", "grid", "-D", "1", "-k", "2", "--seed", "-1"],
+    ["simulate", "fence", "--length", "3", "--robots", "2", "--latency", "nan"],
+    ["simulate", "fence", "--length", "3", "--robots", "2", "--warmup", "-5"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--turn-time", "inf"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--error", "linear:nan"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--error", "power:nan,1"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--robot-size", "nan"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--error", "table:missing.txt"],
+    ["plan", "fence", "--length", "3", "--robots", "2", "--speed", "inf"],
+    ["plan", "area", "grid", "-D", "1", "-k", "2", "--cell-size", "0"],
+    ["plan", "area", "grid", "-D", "1", "-k", "2", "--cell-size", "1"],
+    ["plan", "area", "grid", "-D", "1", "-k", "2", "--speed", "2"],
+    ["plan", "area", "DIAG_labs", "-D", "1e-9", "-k", "2"],
+    ["simulate", "area", "grid", "-D", "1", "-k", "2", "--duration", "300", "--warmup", "500"],
+    ["simulate", "area", "grid", "-D", "1", "-k", "2", "--duration", "1e12"],
+])
+def test_reported_internal_errors_are_one_line(capsys, argv):
+    rc, out, err = main(capsys, *argv)
+    one_line(rc, err)
+    assert "internal error" not in err[0] and "np." not in err[0]
+
+
+def test_warmup_message_names_the_warmup(capsys):
+    rc, _, err = main(capsys, "simulate", "area", "grid", "-D", "1", "-k", "2", "--duration",
+                      "300", "--warmup", "299.5", "--seed", "0")
+    # accepted or refused, a refusal must point at --warmup, never at --duration > start
+    if rc == 2:
+        assert "--warmup" in err[0]
+
+
+@pytest.mark.parametrize("kind", ["npy", "notzip", "folder", "huge"])
+def test_bad_cost_files_are_one_line(tmp_path, capsys, kind):
+    from mjpatrol.area import grid
+
+    path = tmp_path / "c.npz"
+    if kind == "npy":
+        path = tmp_path / "c.npy"
+        np.save(path, np.ones((3, 3)))
+    elif kind == "notzip":
+        path.write_text("not a zip")
+    elif kind == "folder":
+        path = tmp_path
+    else:
+        shape = grid.load_map("grid", 1.0).shape
+        np.savez(path, **{d: np.full(shape, 1e300) for d in "NESW"})
+    rc, _, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--costs",
+                      str(path))
+    one_line(rc, err, "cost")
+    assert "allow_pickle" not in err[0]
+
+
+def test_top_level_verbose_prints_the_traceback(capsys):
+    rc, _, err = main(capsys, "--verbose", "plan", "area", "grid", "-D", "1", "--starts",
+                      "8,8", "8,8")
+    assert rc == 2 and any("Traceback" in line for line in err)
+
+
+def test_png_map_image_is_read_like_map_server(tmp_path):
+    from PIL import Image
+
+    from mjpatrol.area import grid
+
+    pix = np.full((8, 10), 254, dtype=np.uint8)
+    pix[:, 4] = 0  # a wall
+    Image.fromarray(pix).save(tmp_path / "m.png")
+    (tmp_path / "m.yaml").write_text("image: m.png\nresolution: 0.5\norigin: [0, 0, 0]\n"
+                                     "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    amap = grid.load_map(tmp_path / "m.yaml", 0.5)
+    assert amap.free[:8, :10].tolist() == (pix > 200).tolist()
