@@ -204,32 +204,27 @@ EPS = 1e-9
 
 
 def _meets(r, v, nxt, t, t0, t1, seg_u, seg_v, seg_t0, seg_dep, seg_t1, alive, k) -> int:
-    """The first other robot that shares a vertex or an edge with robot r's new segment,
-    or -1. r stays at v on [t, t0], then (if nxt != v) moves v -> nxt on [t0, t1] and
-    reaches nxt at t1. Robot j's current segment: at a on [s0, d], then a -> b on [d, s1]
-    (a == b: at a on [s0, s1]). Only current segments can overlap r's new one in time:
-    older ones ended by t, and j's later ones are checked when j decides them."""
+    """The first other robot that meets robot r now, or -1.
+
+    r has just arrived at v (time t); it will stay there until t0 and then (if nxt != v)
+    move v -> nxt on [t0, t1]. Robot j's current segment: at a on [s0, d], then a -> b
+    on [d, s1] (a == b: at a on [s0, s1]). A meeting at v is counted when it happens:
+    j is at v at time t (standing there, or arriving at the same instant); a robot that
+    comes to v later while r still waits finds r itself. A meeting on the edge v -> nxt
+    is counted when the later of the two moves is decided: only current segments can
+    overlap it in time (older ones ended by t; j's later ones are checked when j
+    decides them)."""
     for j in range(k):
         if j == r or not alive[j]:
             continue
         a, b, s0, d, s1 = seg_u[j], seg_v[j], seg_t0[j], seg_dep[j], seg_t1[j]
         if s1 < t - EPS:
             continue
-        stay_end = s1 if a == b else d
-        # at r's vertex v while r is there
-        if a == v and s0 <= t0 + EPS and stay_end >= t - EPS:
-            return j
-        if b == v and a != b and t - EPS <= s1 <= t0 + EPS:
-            return j
-        if nxt == v:
-            continue
-        # at r's next vertex when r reaches it
-        if a == nxt and s0 <= t1 + EPS and stay_end >= t1 - EPS:
-            return j
-        if b == nxt and a != b and abs(s1 - t1) <= EPS:
-            return j
-        # the same edge at overlapping times, either direction
-        if a != b and ((a == v and b == nxt) or (a == nxt and b == v)) \
+        if a == v and s0 <= t + EPS and (s1 if a == b else d) >= t - EPS:
+            return j                                   # standing at v now
+        if b == v and a != b and abs(s1 - t) <= EPS:
+            return j                                   # arriving at v with r
+        if nxt != v and a != b and ((a == v and b == nxt) or (a == nxt and b == v)) \
                 and d < t1 - EPS and s1 > t0 + EPS:
-            return j
+            return j                                   # on the same edge at once
     return -1

@@ -13,8 +13,10 @@ res * y`` with the YAML's origin (0 in every bundled map, so this equals patroll
 
 Edge length: the file's cost (pixels) times the resolution, in metres. The bundled costs
 are the rounded straight-line pixel distances (within a few pixels; checked in the
-tests), so a cost is a length, not a time. Both directions of an edge must be listed
-with one cost; a file that breaks that is refused.
+tests: median ratio to the straight line 1.00; up to 4 where the corridor bends), so a
+cost is a length, not a time. Both directions of an edge must be listed with one cost; a
+file that breaks that is refused. A pair listed twice (``example.graph`` has two such
+parallel corridors, each of one cost) becomes one edge.
 """
 
 from __future__ import annotations
@@ -160,7 +162,8 @@ def read_graph(path: str | Path, origin: tuple[float, float] = (0.0, 0.0),
         raise _bad(path, f"header N={n} W={width} H={height} resolution={res}")
     xy_px = np.zeros((n, 2))
     seen = np.zeros(n, bool)
-    arcs: dict[tuple[int, int], int] = {}
+    arcs: dict[tuple[int, int], float] = {}
+    parallel = 0
     for _ in range(n):
         vid = take(int, "a vertex id")
         if not 0 <= vid < n or seen[vid]:
@@ -176,6 +179,9 @@ def read_graph(path: str | Path, origin: tuple[float, float] = (0.0, 0.0),
                 raise _bad(path, "the file ends inside an edge")
             pos += 1  # direction label (N, SE, ...): informational
             cost = take(float, "an edge cost")
+            if (vid, nb) in arcs:      # a parallel edge (example.graph has two): keep the
+                parallel += 1          # shorter; on vertices both are the same move
+                cost = min(cost, arcs[(vid, nb)])
             arcs[(vid, nb)] = cost
     if pos != len(tokens):
         raise _bad(path, f"{len(tokens) - pos} unread tokens after the last vertex")
@@ -196,7 +202,8 @@ def read_graph(path: str | Path, origin: tuple[float, float] = (0.0, 0.0),
     pc = np.asarray(cost, float)
     return make_graph(xy, np.asarray(edges).reshape(-1, 2), pc * res,
                       name=name or path.stem, pixel_cost=pc, resolution=res,
-                      meta={"width_px": width, "height_px": height, "xy_px": xy_px})
+                      meta={"width_px": width, "height_px": height, "xy_px": xy_px,
+                            "parallel_arcs_merged": parallel})
 
 
 # --------------------------------------------------------------------------- maps
