@@ -277,34 +277,26 @@ class ConcurrentBayesianLearning(_Shared):
         return (self.avg[u] * c + (t - self.last[u])) / (c + 1)
 
     def _reward(self, r, t):
+        """update_likelihood_new as patrolling_sim runs it. Its tie tests on the degree-
+        normalised visit counts are written ``min <= x + 0.001 || min >= x - 0.001``,
+        true for every neighbour, so every neighbour is "tied" for both the least and
+        the most visited: the neighbours of largest idleness get +1 and those of least
+        idleness -1 (docs/baselines.md). We run that code, not the evident intent."""
         prev = self.prev[r]
         if prev is None:
             return
         v0, nbs, ent = prev
         if len(nbs) <= 1:
             return
-        norm = [self.count[u] / self.deg[u] for u in nbs]
         idl = [t - self.last[u] for u in nbs]
-        lo, hi = min(norm), max(norm)
         sign = [0] * len(nbs)
-        # patrolling_sim's tie test uses `||` and so always takes every neighbour as tied:
-        # we follow the evident intent (equal within 0.001), see docs/baselines.md.
-        mins = [i for i, x in enumerate(norm) if abs(x - lo) <= 1e-3]
-        maxs = [i for i, x in enumerate(norm) if abs(x - hi) <= 1e-3]
-        if len(mins) == 1:
-            sign[mins[0]] = 1
-        if len(maxs) == 1:
-            sign[maxs[0]] = -1
-        if len(mins) > 1:
-            m = max(idl[i] for i in mins)
-            for i in mins:
-                if idl[i] == m:
-                    sign[i] = 1
-        if len(maxs) > 1:
-            m = min(idl[i] for i in maxs)
-            for i in maxs:
-                if idl[i] == m:
-                    sign[i] = -1
+        hi, lo = max(idl), min(idl)
+        for i, x in enumerate(idl):
+            if x == hi:
+                sign[i] = 1
+        for i, x in enumerate(idl):
+            if x == lo:
+                sign[i] = -1
         h = self.hist[r]
         for i, u in enumerate(nbs):
             a = self.arc[(v0, u)]

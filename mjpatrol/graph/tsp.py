@@ -14,10 +14,14 @@ into a walk of the same length. So:
   lower bound; the best is kept. :func:`mst_bound` (MST of the closure) is the weaker,
   also valid, bound it starts from (pi = 0 gives MST + one more edge >= MST).
 
-Worst idleness of any k-robot strategy is at least ``bound / (k * speed)`` (each vertex must
-be visited once per worst-idleness window by some robot; k robots cover in time I at most
-k I speed metres, and covering every vertex needs a closed walk... see docs/baselines.md
-for the argument and its assumptions).
+- :func:`walk_lower_bound`: a tighter valid bound that splits at bridges. A closed walk
+  crosses every bridge at least twice, and an excursion through a bridge comes back
+  through it, so cutting the excursions out leaves, inside every 2-edge-connected
+  component X, a closed walk on X's own edges through all of X. Hence
+  ``OPT = 2 * sum(bridges) + sum_X OPT(X) >= 2 * sum(bridges) + sum_X HK(X)``: exact on
+  trees (1r5 and DIAG_labs are trees).
+
+How a bound on the walk bounds the worst idleness of k robots: docs/baselines.md.
 """
 
 from __future__ import annotations
@@ -145,8 +149,17 @@ def expand_walk(g: PatrolGraph, order: np.ndarray, pred: np.ndarray, d: np.ndarr
     return Tour(order, w, step, float(step.sum()))
 
 
-def solve_tsp(g: PatrolGraph, closure=None, seed: int = 0) -> Tour:
-    """Christofides (networkx) + 2-opt/Or-opt on the metric closure, as a closed walk."""
+def _double_bridge(tour: list[int], rng: np.random.Generator) -> list[int]:
+    """The classic 4-opt kick: cut into A B C D and reconnect as A C B D."""
+    n = len(tour)
+    a, b, c = np.sort(rng.choice(np.arange(1, n), 3, replace=False))
+    return tour[:a] + tour[b:c] + tour[a:b] + tour[c:]
+
+
+def solve_tsp(g: PatrolGraph, closure=None, seed: int = 0, kicks: int = 20) -> Tour:
+    """Christofides (networkx) + 2-opt/Or-opt on the metric closure, then iterated local
+    search (``kicks`` double-bridge kicks, each followed by 2-opt/Or-opt, kept when
+    shorter; seeded, so deterministic), as a closed walk on the graph."""
     import networkx as nx
 
     d, pred = metric_closure(g) if closure is None else closure
@@ -158,6 +171,14 @@ def solve_tsp(g: PatrolGraph, closure=None, seed: int = 0) -> Tour:
     G.add_weighted_edges_from(zip(iu.tolist(), ju.tolist(), d[iu, ju].tolist()))
     cyc = nx.algorithms.approximation.christofides(G, weight="weight")[:-1]
     tour = improve(d, list(cyc))
+    best = tour_length(d, np.asarray(tour))
+    rng = np.random.default_rng(seed)
+    if n >= 8:
+        for _ in range(kicks):
+            cand = improve(d, _double_bridge(tour, rng))
+            c = tour_length(d, np.asarray(cand))
+            if c < best - 1e-9:
+                tour, best = cand, c
     k = tour.index(0)
     return expand_walk(g, np.asarray(tour[k:] + tour[:k]), pred, d)
 
@@ -219,3 +240,34 @@ def held_karp_bound(d: np.ndarray, iterations: int = 300, upper: float | None = 
         if it % 30 == 29:
             lam *= 0.5
     return best
+
+
+def walk_lower_bound(g: PatrolGraph, iterations: int = 300) -> dict:
+    """Valid lower bound on the shortest closed walk through every vertex (module doc):
+    ``{"value", "bridges", "components", "method"}``."""
+    import networkx as nx
+
+    G = nx.Graph()
+    G.add_nodes_from(range(g.n))
+    for (a, b), w in zip(g.edges.tolist(), g.length.tolist()):
+        G.add_edge(a, b, weight=w)
+    bridges = list(nx.bridges(G))
+    bsum = sum(G[a][b]["weight"] for a, b in bridges)
+    H = G.copy()
+    H.remove_edges_from(bridges)
+    total = 2.0 * bsum
+    comps = 0
+    for comp in nx.connected_components(H):
+        if len(comp) < 3:
+            continue
+        comps += 1
+        sub = H.subgraph(comp)
+        nodes = sorted(comp)
+        idx = {v: i for i, v in enumerate(nodes)}
+        d = np.zeros((len(nodes), len(nodes)))
+        for v, dist in nx.all_pairs_dijkstra_path_length(sub, weight="weight"):
+            for u, x in dist.items():
+                d[idx[v], idx[u]] = x
+        total += held_karp_bound(d, iterations=iterations)
+    return {"value": float(total), "bridges": len(bridges), "components": comps,
+            "method": "2 x bridges + Held-Karp 1-tree per 2-edge-connected component"}
