@@ -118,7 +118,8 @@ def simulate(graph: PatrolGraph, strategy: str, k: int, duration: float, *,
                       interference=interference, wait_penalty=wait_penalty, seed=seed)
         log, run_int, decisions = run.log, run.interference, run.decisions
         if strategy == "stp":
-            extra = {"patrol_start": pol.patrol_start, "placement_bottleneck": pol.bottleneck}
+            extra = {"patrol_start": pol.first_patrol_start,
+                     "placement_bottleneck": pol.bottleneck}
     if warmup is None and "patrol_start" in extra:   # STP: not before the patrol starts
         warm = min(max(warm, extra["patrol_start"] + C), duration / 2)
     m = metrics.summary(log, warmup=warm)

@@ -483,6 +483,7 @@ class STPGraph(_WalkFollower):
         self.patrol_start = 0.0
         self._place(list(range(self.k)), [int(s) for s in np.asarray(starts)], 0.0,
                     [0.0] * self.k)
+        self.first_patrol_start = self.patrol_start    # later placements (deaths) move it
 
     def _path(self, a, b):
         p = [b]

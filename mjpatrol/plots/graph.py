@@ -1,0 +1,82 @@
+"""Pictures of graph patrols: one run on its map, and the baselines against k."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def plot_graph_run(graph, image, log, res: dict, path: str | Path) -> Path:
+    """The map, the patrol graph with each vertex coloured by its worst visit interval,
+    and the per-vertex worst intervals against the two bounds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..metrics import interval_stats, window
+
+    path = Path(path)
+    st = interval_stats(window(log, res["warmup"]))
+    worst = st["max"]
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 5), dpi=120,
+                                   gridspec_kw={"width_ratios": [1.3, 1]})
+    if image is not None:
+        h, w = image.free.shape
+        ext = [image.origin[0], image.origin[0] + w * image.resolution,
+               image.origin[1], image.origin[1] + h * image.resolution]
+        ax0.imshow(np.where(image.free, 0.95, 0.3), cmap="gray", vmin=0, vmax=1,
+                   extent=ext, origin="upper", interpolation="nearest")
+    for a, b in graph.edges.tolist():
+        ax0.plot(*graph.xy[[a, b]].T, color="0.55", lw=0.8, zorder=1)
+    sc = ax0.scatter(graph.xy[:, 0], graph.xy[:, 1], c=np.nan_to_num(worst, nan=np.nanmax(
+        np.r_[worst[np.isfinite(worst)], 1.0])), cmap="viridis", s=28, zorder=2)
+    fig.colorbar(sc, ax=ax0, label="worst visit interval (s)")
+    ax0.set_aspect("equal")
+    ax0.set_xlabel("x (m)")
+    ax0.set_ylabel("y (m)")
+    ax0.set_title(f"{res['graph']}: {res['strategy']}, {res['robots']} robots")
+    ax1.bar(np.arange(graph.n), np.nan_to_num(worst), color="tab:blue")
+    ax1.axhline(res["cycle_bound"], color="tab:red", ls="--", label="one-cycle bound")
+    ax1.axhline(res["lower_bound"], color="k", ls=":", label="any-strategy bound")
+    ax1.set_xlabel("vertex")
+    ax1.set_ylabel("worst visit interval (s)")
+    ax1.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_baselines(rows: list[dict], map_name: str, path: str | Path) -> Path:
+    """Average and worst idleness against k, one line per strategy (rows: mean over
+    seeds, keys strategy, k, idleness_avg, idleness_max, cycle_bound)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
+    strategies = sorted({r["strategy"] for r in rows})
+    for ax, key, title in ((axes[0], "idleness_avg", "average idleness"),
+                           (axes[1], "idleness_max", "worst idleness")):
+        for s in strategies:
+            rs = sorted((r for r in rows if r["strategy"] == s), key=lambda r: r["k"])
+            style = dict(lw=2.5, color="tab:red") if s == "stp" else dict(lw=1.2)
+            ax.plot([r["k"] for r in rs], [r[key] for r in rs], marker="o", ms=3, label=s,
+                    **style)
+        bound = sorted({(r["k"], r["cycle_bound"]) for r in rows})
+        if key == "idleness_max":
+            ax.plot([b[0] for b in bound], [b[1] for b in bound], "k--", lw=1,
+                    label="one-cycle bound")
+        ax.set_yscale("log")
+        ax.set_xlabel("robots k")
+        ax.set_ylabel(f"{title} (s)")
+        ax.set_title(f"{map_name}: {title}")
+    axes[1].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
