@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from mjpatrol import metrics
 from mjpatrol.area.reorganize import lemma6_bound, respace_waits, single_death_wait, spacing_error
 from mjpatrol.errors import UserError
-from mjpatrol.sim import controller, kinematic
+from mjpatrol.sim import area_scheduler, kinematic
 
 
 def _brute_respace(x, C):
@@ -66,7 +66,7 @@ def test_lemma6_fails_beyond_its_premise():
 
 
 def _run(plan, T, kills, strategy):
-    rp = controller.plan_run(plan, T, kills=kills, strategy=strategy)
+    rp = area_scheduler.plan_run(plan, T, kills=kills, strategy=strategy)
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T, on_collision="record")
     return rp, ex
 
@@ -80,7 +80,7 @@ def test_strategy_b_obeys_lemma6_and_restores_theorem5(k, frac, seed):
     t_kill = plan.bottleneck + max(r.start_wait for r in plan.robots) + frac * C
     victim = int(rng.integers(0, k))
     T = t_kill + 4 * C
-    rp, ex = _run(plan, T, [controller.Kill(victim, t_kill)], "b")
+    rp, ex = _run(plan, T, [area_scheduler.Kill(victim, t_kill)], "b")
     (reo,) = rp.reorganizations
     cmax = float(plan.cycle.edge_cost.max())
     assert reo.optimal_wait == pytest.approx(single_death_wait(k, C), abs=1e-9 * C)
@@ -101,7 +101,7 @@ def test_strategy_a_reinitializes_and_restores_theorem5(k, frac, seed):
     C = plan.cycle.cost
     t_kill = plan.bottleneck + max(r.start_wait for r in plan.robots) + frac * C
     T = t_kill + 4 * C
-    rp, ex = _run(plan, T, [controller.Kill(int(rng.integers(0, k)), t_kill)], "a")
+    rp, ex = _run(plan, T, [area_scheduler.Kill(int(rng.integers(0, k)), t_kill)], "a")
     (reo,) = rp.reorganizations
     assert reo.duration >= 0
     # the re-placement walks are planned against each other (space-time reservations):
@@ -117,8 +117,8 @@ def test_patrol_goes_on_down_to_the_last_robot():
     plan = make_plan(6, 8, 4, rng)
     C = plan.cycle.cost
     t = plan.bottleneck + 5.0
-    kills = [controller.Kill(0, t + C), controller.Kill(2, t + 2.3 * C),
-             controller.Kill(3, t + 3.1 * C)]
+    kills = [area_scheduler.Kill(0, t + C), area_scheduler.Kill(2, t + 2.3 * C),
+             area_scheduler.Kill(3, t + 3.1 * C)]
     T = t + 6 * C
     for strategy in "ab":
         rp, ex = _run(plan, T, kills, strategy)
@@ -135,7 +135,8 @@ def test_second_death_during_reorganization_is_respaced_from_the_current_state()
     plan = make_plan(8, 10, 4, rng)
     C = plan.cycle.cost
     t = plan.bottleneck + max(r.start_wait for r in plan.robots) + 10.0
-    rp, ex = _run(plan, t + 5 * C, [controller.Kill(0, t), controller.Kill(1, t + 1.0)], "b")
+    kills = [area_scheduler.Kill(0, t), area_scheduler.Kill(1, t + 1.0)]
+    rp, ex = _run(plan, t + 5 * C, kills, "b")
     first, second = rp.reorganizations
     assert first.interrupted and not second.interrupted
     s = metrics.summary(ex.log, warmup=second.end + 1e-9)
@@ -147,10 +148,10 @@ def test_second_death_during_reorganization_is_respaced_from_the_current_state()
 def test_kill_validation():
     plan = make_plan(4, 4, 2, np.random.default_rng(0))
     with pytest.raises(UserError):
-        controller.plan_run(plan, 100.0, kills=[controller.Kill(5, 10.0)])
+        area_scheduler.plan_run(plan, 100.0, kills=[area_scheduler.Kill(5, 10.0)])
     with pytest.raises(UserError):
-        controller.plan_run(plan, 100.0, kills=[controller.Kill(1, 10.0),
-                                                controller.Kill(1, 20.0)])
+        area_scheduler.plan_run(plan, 100.0, kills=[area_scheduler.Kill(1, 10.0),
+                                                area_scheduler.Kill(1, 20.0)])
 
 
 def test_disturbance_is_measured_during_reorganization():
@@ -158,7 +159,7 @@ def test_disturbance_is_measured_during_reorganization():
     plan = make_plan(8, 10, 4, rng)
     C = plan.cycle.cost
     t = plan.bottleneck + max(r.start_wait for r in plan.robots) + C + 3.0  # steady state
-    rp, ex = _run(plan, t + 4 * C, [controller.Kill(2, t)], "b")
+    rp, ex = _run(plan, t + 4 * C, [area_scheduler.Kill(2, t)], "b")
     reo = rp.reorganizations[0]
     during = metrics.intervals_ending_in(ex.log, reo.time, reo.end + C / 3)
     # the dead robot's gap: some cell waits two old spacings (minus what respacing fixed)

@@ -9,7 +9,7 @@ from _patrol_helpers import make_plan, small_grid_events
 
 from mjpatrol import metrics
 from mjpatrol.area.events import Event, cooperate_rounds, patrol_event, single_round_robots
-from mjpatrol.sim import controller, kinematic
+from mjpatrol.sim import area_scheduler, kinematic
 
 REGIMES = ("cannot_handle", "isolated", "no_break", "cooperate")
 
@@ -26,7 +26,7 @@ def _setup(seed, k=None):
 
 def _numbers(plan, tau, cell, t):
     """d_min and d_Nmin at tau, read from a dispatch with a huge deadline."""
-    rp = controller.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)])
+    rp = area_scheduler.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)])
     assert rp.events[0].decisions[0]["rounds"] <= 1  # the run's horizon caps the rounds
     return rp.events[0].decisions[0]["numbers"]
 
@@ -54,7 +54,7 @@ def _event_in_regime(seed, regime):
 
 def _run(plan, ev, extra=3.0):
     T_end = ev.arrival + ev.deadline + extra * plan.cycle.cost
-    rp = controller.plan_run(plan, T_end, events=[ev])
+    rp = area_scheduler.plan_run(plan, T_end, events=[ev])
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T_end,
                            on_collision="record")
     return rp, ex, T_end
@@ -173,7 +173,7 @@ def test_lemma9_cooperate_is_least_disturbing_zero_recovery_division(seed):
     best_alt = math.inf
     tried = 0
     for division in itertools.product(comps, repeat=k):
-        ctl = controller.Controller(plan, T_end)
+        ctl = area_scheduler.AreaScheduler(plan, T_end)
         for i in ctl.alive():
             ctl.commit(i, tau)
         ends = []
@@ -213,7 +213,7 @@ def test_death_during_an_event_requeues_the_rest_and_it_still_completes():
     first = rp0.events[0].handlers[0]
     t_kill = first[1] + 0.5 * first[2]           # while the first robot is standing at l
     T_end = ev.arrival + ev.deadline + 3 * plan.cycle.cost
-    rp = controller.plan_run(plan, T_end, kills=[controller.Kill(first[0], t_kill)],
+    rp = area_scheduler.plan_run(plan, T_end, kills=[area_scheduler.Kill(first[0], t_kill)],
                              events=[ev])
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T_end,
                            on_collision="record")
@@ -232,7 +232,7 @@ def test_events_arriving_together_are_queued_and_each_handled():
     other = Event(tuple(int(v) for v in plan.cycle.cells[3]), ev.duration / 2,
                   ev.deadline + 4 * plan.cycle.cost, ev.arrival)
     T_end = ev.arrival + other.deadline + 3 * plan.cycle.cost
-    rp = controller.plan_run(plan, T_end, events=[ev, other])
+    rp = area_scheduler.plan_run(plan, T_end, events=[ev, other])
     a, b = rp.events
     assert b.dispatched_at >= a.finished_at + a.recovery_time - 1e-9
     for rep in (a, b):
@@ -256,7 +256,7 @@ def test_lemma11_fails_and_a_crossing_free_detour_is_chosen():
         if n["d_nmin"] - n["d_min"] < 1e-6:
             continue
         T = t + n["d_min"] + 0.5 * (n["d_nmin"] - n["d_min"])
-        ctl = controller.Controller(plan, tau + T + 2 * C)
+        ctl = area_scheduler.AreaScheduler(plan, tau + T + 2 * C)
         ids = ctl.alive()
         for i in ids:
             ctl.commit(i, tau)

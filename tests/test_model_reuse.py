@@ -143,7 +143,7 @@ def test_reused_area_scene_gives_the_fresh_runs():
     from mjpatrol.area.plan import plan_area
     from mjpatrol.area.types import AreaMap
     from mjpatrol.errors import UserError
-    from mjpatrol.sim.controller import Kill
+    from mjpatrol.sim.area_scheduler import Kill
     from mjpatrol.sim.mujoco.area_executor import area_scene_for, run_area_plan
 
     free = np.ones((4, 6), dtype=bool)

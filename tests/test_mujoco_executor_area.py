@@ -6,7 +6,7 @@ import pytest
 from mjpatrol.area.events import Event
 from mjpatrol.area.plan import plan_area
 from mjpatrol.area.types import AreaMap
-from mjpatrol.sim.controller import Kill
+from mjpatrol.sim.area_scheduler import Kill
 from mjpatrol.sim.mujoco.area_executor import run_area_plan
 from mjpatrol.sim.mujoco.calibrate import (
     calibrate_area_costs,

@@ -15,7 +15,7 @@ from mjpatrol.area.grid import load_map
 from mjpatrol.area.plan import plan_area
 from mjpatrol.area.types import STEPS, AreaMap
 from mjpatrol.paths import bundled_map
-from mjpatrol.sim import controller, kinematic
+from mjpatrol.sim import area_scheduler, kinematic
 from mjpatrol.sim.reservation import Grid, Reservations, WalkRequest, plan_walk, plan_walks
 from mjpatrol.sim.schedule import find_collisions
 
@@ -180,10 +180,10 @@ def test_placement_is_collision_free_and_theorem5_exact(seed):
     if plan is None:
         return
     C = plan.cycle.cost
-    rp0 = controller.plan_run(plan, 1.0)
+    rp0 = area_scheduler.plan_run(plan, 1.0)
     T0 = rp0.t_start_patrol
     T = T0 + 3 * C
-    rp = controller.plan_run(plan, T)
+    rp = area_scheduler.plan_run(plan, T)
     assert rp.t_start_patrol == T0 >= plan.bottleneck - 1e-12
     assert rp.reservation["fallback"] == 0
     assert find_collisions(rp.timelines, plan.area.shape[1], T) == []
@@ -222,12 +222,12 @@ def test_bundled_maps_placement_death_a_and_events_collision_free(maps, name, D,
     plan = plan_area(area, k=k, seed=seed)
     rng = np.random.default_rng(seed)
     C, wid = plan.cycle.cost, area.shape[1]
-    T0 = controller.plan_run(plan, 1.0).t_start_patrol
+    T0 = area_scheduler.plan_run(plan, 1.0).t_start_patrol
     warm = T0 + max(r.start_wait for r in plan.robots)
     # placement + strategy (a) after a death
     t_kill = warm + float(rng.uniform(0.2, 1.2)) * C
     T = t_kill + 2 * C
-    rp = controller.plan_run(plan, T, kills=[controller.Kill(int(rng.integers(k)), t_kill)],
+    rp = area_scheduler.plan_run(plan, T, kills=[area_scheduler.Kill(int(rng.integers(k)), t_kill)],
                              strategy="a")
     assert find_collisions(rp.timelines, wid, T) == []
     assert rp.reservation["fallback"] == 0
@@ -242,12 +242,12 @@ def test_bundled_maps_placement_death_a_and_events_collision_free(maps, name, D,
         tau = warm + float(rng.uniform(0.5, 1.5)) * C
         cell = tuple(int(v) for v in plan.cycle.cells[rng.integers(len(plan.cycle))])
         t = float(rng.uniform(0.1, 0.9)) * C / k
-        n = controller.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)]
+        n = area_scheduler.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)]
                                 ).events[0].decisions[0]["numbers"]
         d_short = n["d_min_shortest_path"]
         T_ev = t + d_short + float(rng.uniform(0.05, 0.95)) * max(n["d_nmin"] - d_short, 0)
         T_end = tau + T_ev + 2 * C
-        rp = controller.plan_run(plan, T_end, events=[Event(cell, t, T_ev, tau)])
+        rp = area_scheduler.plan_run(plan, T_end, events=[Event(cell, t, T_ev, tau)])
         assert find_collisions(rp.timelines, wid, T_end) == []
         rep = rp.events[0]
         if rep.outcome != "cannot_handle":
@@ -261,7 +261,7 @@ def test_detours_on_small_grids_meet_nobody():
     seen = 0
     for plan, tau, cell, t, rng in small_grid_events(120):
         C = plan.cycle.cost
-        n = controller.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)]
+        n = area_scheduler.plan_run(plan, tau + 1.0, events=[Event(cell, t, 1e9, tau)]
                                 ).events[0].decisions[0]["numbers"]
         d_short = n["d_min_shortest_path"]
         assert d_short <= n["d_min"] + 1e-9 * C      # collision-free is never faster
@@ -269,7 +269,7 @@ def test_detours_on_small_grids_meet_nobody():
             continue
         T = t + d_short + rng.uniform(0.05, 0.95) * (n["d_nmin"] - d_short)
         T_end = tau + T + 2 * C
-        rp = controller.plan_run(plan, T_end, events=[Event(cell, t, float(T), tau)])
+        rp = area_scheduler.plan_run(plan, T_end, events=[Event(cell, t, float(T), tau)])
         assert find_collisions(rp.timelines, plan.area.shape[1], T_end) == []
         assert rp.reservation["fallback"] == 0
         rep = rp.events[0]

@@ -60,7 +60,7 @@ def test_theorem5_on_random_maps_and_terrains():
     from mjpatrol import metrics
     from mjpatrol.area.plan import plan_area
     from mjpatrol.area.types import AreaMap
-    from mjpatrol.sim import controller, kinematic
+    from mjpatrol.sim import area_scheduler, kinematic
 
     rng = np.random.default_rng(42)
     done = 0
@@ -76,7 +76,7 @@ def test_theorem5_on_random_maps_and_terrains():
         if plan.period < plan.cycle.edge_cost.max():
             continue
         T = plan.bottleneck + 4 * plan.cycle.cost
-        rp = controller.plan_run(plan, T)
+        rp = area_scheduler.plan_run(plan, T)
         ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T,
                                on_collision="record")
         # the common start is the last reserved arrival (>= the bottleneck: a walk may

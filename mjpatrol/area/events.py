@@ -3,7 +3,7 @@
 An event ⟨l, t, T⟩ arriving at τ asks the team to stand in cell l for t seconds in total,
 finishing by τ + T (T is relative to the arrival, as in eqs. 4.1-4.3). Everything here is
 pure: it takes the robots' next arrival times at l (along the cycle and by Dijkstra) and
-returns a decision; :mod:`mjpatrol.sim.controller` turns it into waits on the timelines.
+returns a decision; :mod:`mjpatrol.sim.area_scheduler` turns it into waits on the timelines.
 
 The printed procedures slip; each is re-derived from its stated goal in docs/events.md.
 In this discrete model a robot handing over must first leave l (one edge, c_l seconds)

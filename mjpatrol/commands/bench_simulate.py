@@ -34,14 +34,14 @@ def _plan(n: int, k: int, seed: int):
 
 
 def ours(plan, periods: float) -> tuple[float, int, float]:
-    """Full pipeline: controller timelines, executor (collision check + VisitLog), metrics.
+    """Full pipeline: scheduler timelines, executor (collision check + VisitLog), metrics.
     Returns (wall seconds, visits, CPU seconds of this process)."""
     from .. import metrics
-    from ..sim import controller, kinematic
+    from ..sim import area_scheduler, kinematic
 
     T = plan.bottleneck + periods * plan.cycle.cost
     t, c = time.perf_counter(), time.process_time()
-    rp = controller.plan_run(plan, T)
+    rp = area_scheduler.plan_run(plan, T)
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, T)
     metrics.summary(ex.log, warmup=rp.t_start_patrol + max(r.start_wait for r in plan.robots))
     return time.perf_counter() - t, len(ex.log), time.process_time() - c

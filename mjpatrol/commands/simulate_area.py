@@ -50,7 +50,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def parse_kill(text: str, k: int, duration: float):
     from ..errors import UserError
-    from ..sim.controller import Kill
+    from ..sim.area_scheduler import Kill
 
     try:
         rid, t = text.split("@")
@@ -115,15 +115,15 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
              engine: str = "kinematic", seed: int = 0, warmup: float | None = None,
              video: str | None = None, height=None) -> dict:
     """Run and measure: returns ``(results, run_plan, log)`` — the JSON-able results
-    (docs/simulate-schema.md), the controller's :class:`RunPlan` and the VisitLog."""
+    (docs/simulate-schema.md), the scheduler's :class:`RunPlan` and the VisitLog."""
     from .. import metrics
     from ..errors import UserError
-    from ..sim import controller, kinematic
+    from ..sim import area_scheduler, kinematic
 
     if not (duration > 0 and math.isfinite(duration)):
         raise UserError(f"negative or zero --duration {duration:g}", "give --duration T > 0")
     kinematic.check_spacing(plan)
-    rp = controller.plan_run(plan, duration, list(kills), list(events), strategy)
+    rp = area_scheduler.plan_run(plan, duration, list(kills), list(events), strategy)
     collisions = []
     if engine == "kinematic":
         ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, duration,

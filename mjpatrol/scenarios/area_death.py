@@ -8,7 +8,7 @@ patrol; the survivors follow ``strategy``:
 - ``"b"``: the optimal wait-only respacing along the cycle (Lemma 6's setting),
 - ``"none"``: carry on as if nothing happened (the baseline).
 
-Timelines come from the patrol controller (:func:`mjpatrol.sim.controller.plan_run`) for
+Timelines come from the area scheduler (:func:`mjpatrol.sim.area_scheduler.plan_run`) for
 a and b, and are executed by the kinematic executor; visit intervals of every cycle cell
 are measured once the reorganization is over (:func:`mjpatrol.metrics.summary`).
 
@@ -20,7 +20,7 @@ Predictions checked against the measurements (metric names in brackets):
   cycle) * len(HC) / k (``predicted_interval``); ``max_over_optimal`` = largest interval /
   (len(HC) / k').
 - Lemma 6: one death's reorganization takes at most len(HC) / 6 (``lemma6_ratio`` =
-  reorganization time / (len(HC)/6), the time as the controller reports it: until the
+  reorganization time / (len(HC)/6), the time as the scheduler reports it: until the
   last wait ends for b, until the common restart for a); for strategy b the exact wait is
   (k-2) len(HC) / (k (k-1)) (``predicted_reorg``, :func:`mjpatrol.area.reorganize.
   single_death_wait`; derivation in docs/robustness.md).
@@ -86,7 +86,7 @@ def theorem5_death(params: dict[str, Any], seed: int, model: tuple[Any, np.ndarr
     from ..area.reorganize import single_death_wait
     from ..errors import UserError
     from ..sim import kinematic
-    from ..sim.controller import Kill, plan_run
+    from ..sim.area_scheduler import Kill, plan_run
 
     decomp, costs, graph = model
     k, deaths, strategy = params["k"], params["deaths"], params["strategy"]
@@ -119,7 +119,7 @@ def theorem5_death(params: dict[str, Any], seed: int, model: tuple[Any, np.ndarr
         timelines = run.timelines
         reorg_time = max(r.end for r in run.reorganizations) - t_death
         # Measure once every survivor has finished its last wait (for strategy a the
-        # controller's end is the common restart, before the new start waits).
+        # scheduler's end is the common restart, before the new start waits).
         window = max([t_death + reorg_time] + [last_wait_end(timelines[r])
                                                 for r in range(k) if r not in dead])
     t_end = window + laps * C

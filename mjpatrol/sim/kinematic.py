@@ -9,7 +9,7 @@ nothing else takes time. Phases of an area patrol (Section 3.3-3.4):
 2. at T0 = the last arrival (the bottleneck, later if a walk waited) all start together:
    robot j stands ``start_wait`` at its goal cell, then follows the cycle, so that they are exactly
    cycle_cost / k apart in time (Theorem 5);
-3. deaths and events re-plan the robots' futures (:mod:`mjpatrol.sim.controller`).
+3. deaths and events re-plan the robots' futures (:mod:`mjpatrol.sim.area_scheduler`).
 
 A *visit* is the time a robot enters a cell; points of the log are the cycle cells in
 raster order (``positions`` holds their fine [row, col]; :func:`cycle_points`).
@@ -46,7 +46,7 @@ def flat_of_cycle(cycle: Cycle, width: int) -> np.ndarray:
 def patrol_start(plan: AreaPlan, reserve: bool = True) -> float:
     """T0: when the last robot reaches its goal cell and the patrol starts.
 
-    With ``reserve`` (the default, what the controller executes) the walks are the
+    With ``reserve`` (the default, what the scheduler executes) the walks are the
     collision-free ones of :func:`mjpatrol.sim.reservation.placement_walks`, so T0 is the
     last reserved arrival (>= the plan's bottleneck); else the plan's bottleneck.
     """
@@ -168,7 +168,7 @@ def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_e
     """Run timelines: check that no two robots share a cell, and log the visits.
 
     ``on_collision``: "raise" (:class:`SimulationError` naming the first one) or "record"
-    (returned in :attr:`Execution.collisions`: the controller's walks are planned
+    (returned in :attr:`Execution.collisions`: the scheduler's walks are planned
     collision-free, but prioritized planning can fail and then keeps the old walk,
     ``RunPlan.reservation["fallback"]``; hand-made timelines can collide too).
     """

@@ -1,7 +1,7 @@
 """MuJoCo area executor: an :class:`~mjpatrol.area.types.AreaPlan` carried out in physics.
 
 Every decision (Initialization, the common start, deaths and their reorganization, events
-by PatrolEvent) is taken once by :func:`mjpatrol.sim.controller.plan_run`, as per-robot
+by PatrolEvent) is taken once by :func:`mjpatrol.sim.area_scheduler.plan_run`, as per-robot
 :class:`~mjpatrol.sim.schedule.Timeline` objects. Here each robot drives its timeline's
 cells in order at cruise speed (pure pursuit through the cell centres: the robot's own
 pace, not the plan's clock), and stops where the timeline waits: it holds at that cell
@@ -129,7 +129,7 @@ def area_scene_for(plan, duration: float, *, kills=(), events=(), strategy: str 
                    height: np.ndarray | None = None, timelines=None):
     """The compiled scene :func:`run_area_plan` builds for these arguments, to build once
     and pass as ``scene=`` to many runs of the same plan."""
-    from ..controller import plan_run
+    from ..area_scheduler import plan_run
 
     if timelines is None:
         timelines = plan_run(plan, duration, list(kills), list(events), strategy).timelines
@@ -149,9 +149,9 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
     Args:
         plan: the :class:`~mjpatrol.area.types.AreaPlan` (plan it on calibrated costs).
         duration: simulated seconds from t = 0 (placement first, as the kinematic run).
-        kills: :class:`~mjpatrol.sim.controller.Kill` list; events:
+        kills: :class:`~mjpatrol.sim.area_scheduler.Kill` list; events:
             :class:`~mjpatrol.area.events.Event` list; strategy: death reorganization
-            ("a" or "b"), all as :func:`mjpatrol.sim.controller.plan_run`.
+            ("a" or "b"), all as :func:`mjpatrol.sim.area_scheduler.plan_run`.
         seed: seeds the odometry errors (with ``localization="odometry"``).
         params: controller parameters (cruise speed, lookahead, ...).
         height: the terrain of the scene ((H, W) heights at cell centres), if any.
@@ -165,7 +165,7 @@ def run_area_plan(plan, duration: float, *, kills=(), events=(), strategy: str =
             built for this map, terrain and the timelines' starts (as the fence
             executor's ``scene``); reset first, so the run is the fresh one bit for bit.
     """
-    from ..controller import plan_run
+    from ..area_scheduler import plan_run
     from ..kinematic import cycle_points
 
     params = params or area_params()

@@ -1,4 +1,4 @@
-"""The patrol controller: placement, deaths and events turned into robot timelines.
+"""The area scheduler: placement, deaths and events turned into robot timelines.
 
 Shared by the kinematic and MuJoCo executors: every decision (Initialization, robot death
 reorganization, PatrolEvent) is taken here, on :class:`~mjpatrol.sim.schedule.Timeline`
@@ -113,7 +113,7 @@ class EventReport:
 
 @dataclass
 class RunPlan:
-    """Timelines of every robot plus what the controller decided."""
+    """Timelines of every robot plus what the scheduler decided."""
 
     timelines: list[Timeline]
     t_start_patrol: float
@@ -142,7 +142,7 @@ def _decision_dict(d: EventDecision) -> dict:
                         for k, v in d.numbers.items()}}
 
 
-class Controller:
+class AreaScheduler:
     """Builds the run's timelines decision by decision (see the module docstring)."""
 
     def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None):
@@ -715,5 +715,5 @@ class Controller:
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),
              strategy: str = "b", graph=None) -> RunPlan:
     """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first)."""
-    ctl = Controller(plan, duration, strategy, graph)
+    ctl = AreaScheduler(plan, duration, strategy, graph)
     return ctl.run(list(kills), list(events))
