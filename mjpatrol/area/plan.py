@@ -32,11 +32,18 @@ def default_starts(decomp: Decomposition, k: int, seed: int = 0) -> np.ndarray:
     return random_starts(reachable_free(decomp), k, seed)
 
 
+COVERAGES = ("stc", "full")
+
+
 def plan_area(area: AreaMap | Decomposition, k: int | None = None,
               starts: np.ndarray | None = None, costs: np.ndarray | None = None,
-              seed: int = 0, bw: float | None = None) -> AreaPlan:
+              seed: int = 0, bw: float | None = None, coverage: str = "stc") -> AreaPlan:
     """Spanning-Tree Patrolling plan (Chapter 3): the cheapest spanning-tree cycle of the
     patrolled component and the optimal equidistant placement of k robots on it.
+
+    ``coverage="full"`` (issue 13, :func:`plan_full`) patrols a closed covering walk of
+    the robots' whole free component instead; ``"stc"`` is the dissertation's algorithm,
+    unchanged.
 
     Args:
         area: the fine map (the largest component of free blocks is patrolled) or a
@@ -48,9 +55,13 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
         seed: for the default starts.
         bw: Initialization's BW (None: exact over all phases).
     """
+    if coverage not in COVERAGES:
+        raise UserError(f"unknown coverage {coverage!r}", "use --coverage stc or full")
     decomp = area if isinstance(area, Decomposition) else decompose(area)
     amap = decomp.area
     costs = uniform_costs(amap.shape) if costs is None else validate_costs(costs, amap.free)
+    if coverage == "full":
+        return plan_full(decomp, costs, k, starts, seed, bw)
     if starts is None:
         if k is None:
             raise UserError("neither a robot count nor start cells given", "pass --robots K")
@@ -87,6 +98,125 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
                     covered=decomp.covered, uncovered=decomp.uncovered, info=info)
 
 
+def _robot_count(k: int | None, starts) -> tuple[int, np.ndarray | None]:
+    if starts is None:
+        if k is None:
+            raise UserError("neither a robot count nor start cells given", "pass --robots K")
+        if k <= 0:
+            raise UserError(f"{k} robots", "give --robots K with K >= 1")
+        return k, None
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    if k is not None and k != starts.shape[0]:
+        raise UserError(f"{k} robots but {starts.shape[0]} start cells",
+                        "give one --starts cell per robot")
+    return starts.shape[0], starts
+
+
+def free_components(free: np.ndarray) -> tuple[np.ndarray, int]:
+    """4-connected components of the free fine cells: ``(labels, n)`` (0 = obstacle)."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(np.asarray(free, dtype=bool))
+    return labels, int(n)
+
+
+def component_seed(decomp: Decomposition, costs: np.ndarray, stc_cycle, target: np.ndarray):
+    """The STC cycle to grow a component's walk from: the plan's own STC cycle when it lies
+    in ``target``, else the STC cycle of the component's largest block component, else
+    None (no complete block)."""
+    from .grid import block_free_mask
+
+    if target[stc_cycle.cells[0, 0], stc_cycle.cells[0, 1]]:
+        return stc_cycle
+    sub = AreaMap(decomp.area.free & target, decomp.area.tool_size, decomp.area.origin,
+                  decomp.area.name)
+    if not block_free_mask(sub.free).any():
+        return None
+    return generate_cycles(decompose(sub), costs)[0]
+
+
+def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
+              starts: np.ndarray | None = None, seed: int = 0, bw=None) -> AreaPlan:
+    """Full coverage (issue 13): a closed covering walk of the free component the robots
+    stand in (default starts: the largest free component), grown from the STC cycle
+    (:func:`mjpatrol.area.walk.plan_walk`), then Initialization on the walk's positions.
+
+    Every other free component is reported (``info["unreachable_cells"]``), never dropped.
+    Robots in several components are refused here (one walk per plan); see
+    :func:`mjpatrol.area.allocate.plan_components`.
+    """
+    from . import walk as wk
+
+    amap = decomp.area
+    k, starts = _robot_count(k, starts)
+    labels, n = free_components(amap.free)
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    sizes[0] = -1
+    comp = int(np.argmax(sizes))  # default starts: the largest free component
+    if starts is not None:
+        h, w = amap.shape
+        inside = ((starts >= 0) & (starts < [h, w])).all(axis=1)
+        lab = labels[starts[inside, 0], starts[inside, 1]]
+        comps = sorted(set(lab[lab > 0].tolist()))
+        if len(comps) > 1:
+            raise UserError(f"the robots stand in {len(comps)} separate free components",
+                            "start them in one component, or plan each component apart "
+                            "(mjpatrol.area.allocate.plan_components)")
+        if comps:  # a start off the map or on an obstacle is refused by Initialization
+            comp = comps[0]
+    target = labels == comp
+    stc_cycle, world_costs = generate_cycles(decomp, costs)
+    seed_cycle = component_seed(decomp, costs, stc_cycle, target)
+    walk, method = wk.plan_walk(amap.free, costs, target, seed_cycle)
+    if len(walk) < 2:
+        raise UserError(f"the robots' free component has {len(walk)} cell",
+                        "start the robots in a larger free area or use a smaller --tool-size")
+    if k > len(walk):
+        raise UserError(f"{k} robots for a walk of only {len(walk)} positions",
+                        f"use at most {len(walk)} robots or a smaller --tool-size")
+    conflicts = wk.walk_conflicts(walk, k, amap.shape[1])
+    if conflicts:
+        raise UserError(f"{k} robots equidistant on the covering walk would meet in cell "
+                        f"{tuple(conflicts[0])} ({len(conflicts)} cells: a dead end or a "
+                        "revisit shorter than the spacing)",
+                        f"use at most {wk.max_safe_robots(walk, k, amap.shape[1])} robots "
+                        "or a smaller --tool-size")
+    if starts is None:
+        starts = random_starts(target, k, seed)
+    init = initialization(amap.free, costs, walk, starts, bw=bw,
+                          graph=grid_graph(amap.free, costs))
+    covered = np.zeros(amap.shape, dtype=bool)
+    covered[walk.cells[:, 0], walk.cells[:, 1]] = True
+    lb = wk.lower_bound(costs, amap.free, target)
+    other = amap.free & ~target
+    _, n_other = free_components(other)
+    info = {
+        "coverage": "full",
+        "walk_method": method,
+        "stc_cells": int(decomp.n_covered),
+        "stc_cost": float(stc_cycle.cost),
+        "world_costs": world_costs,
+        "reachable_cells": int(target.sum()),
+        "walk_revisits": int(len(walk) - covered.sum()),
+        "lower_bound": lb,
+        "cost_over_lower_bound": float(walk.cost / lb) if lb > 0 else float("nan"),
+        "unreachable_cells": int(other.sum()),
+        "unreachable_components": n_other,
+        "phase": init.phase,
+        "bw": init.bw,
+        "total_arrival": init.total,
+        "phases_tried": init.n_phases,
+        "phases_solved": init.n_evaluated,
+        "components": n,
+        "patrolled_blocks": int(decomp.blocks.sum()),
+        "uncovered_in_partial_blocks": 0,
+        "uncovered_in_other_components": int(other.sum()),
+        "seed": seed,
+    }
+    return AreaPlan(area=amap, costs=costs, cycle=walk, robots=init.placements,
+                    covered=covered, uncovered=amap.free & ~covered, info=info)
+
+
 def _cells(a: np.ndarray) -> list[list[int]]:
     return np.asarray(a, dtype=np.int64).reshape(-1, 2).tolist()
 
@@ -99,6 +229,7 @@ def to_json(plan: AreaPlan, include_masks: bool = False) -> dict:
         "version": SCHEMA_VERSION,
         "map": {"name": plan.area.name, "shape": list(plan.area.shape),
                 "tool_size": plan.area.tool_size, "origin": list(plan.area.origin)},
+        "coverage": plan.info.get("coverage", "stc"),
         "direction": cyc.direction,
         "cycle": _cells(cyc.cells),
         "cycle_edge_cost": cyc.edge_cost.tolist(),

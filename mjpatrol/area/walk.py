@@ -250,3 +250,117 @@ def optimal_walk_cost(free: np.ndarray, costs: np.ndarray, target: np.ndarray) -
                         best[m2, j] = cand[j]
     # note: cand uses min over all last cells i in m, so best[m2, j] is exact
     return float((best[full] + dist[:, 0]).min())
+
+
+#: Components up to this many cells are also solved as an asymmetric TSP with LKH-3
+#: (elkai) on the shortest-path metric; the cheaper walk is kept. Measured (docs): LKH
+#: takes 0.6 s at 150 cells and 1.1 s at 300, greedy milliseconds.
+ATSP_MAX_CELLS = 160
+
+
+def atsp_walk(free: np.ndarray, costs: np.ndarray, target: np.ndarray, runs: int = 1) -> Cycle:
+    """A closed covering walk from LKH-3 (elkai): the asymmetric TSP over the cells of
+    ``target`` with shortest-path travel times, each tour leg mapped back to its shortest
+    path's moves. Heuristic (LKH), deterministic (LKH's fixed seed)."""
+    import elkai
+
+    from .placement import grid_graph, path_to, shortest_paths
+
+    free = np.asarray(free, dtype=bool)
+    h, w = free.shape
+    ids = np.flatnonzero(np.asarray(target, dtype=bool).ravel())
+    n = ids.size
+    if n <= 2:
+        return walk_from_cells(np.stack(np.divmod(ids, w), axis=1), costs)
+    dist_all, pred = shortest_paths(grid_graph(free, costs), ids)
+    dist = dist_all[:, ids]
+    # LKH wants integers: 1000 units per cheapest move keeps the rounding below 0.1 %
+    scale = 1000.0 / dist[dist > 0].min()
+    tour = elkai.DistanceMatrix(np.rint(dist * scale).astype(np.int64).tolist()).solve_tsp(
+        runs=runs)
+    if len(tour) > n:
+        tour = tour[:n]
+    start = tour.index(0)
+    tour = tour[start:] + tour[:start]
+    flat: list[int] = []
+    for a, b in zip(tour, tour[1:] + tour[:1]):
+        leg = path_to(pred[a], int(ids[a]), int(ids[b]), w)
+        flat += (leg[:-1, 0] * w + leg[:-1, 1]).tolist()
+    return walk_from_cells(np.stack(np.divmod(np.array(flat), w), axis=1), costs)
+
+
+def plan_walk(free: np.ndarray, costs: np.ndarray, target: np.ndarray,
+              seed: Cycle | None = None, atsp_max: int = ATSP_MAX_CELLS) -> tuple[Cycle, str]:
+    """The covering walk of one component: :func:`covering_walk` from ``seed``, and for
+    components of at most ``atsp_max`` cells also :func:`atsp_walk`; the cheaper one (ties:
+    the greedy walk). Returns ``(walk, method)``, method "greedy" or "lkh"."""
+    greedy = covering_walk(free, costs, target, seed)
+    if int(np.count_nonzero(target)) <= atsp_max:
+        lkh = atsp_walk(free, costs, target)
+        if lkh.cost < greedy.cost - 1e-9 * max(greedy.cost, 1.0):
+            return Cycle(lkh.cells, lkh.edge_cost, "walk", None), "lkh"
+    return greedy, "greedy"
+
+
+def visit_offsets(cycle: Cycle, width: int) -> dict[int, np.ndarray]:
+    """Flat cell -> sorted times along the walk (from cells[0]) at which it is entered."""
+    flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+    off = cycle.offsets[:len(cycle)]
+    order = np.argsort(flat, kind="stable")
+    cells, start = np.unique(flat[order], return_index=True)
+    groups = np.split(off[order], start[1:])
+    return {int(c): g for c, g in zip(cells, groups)}
+
+
+def cell_intervals(cycle: Cycle, k: int, width: int) -> dict[int, np.ndarray]:
+    """Theorem 5 on walks (docs/area-planner.md): with k robots equidistant in time along a
+    closed walk of cost L, the visits of a cell entered at walk times o_1..o_m repeat with
+    period P = L / k, and its visit intervals are the circular gaps of {o_i mod P} on a
+    circle of length P (sorted by position; they sum to P). A cell entered once has the
+    single interval P, so the worst interval over all cells is P exactly when any cell is
+    entered once per walk."""
+    period = cycle.cost / k
+    out = {}
+    for c, o in visit_offsets(cycle, width).items():
+        y = np.sort(np.mod(o, period))
+        out[c] = np.diff(np.concatenate([y, [y[0] + period]]))
+    return out
+
+
+def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
+    """Cells where k robots equidistant in time along the walk would stand together.
+
+    Robot j occupies the cell of walk step i while its walk time mod L is in
+    [o_i, o_i + e_i) (from entering it until entering the next cell). Two robots, a
+    multiple of P = L / k apart, share a cell iff two such intervals of that cell overlap
+    on the circle of length P (the same step overlaps itself iff e_i > P). Returns
+    ``(row, col)`` of every such cell (empty: the walk is safe for k robots).
+    """
+    period = cycle.cost / k
+    tol = 1e-9 * max(cycle.cost, 1.0)
+    flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+    off = cycle.offsets[:len(cycle)]
+    bad = set()
+    if k > 1:
+        bad.update(flat[cycle.edge_cost > period + tol].tolist())
+        order = np.argsort(flat, kind="stable")
+        cells, start, count = np.unique(flat[order], return_index=True, return_counts=True)
+        for c, s, n in zip(cells[count > 1], start[count > 1], count[count > 1]):
+            idx = order[s:s + n]
+            lo = np.mod(off[idx], period)
+            hi = lo + cycle.edge_cost[idx]
+            srt = np.argsort(lo)
+            lo, hi = lo[srt], hi[srt]
+            # sorted starts on a circle: overlap iff an interval runs past the next start
+            nxt = np.concatenate([lo[1:], [lo[0] + period]])
+            if (hi > nxt + tol).any():
+                bad.add(int(c))
+    return [divmod(int(c), width) for c in sorted(bad)]
+
+
+def max_safe_robots(cycle: Cycle, k: int, width: int) -> int:
+    """The largest k' <= k for which :func:`walk_conflicts` is empty (1 at worst)."""
+    for kk in range(k, 1, -1):
+        if not walk_conflicts(cycle, kk, width):
+            return kk
+    return 1

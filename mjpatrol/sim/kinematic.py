@@ -112,13 +112,13 @@ def patrol_timelines(plan: AreaPlan, t_end: float, reserve: bool = True) -> list
 
 
 def cycle_points(cycle: Cycle, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Points of the VisitLog: the cycle cells in raster (flat) order.
+    """Points of the VisitLog: the cycle's distinct cells in raster (flat) order.
 
     Returns ``(lookup, positions)``: ``lookup[flat]`` is the point id of a fine cell (-1
     off the cycle), ``positions[p]`` its [row, col]. Raster order lets one sort by flat
     cell serve both the collision check and the log.
     """
-    flat = np.sort(flat_of_cycle(cycle, shape[1]))
+    flat = np.unique(flat_of_cycle(cycle, shape[1]))  # a covering walk repeats cells
     lookup = np.full(shape[0] * shape[1], -1, dtype=np.int64)
     lookup[flat] = np.arange(flat.size)
     return lookup, np.stack(np.divmod(flat, shape[1]), axis=1)

@@ -1,0 +1,242 @@
+"""Full coverage (issue 13): the covering walk against a flood fill, brute force and the
+definition; ``--coverage stc`` against today's plans; Theorem 5 on walks in the executor."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from mjpatrol.area import grid, walk
+from mjpatrol.area.plan import plan_area, to_json
+from mjpatrol.area.terrain import heightmap_costs, uniform_costs
+from mjpatrol.errors import UserError
+from mjpatrol.metrics import visit_intervals
+from mjpatrol.sim.kinematic import execute, patrol_start, patrol_timelines
+
+MAPS = ("DIAG_labs", "DIAG_floor1", "1r5", "grid")
+
+
+def flood(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """Independent 4-connected flood fill (plain BFS)."""
+    h, w = free.shape
+    seen = np.zeros_like(free, dtype=bool)
+    seen[start] = True
+    todo = deque([start])
+    while todo:
+        r, c = todo.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < h and 0 <= cc < w and free[rr, cc] and not seen[rr, cc]:
+                seen[rr, cc] = True
+                todo.append((rr, cc))
+    return seen
+
+
+def check_walk(cells: np.ndarray, free: np.ndarray, costs: np.ndarray,
+               edge_cost: np.ndarray) -> None:
+    """Closed, 4-connected, on free cells, each step priced at its directional cost."""
+    n = len(cells)
+    for i in range(n):
+        (r, c), (r2, c2) = cells[i], cells[(i + 1) % n]
+        assert free[r, c]
+        if n == 1:
+            continue
+        d = {(-1, 0): 0, (0, 1): 1, (1, 0): 2, (0, -1): 3}[(r2 - r, c2 - c)]
+        assert edge_cost[i] == costs[d, r, c]
+
+
+def hills(shape: tuple[int, int], D: float) -> np.ndarray:
+    r, c = np.mgrid[0:shape[0], 0:shape[1]]
+    return heightmap_costs(0.3 * np.sin(r / 7.0) * np.cos(c / 5.0), D)
+
+
+@pytest.mark.parametrize("name", MAPS)
+@pytest.mark.parametrize("D", [0.5, 1.0])
+def test_full_covers_every_reachable_cell(name, D):
+    amap = grid.load_map(name, D)
+    costs = hills(amap.shape, D) if name == "DIAG_labs" else None
+    plan = plan_area(amap, k=1, costs=costs, seed=3, coverage="full")
+    start = plan.robots[0].start
+    reach = flood(amap.free, start)
+    cyc = plan.cycle
+    seen = np.zeros_like(reach)
+    seen[cyc.cells[:, 0], cyc.cells[:, 1]] = True
+    assert (seen == reach).all()
+    assert (plan.covered == reach).all()
+    check_walk(cyc.cells, amap.free, plan.costs, cyc.edge_cost)
+    assert walk.is_valid_walk(cyc.cells, amap.free)
+    # every other free cell is reported, none dropped
+    assert plan.info["unreachable_cells"] == int((amap.free & ~reach).sum())
+    assert plan.uncovered.sum() + plan.covered.sum() == amap.free.sum()
+    # never fewer cells than stc
+    stc = plan_area(amap, k=1, costs=costs, seed=3)
+    assert plan.covered.sum() >= stc.covered.sum()
+    if reach[tuple(stc.cycle.cells[0])]:  # grown from the STC cycle: a superset
+        assert (plan.covered >= stc.covered).all()
+    assert walk.lower_bound(plan.costs, amap.free, reach) <= cyc.cost
+
+
+def test_full_on_random_grids_covers_the_component():
+    rng = np.random.default_rng(5)
+    for _ in range(25):
+        h, w = rng.integers(2, 13, 2) * 2
+        free = rng.random((h, w)) < rng.uniform(0.55, 0.9)
+        if free.sum() < 4:
+            continue
+        costs = rng.uniform(0.5, 2.0, (4, h, w))
+        plan = plan_area(grid.AreaMap(free), k=1, costs=costs, seed=int(rng.integers(99)),
+                         coverage="full") if _has_block(free) else None
+        if plan is None or len(plan.cycle) < 2:
+            continue
+        reach = flood(free, plan.robots[0].start)
+        assert (plan.covered == reach).all()
+        check_walk(plan.cycle.cells, free, costs, plan.cycle.edge_cost)
+
+
+def _has_block(free: np.ndarray) -> bool:
+    return bool((free[:-1, :-1] & free[1:, :-1] & free[:-1, 1:] & free[1:, 1:]).any())
+
+
+def _small_instances(n_max: int = 12, count: int = 60, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        h, w = rng.integers(2, 6, 2)
+        free = rng.random((h, w)) < 0.7
+        lab, n = ndimage.label(free)
+        if n == 0:
+            continue
+        sizes = np.bincount(lab.ravel())
+        sizes[0] = 0
+        target = lab == np.argmax(sizes)
+        if 3 <= target.sum() <= n_max:
+            costs = uniform_costs((h, w)) if len(out) % 2 else rng.uniform(0.5, 2, (4, h, w))
+            out.append((free, costs, target))
+    return out
+
+
+def test_optimal_walk_cost_matches_enumeration():
+    """Held-Karp against enumerating every cyclic order of the cells (n <= 6)."""
+    from itertools import permutations
+
+    from mjpatrol.area.placement import grid_graph, shortest_paths
+
+    for free, costs, target in _small_instances(n_max=6, count=12, seed=1):
+        ids = np.flatnonzero(target.ravel())
+        d = shortest_paths(grid_graph(free, costs), ids)[0][:, ids]
+        n = ids.size
+        best = min(sum(d[p[i], p[(i + 1) % n]] for i in range(n))
+                   for p in ((0, *q) for q in permutations(range(1, n))))
+        assert walk.optimal_walk_cost(free, costs, target) == pytest.approx(best)
+
+
+#: Stated factors (docs/area-planner.md), measured worst on 400 instances: greedy 1.8
+#: (uniform) and 2.25 (random directional costs); with LKH on small components 1.0.
+GREEDY_FACTOR, PLAN_FACTOR = 2.5, 1.05
+
+
+def test_walk_cost_against_exact_optimum():
+    worst_greedy = worst_plan = 0.0
+    for free, costs, target in _small_instances():
+        opt = walk.optimal_walk_cost(free, costs, target)
+        lb = walk.lower_bound(costs, free, target)
+        greedy = walk.covering_walk(free, costs, target)
+        best, _ = walk.plan_walk(free, costs, target)
+        for wk in (greedy, best):
+            seen = np.zeros_like(target)
+            seen[wk.cells[:, 0], wk.cells[:, 1]] = True
+            assert (seen == target).all()
+            check_walk(wk.cells, free, costs, wk.edge_cost)
+        assert lb <= opt + 1e-9 <= best.cost + 2e-9 <= greedy.cost + 3e-9
+        worst_greedy = max(worst_greedy, greedy.cost / opt)
+        worst_plan = max(worst_plan, best.cost / opt)
+    assert worst_greedy <= GREEDY_FACTOR
+    assert worst_plan <= PLAN_FACTOR
+
+
+GOLDEN = Path(__file__).parent / "data" / "stc_golden_plans.json"
+
+
+@pytest.mark.parametrize("case", json.loads(GOLDEN.read_text()),
+                         ids=lambda c: f"{c['map']}-{c['D']}-k{c['k']}-s{c['seed']}")
+def test_stc_reproduces_todays_plans(case):
+    """Digests of the full plan JSON (masks included) made by the planner before
+    ``--coverage`` existed (commit 0cb05f0); only the new ``coverage`` key is left out."""
+    amap = grid.load_map(case["map"], case["D"])
+    costs = hills(amap.shape, case["D"]) if case["terrain"] == "hills" else None
+    plan = plan_area(amap, k=case["k"], costs=costs, seed=case["seed"], coverage="stc")
+    data = to_json(plan, include_masks=True)
+    assert data.pop("coverage") == "stc"
+    text = json.dumps(data, sort_keys=True)
+    assert hashlib.sha256(text.encode()).hexdigest() == case["sha256"]
+
+
+def test_unknown_coverage_is_a_user_error():
+    with pytest.raises(UserError):
+        plan_area(grid.load_map("1r5", 1.0), k=1, coverage="most")
+
+
+def test_robots_in_two_components_are_refused():
+    free = np.zeros((4, 9), dtype=bool)
+    free[:, :4] = True
+    free[:, 5:] = True
+    with pytest.raises(UserError, match="separate free components"):
+        plan_area(grid.AreaMap(free), starts=[(0, 0), (0, 8)], coverage="full")
+
+
+# --------------------------------------------------------------------------- Theorem 5
+
+
+def dead_end_map() -> np.ndarray:
+    """A room with a 1-wide dead-end corridor and a 1-wide strip: forces revisits."""
+    text = """
+##########
+#........#
+#........#
+#.....####
+#.....#..#
+#..........
+###.#######
+###.######
+""".strip("\n")
+    return grid.parse_ascii(text)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+@pytest.mark.parametrize("integer", [True, False])
+def test_worst_interval_is_L_over_k_on_a_walk(k, integer):
+    free = grid.pad_even(dead_end_map())
+    rng = np.random.default_rng(k)
+    costs = rng.integers(1, 4, (4, *free.shape)).astype(float) if integer else \
+        rng.uniform(0.5, 2.0, (4, *free.shape))
+    plan = plan_area(grid.AreaMap(free), k=k, costs=costs, seed=1, coverage="full",
+                     bw="exact")
+    cyc = plan.cycle
+    assert len(cyc) > plan.covered.sum()  # the walk does revisit cells
+    w = free.shape[1]
+    P = cyc.cost / k
+    pattern = walk.cell_intervals(cyc, k, w)
+    t_end = plan.bottleneck + 200 + 6 * cyc.cost
+    tls = patrol_timelines(plan, t_end)
+    t0 = patrol_start(plan) + max(r.start_wait for r in plan.robots)
+    run = execute(tls, cyc, free.shape, t_end, t_start=t0)
+    point, gap = visit_intervals(run.log)
+    worst = 0.0
+    for p, (r, c) in enumerate(run.log.positions):
+        g = gap[point == p]
+        want = pattern[r * w + c]
+        assert g.size >= 3 * want.size
+        assert g.max() == pytest.approx(want.max(), rel=1e-9, abs=1e-9)
+        # the measured intervals are the predicted circular gaps, in their cyclic order
+        start = int(np.argmin(np.abs(want - g[0]) + 1e9 * (np.abs(want - g[0]) > 1e-6)))
+        np.testing.assert_allclose(g[:3 * want.size], np.tile(np.roll(want, -start), 3),
+                                   rtol=1e-9, atol=1e-9)
+        worst = max(worst, g.max())
+    assert worst == pytest.approx(P, rel=1e-12)
+    assert max(x.max() for x in pattern.values()) == pytest.approx(P, rel=1e-12)
