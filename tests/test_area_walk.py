@@ -16,7 +16,7 @@ from mjpatrol.area import grid, walk
 from mjpatrol.area.plan import plan_area, to_json
 from mjpatrol.area.terrain import heightmap_costs, uniform_costs
 from mjpatrol.errors import UserError
-from mjpatrol.metrics import visit_intervals
+from mjpatrol.metrics import visit_intervals, window
 from mjpatrol.sim.kinematic import execute, patrol_start, patrol_timelines
 
 MAPS = ("DIAG_labs", "DIAG_floor1", "1r5", "grid")
@@ -240,3 +240,82 @@ def test_worst_interval_is_L_over_k_on_a_walk(k, integer):
         worst = max(worst, g.max())
     assert worst == pytest.approx(P, rel=1e-12)
     assert max(x.max() for x in pattern.values()) == pytest.approx(P, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- deaths, events
+
+
+def _walk_plan(k: int, seed: int, integer: bool = True):
+    free = grid.pad_even(dead_end_map())
+    rng = np.random.default_rng(seed)
+    costs = None if integer else rng.uniform(0.5, 2.0, (4, *free.shape))
+    return plan_area(grid.AreaMap(free), k=k, costs=costs, seed=seed, coverage="full")
+
+
+@pytest.mark.parametrize("strategy", ["a", "b"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_death_on_a_walk_restores_L_over_k_minus_1(strategy, seed):
+    from mjpatrol.commands.simulate_area import simulate
+    from mjpatrol.sim.area_scheduler import Kill
+
+    plan = _walk_plan(3, seed, integer=seed == 0)
+    C = plan.cycle.cost
+    res, rp, log = simulate(plan, 14 * C, kills=[Kill(1, 3 * C + 0.3)], strategy=strategy)
+    assert res["collisions"] == []
+    (ro,) = rp.reorganizations
+    assert ro.survivors == 2
+    w = plan.area.shape[1]
+    after = ro.end + C  # one lap after the survivors are equidistant again
+    point, gap = visit_intervals(window(log, after))
+    want = walk.cell_intervals(plan.cycle, 2, w)
+    for p, (r, c) in enumerate(log.positions):
+        assert gap[point == p].max() == pytest.approx(want[r * w + c].max(), rel=1e-9)
+    assert gap.max() == pytest.approx(C / 2, rel=1e-9)
+    assert (log.counts() > 0).all()  # every reachable cell is visited
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_event_on_a_revisited_cell(seed):
+    from mjpatrol.area.events import Event
+    from mjpatrol.commands.simulate_area import simulate
+
+    plan = _walk_plan(3, seed, integer=seed == 0)
+    C = plan.cycle.cost
+    w = plan.area.shape[1]
+    flat = plan.cycle.cells[:, 0] * w + plan.cycle.cells[:, 1]
+    cells, counts = np.unique(flat, return_counts=True)
+    revisited = [divmod(int(c), w) for c in cells[counts > 1]]
+    handled = 0
+    for cell in revisited[::3]:
+        ev = Event(cell, 4.0, 2 * C, 2 * C)
+        res, rp, log = simulate(plan, 10 * C, events=[ev])
+        (rep,) = res["events"]
+        if rep["outcome"] in ("cooperate", "single_round"):
+            handled += 1
+            assert res["collisions"] == []
+            assert rep["handled"] == pytest.approx(4.0)
+            assert rep["on_time"]
+    assert handled >= 1
+
+
+def test_cli_full_coverage_json(tmp_path):
+    import subprocess
+    import sys
+
+    room = tmp_path / "room.txt"
+    room.write_text("........\n........\n...##...\n........\n........\n........\n")
+    out = subprocess.run([sys.executable, "-m", "mjpatrol", "plan", "area", str(room), "-D",
+                          "0.5", "-k", "2", "--json", "--plot", str(tmp_path / "p.png")],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    plan = json.loads(out.stdout)
+    assert plan["coverage"] == "full" and plan["direction"] == "walk"
+    free = grid.parse_ascii(room.read_text())
+    seen = np.zeros_like(free)
+    cells = np.array(plan["cycle"])
+    seen[cells[:, 0], cells[:, 1]] = True
+    assert (seen == free).all() and plan["covered_cells"] == 46 == free.sum()
+    assert plan["uncovered_cells"] == 0
+    assert plan["cycle_cost"] == pytest.approx(sum(plan["cycle_edge_cost"]))
+    assert plan["info"]["cost_over_lower_bound"] == pytest.approx(plan["cycle_cost"] / 46)
+    assert (tmp_path / "p.png").stat().st_size > 0

@@ -32,10 +32,10 @@ def ascii_map(tmp_path):
 
 def test_json_output_schema(ascii_map, tmp_path):
     out = cli(str(ascii_map), "--tool-size", "0.5", "--robots", "3", "--starts", "0,0", "5,7",
-              "3,1", "--json", "--plot", str(tmp_path / "p.png"))
+              "3,1", "--json", "--plot", str(tmp_path / "p.png"), "--coverage", "stc")
     assert out.returncode == 0, out.stderr
     plan = json.loads(out.stdout)
-    assert plan["direction"] in ("cw", "ccw")
+    assert plan["direction"] in ("cw", "ccw") and plan["coverage"] == "stc"
     cells = np.array(plan["cycle"])
     covered = np.zeros((6, 8), bool)
     covered[cells[:, 0], cells[:, 1]] = True
@@ -97,7 +97,8 @@ def test_bad_inputs_one_line_exit_2(tmp_path, ascii_map):
         "checkerboard": (str(checker), "-D", "1", "-k", "1"),
         "k = 0": (m, "-D", "1", "-k", "0"),
         "k < 0": (m, "-D", "1", "-k", "-2"),
-        "k too large": (m, "-D", "1", "-k", "41"),
+        "k too large": (m, "-D", "1", "-k", "41", "--coverage", "stc"),
+        "k too large, full": (m, "-D", "1", "-k", "47"),
         "nan cost": (m, "-D", "1", "-k", "1", "--costs", str(costs["nan"])),
         "negative cost": (m, "-D", "1", "-k", "1", "--costs", str(costs["neg"])),
         "zero cost": (m, "-D", "1", "-k", "1", "--costs", str(costs["zero"])),

@@ -43,7 +43,7 @@ def test_json_has_the_documented_keys(capsys, tmp_path):
 def test_theorem5_on_bundled_maps_through_the_cli(capsys):
     """Real planner, real maps: every cell every cycle_cost / k, std 0."""
     for name, d, k in [("DIAG_labs", 0.5, 3), ("example", 1.0, 5), ("grid", 1.0, 2)]:
-        argv = [name, "--tool-size", str(d), "--robots", str(k)]
+        argv = [name, "--tool-size", str(d), "--robots", str(k), "--coverage", "stc"]
         assert main(["plan", "area", *argv, "--json"]) == 0
         plan = json.loads(capsys.readouterr().out)
         C = plan["cycle_cost"]
@@ -124,6 +124,10 @@ def test_uncovered_cell_event_is_rejected(capsys):
 
     plan = plan_area(grid.load_map("DIAG_labs", 0.5), k=4)
     r, c = np.argwhere(plan.uncovered)[0]
+    assert main(["simulate", "area", *MAP, "--duration", "500", "--coverage", "stc",
+                 "--event", f"{r},{c},5,100@10"]) == 2
+    full = plan_area(grid.load_map("DIAG_labs", 0.5), k=4, coverage="full")
+    r, c = np.argwhere(full.uncovered)[0]  # a component no robot can reach
     assert main(["simulate", "area", *MAP, "--duration", "500",
                  "--event", f"{r},{c},5,100@10"]) == 2
     assert "not on the patrol cycle" in capsys.readouterr().err

@@ -99,7 +99,8 @@ def single_round_robots(t: float, deadline: float, d_nmin: float, k: int, spacin
 
 def patrol_event(event: Event, k: int, length: float, c_l: float, cycle_eta: np.ndarray,
                  direct_eta: np.ndarray, overlap: np.ndarray | None = None,
-                 horizon: float | None = None) -> EventDecision:
+                 horizon: float | None = None, x_cap: float | None = None
+                 ) -> EventDecision:
     """PatrolEvent (Algorithm 8) with the derived procedures (module docstring).
 
     Args:
@@ -112,11 +113,16 @@ def patrol_event(event: Event, k: int, length: float, c_l: float, cycle_eta: np.
             cycle route (IsolatedEvent's tie-break); default 0.
         horizon: if given (< T), CooperateEvent's rounds must also end within it (the
             end of the simulated run); the decision itself still uses T.
+        x_cap: the longest one robot may stand at l per visit (default C/k - c_l). On a
+            covering walk that enters l several times per lap the follower's next entry
+            into l comes sooner than C/k, and the delay must not bring two robots into
+            one revisited cell: the scheduler passes the smaller bound
+            (:func:`mjpatrol.area.walk.event_occurrence`, :func:`~.walk.spacing_slack`).
     Robot ids are the positions in these arrays.
     """
     t, T = float(event.duration), float(event.deadline)
     s = length / k
-    x_cap = s - c_l
+    x_cap = s - c_l if x_cap is None else float(x_cap)
     cycle_eta = np.asarray(cycle_eta, dtype=float)
     direct_eta = np.minimum(np.asarray(direct_eta, dtype=float), cycle_eta)
     order = np.argsort(cycle_eta, kind="stable")

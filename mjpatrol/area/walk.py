@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 
 import numpy as np
 
@@ -364,3 +365,58 @@ def max_safe_robots(cycle: Cycle, k: int, width: int) -> int:
         if not walk_conflicts(cycle, kk, width):
             return kk
     return 1
+
+
+def spacing_slack(cycle: Cycle, k: int, width: int) -> float:
+    """How far (seconds) any robot may fall behind or run ahead of the equidistant
+    schedule (spacings m·L/k ± x, m = 1..k-1) before two robots share a cell.
+
+    A robot a walk-time s' ahead of another shares the cell of steps a (ahead) and b
+    (behind) iff s' is in (o_a - o_b - e_b, o_a - o_b + e_a) mod L (o: entry offsets, e:
+    step costs; a = b gives |s'| < e_a). The slack is the distance from the multiples of
+    L/k to the nearest such interval (0 when one is inside). On a cycle (no revisits) it
+    is L/k minus the largest step cost. Used to cap event handling on walks.
+    """
+    if k <= 1:
+        return math.inf
+    L = cycle.cost
+    flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+    off = cycle.offsets[:len(cycle)]
+    e = cycle.edge_cost
+    los, his = [np.array([-e.max()])], [np.array([e.max()])]
+    order = np.argsort(flat, kind="stable")
+    _, start, count = np.unique(flat[order], return_index=True, return_counts=True)
+    for s, n in zip(start[count > 1], count[count > 1]):
+        idx = order[s:s + n]
+        a, b = np.meshgrid(idx, idx, indexing="ij")
+        keep = a != b
+        a, b = a[keep], b[keep]
+        los.append(off[a] - off[b] - e[b])
+        his.append(off[a] - off[b] + e[a])
+    lo, hi = np.concatenate(los), np.concatenate(his)
+    width_i = hi - lo
+    lo = np.mod(lo, L)
+    q = np.arange(1, k)[:, None] * (L / k)
+    rel = np.mod(q - lo[None, :], L)
+    inside = rel < width_i[None, :]
+    dist = np.minimum(np.mod(lo[None, :] - q, L), rel - width_i[None, :])
+    dist = np.where(inside, 0.0, np.maximum(dist, 0.0))
+    return float(dist.min())
+
+
+def event_occurrence(cycle: Cycle, cell_flat: int, k: int, width: int) -> tuple[int, float]:
+    """Where on a walk to handle an event at a cell: the step index of the cell's entry
+    followed by the longest gap until the next entry into the cell by any of k
+    equidistant robots, and that gap (L/k on a cycle, where each cell is entered once)."""
+    flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+    idx = np.flatnonzero(flat == cell_flat)
+    if idx.size == 0:
+        return -1, math.nan
+    period = cycle.cost / k
+    if idx.size == 1:
+        return int(idx[0]), period
+    y = np.mod(cycle.offsets[idx], period)
+    srt = np.argsort(y, kind="stable")
+    gaps = np.diff(np.concatenate([y[srt], [y[srt][0] + period]]))
+    best = int(np.argmax(gaps))
+    return int(idx[srt][best]), float(gaps[best])

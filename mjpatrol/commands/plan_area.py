@@ -59,6 +59,10 @@ def add_map_arguments(parser: argparse.ArgumentParser,
                         help="uphill slow-down exponent for --heightmap (default 2)")
     parser.add_argument("--cell-size", type=float, default=None,
                         help="ASCII maps: metres per character (default: D)")
+    parser.add_argument("--coverage", choices=("full", "stc"), default="full",
+                        help="full (default): a closed walk covering every free cell of the "
+                        "robots' component (docs/area-planner.md); stc: the dissertation's "
+                        "spanning-tree cycle over complete 2Dx2D blocks only")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -91,8 +95,31 @@ def load_inputs(args: argparse.Namespace):
     return amap, costs
 
 
+def full_summary(plan) -> list[str]:
+    """The first lines of the summary of a ``--coverage full`` plan."""
+    info = plan.info
+    return [
+        f"map {plan.area.name}: {plan.area.shape[0]}x{plan.area.shape[1]} fine cells of "
+        f"{plan.area.tool_size:g} m; coverage full: {plan.covered.sum()} of "
+        f"{info['reachable_cells']} reachable free cells patrolled (stc: {info['stc_cells']}); "
+        f"{info['unreachable_cells']} free cells in {info['unreachable_components']} "
+        "components no robot can reach",
+        f"walk: {len(plan.cycle)} steps ({info['walk_revisits']} revisits), cost "
+        f"{plan.cycle.cost:.6g} s = {info['cost_over_lower_bound']:.4g} x lower bound "
+        f"{info['lower_bound']:.6g} s ({info['walk_method']}; stc cycle {info['stc_cost']:.6g} s)",
+    ]
+
+
 def summary(plan) -> str:
     info = plan.info
+    if info.get("coverage") == "full":
+        return "\n".join(full_summary(plan) + [
+            f"robots: {plan.k}, worst visit interval (period) {plan.period:.6g} s, bottleneck "
+            f"(last arrival) {plan.bottleneck:.6g} s, total arrival "
+            f"{info['total_arrival']:.6g} s"] + [
+            f"  robot {r.robot}: start {r.start} -> walk[{r.cycle_index}] "
+            f"{tuple(int(v) for v in plan.cycle.cells[r.cycle_index])} arrives "
+            f"{r.arrival_time:.6g} s, waits {r.start_wait:.3g} s" for r in plan.robots])
     lines = [
         f"map {plan.area.name}: {plan.area.shape[0]}x{plan.area.shape[1]} fine cells of "
         f"{plan.area.tool_size:g} m; {plan.covered.sum()} patrolled, {plan.uncovered.sum()} "
@@ -118,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     amap, costs = load_inputs(args)
     starts = [parse_cell(s) for s in args.starts] if args.starts else None
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
-                     bw=args.bw)
+                     bw=args.bw, coverage=args.coverage)
     if args.json:
         emit_json(to_json(plan), args.json)
     if args.json != "-":

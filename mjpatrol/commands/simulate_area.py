@@ -230,7 +230,8 @@ def run(args: argparse.Namespace) -> int:
         # with --heightmap the robot drives the hills: measured, not modelled, costs
         costs = planning_costs(amap, height)
     starts = [parse_cell(s) for s in args.starts] if args.starts else None
-    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
+    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                     coverage=args.coverage)
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,

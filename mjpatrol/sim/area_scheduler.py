@@ -383,6 +383,12 @@ class AreaScheduler:
             raise UserError(f"event cell {tuple(ev.cell)} is not on the patrol cycle",
                             "put events on patrolled cells")
         k = len(ids)
+        x_cap = None
+        if self.cycle.direction == "walk":  # a covering walk may enter l several times
+            from ..area.walk import event_occurrence, spacing_slack
+            l_idx, gap = event_occurrence(self.cycle, l_flat, k, self.w)
+            c_l = float(self.cycle.edge_cost[l_idx])
+            x_cap = max(0.0, min(gap - c_l, spacing_slack(self.cycle, k, self.w)))
         c_l = float(self.cycle.edge_cost[l_idx])
         nv = [self.next_visit(i, l_idx, t) for i in ids]
         cycle_eta = np.array([tv - t for _, tv in nv])
@@ -411,7 +417,7 @@ class AreaScheduler:
         # rounds that fit in the deadline *and* in the run (a horizon of 1e9 s is legal)
         horizon = min(sub.deadline, self.t_end - t)
         d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap,
-                         horizon=horizon)
+                         horizon=horizon, x_cap=x_cap)
         rep.decisions.append({"at": t, **_decision_dict(d)})
         d_short = float(np.min(np.minimum(shortest_eta, cycle_eta)))
         rep.decisions[-1]["numbers"]["d_min_shortest_path"] = d_short
