@@ -154,10 +154,32 @@ def test_walk_cost_against_exact_optimum():
             assert (seen == target).all()
             check_walk(wk.cells, free, costs, wk.edge_cost)
         assert lb <= opt + 1e-9 <= best.cost + 2e-9 <= greedy.cost + 3e-9
+        assert walk.bridge_lower_bound(costs, free, target) <= opt + 1e-9
         worst_greedy = max(worst_greedy, greedy.cost / opt)
         worst_plan = max(worst_plan, best.cost / opt)
     assert worst_greedy <= GREEDY_FACTOR
     assert worst_plan <= PLAN_FACTOR
+
+
+def test_bridge_lower_bound_is_exact_on_trees():
+    """On a tree-shaped map every edge is a bridge: optimum = both ways over every edge."""
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        free = np.zeros((5, 5), dtype=bool)  # a random spanning tree grown cell by cell
+        free[2, 2] = True
+        for _ in range(int(rng.integers(3, 11))):
+            cand = [(r + dr, c + dc) for r, c in np.argwhere(free)
+                    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
+                    if 0 <= r + dr < 5 and 0 <= c + dc < 5 and not free[r + dr, c + dc]
+                    and sum(free[r + dr + a, c + dc + b] for a, b in
+                            ((1, 0), (-1, 0), (0, 1), (0, -1))
+                            if 0 <= r + dr + a < 5 and 0 <= c + dc + b < 5) == 1]
+            if not cand:
+                break
+            free[cand[int(rng.integers(len(cand)))]] = True
+        costs = rng.uniform(0.5, 2.0, (4, 5, 5))
+        opt = walk.optimal_walk_cost(free, costs, free)
+        assert walk.bridge_lower_bound(costs, free, free) == pytest.approx(opt)
 
 
 GOLDEN = Path(__file__).parent / "data" / "stc_golden_plans.json"

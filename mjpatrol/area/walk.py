@@ -256,7 +256,7 @@ def optimal_walk_cost(free: np.ndarray, costs: np.ndarray, target: np.ndarray) -
 #: Components up to this many cells are also solved as an asymmetric TSP with LKH-3
 #: (elkai) on the shortest-path metric; the cheaper walk is kept. Measured (docs): LKH
 #: takes 0.6 s at 150 cells and 1.1 s at 300, greedy milliseconds.
-ATSP_MAX_CELLS = 160
+ATSP_MAX_CELLS = 100
 
 
 def atsp_walk(free: np.ndarray, costs: np.ndarray, target: np.ndarray, runs: int = 1) -> Cycle:
@@ -420,3 +420,44 @@ def event_occurrence(cycle: Cycle, cell_flat: int, k: int, width: int) -> tuple[
     gaps = np.diff(np.concatenate([y[srt], [y[srt][0] + period]]))
     best = int(np.argmax(gaps))
     return int(idx[srt][best]), float(gaps[best])
+
+
+def bridge_lower_bound(costs: np.ndarray, free: np.ndarray, target: np.ndarray) -> float:
+    """A stronger lower bound that counts forced returns: every bridge (u, v) of the
+    4-connected grid of ``target`` (a move whose removal disconnects it: 1-wide corridors,
+    dead ends) is crossed both ways, and every cell not at a bridge end is entered at least
+    once by another move. So a closed covering walk costs at least
+
+        sum over bridges of c(u→v) + c(v→u) + sum over other cells of their cheapest entry
+
+    (and the same with cheapest exits; the larger is returned). Exact on trees (a walk
+    around a tree crosses each edge twice). networkx's bridges: O(cells)."""
+    import networkx as nx
+
+    mask = np.asarray(target, dtype=bool) & np.asarray(free, dtype=bool)
+    h, w = mask.shape
+    if mask.sum() <= 1:
+        return 0.0
+    ok = move_mask(mask)
+    g = nx.Graph()
+    ids = np.arange(h * w).reshape(h, w)
+    g.add_nodes_from(ids[mask].tolist())
+    for d in (1, 2):  # E and S cover every undirected edge once
+        dr, dc = STEPS[d]
+        src = ids[ok[d]]
+        g.add_edges_from(zip(src.tolist(), (src + dr * w + dc).tolist()))
+    cf = costs.reshape(4, -1)
+    flat_ok = ok.reshape(4, -1)
+    total, ends = 0.0, set()
+    for a, b in nx.bridges(g):
+        da = _direction(a, b, w)
+        total += cf[da, a] + cf[(da + 2) % 4, b]
+        ends.update((a, b))
+    rest = np.setdiff1d(ids[mask], np.fromiter(ends, dtype=np.int64, count=len(ends)))
+    cheapest_out = np.where(flat_ok, cf, np.inf).min(axis=0)
+    # the cheapest entry into y: over neighbours x, the move x -> y
+    cheapest_in = np.full(h * w, np.inf)
+    for d, (dr, dc) in enumerate(STEPS):
+        src = ids[ok[d]]
+        np.minimum.at(cheapest_in, src + dr * w + dc, cf[d, src])
+    return float(total + max(cheapest_out[rest].sum(), cheapest_in[rest].sum()))

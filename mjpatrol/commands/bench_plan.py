@@ -18,6 +18,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="fine grid side for Initialization (default 256)")
     parser.add_argument("--init-robots", type=int, default=64)
     parser.add_argument("--assign-k", type=int, default=1000)
+    parser.add_argument("--rows", choices=("all", "speed", "coverage"), default="all",
+                        help="speed rows, full-coverage rows per bundled map, or both")
+    parser.add_argument("--coverage-robots", type=int, default=2,
+                        help="robots in the coverage rows (default 2)")
 
 
 def best_time(fn, repeats: int) -> float:
@@ -96,13 +100,84 @@ def bench_assign(k: int, seed: int, repeats: int) -> str:
                "bare min-sum LSA", "<= 0.2 s", ours <= 0.2)
 
 
+COVERAGE_TOOL_SIZES = (0.25, 0.5, 1.0)
+#: targets of issue 13: full covers every reachable cell; walk cost <= 1.25 x the lower
+#: bound at D = 0.25 and 0.5 (D = 1.0 is reported, not targeted); the largest map at
+#: D = 0.25 plans in <= 2 s
+COST_TARGET, TIME_TARGET = 1.25, 2.0
+
+
+def bench_coverage(k: int, seed: int, repeats: int) -> list[str]:
+    """One row per bundled map and D: ``stc`` and ``full`` coverage of the robots' free
+    component, the walk's cost against the lower bound, planning times (full vs stc, both
+    with Initialization, in the same run)."""
+    from ..area.grid import decompose, load_map
+    from ..area.plan import plan_area, reachable_free
+    from ..errors import UserError
+    from ..paths import MAPS_DIR
+
+    names = sorted(p.name for p in MAPS_DIR.iterdir() if p.is_dir())
+    sizes = {n: int(load_map(n, 0.25).free.sum()) for n in names}
+    largest = max(names, key=sizes.get)
+    from ..area.walk import bridge_lower_bound
+
+    out = [f"{'map':<12} {'D':>4} {'stc cells':>17} {'full cells':>17} {'full/LB':>7} "
+           f"{'/LB2':>6} "
+           f"{'revisit':>7} {'method':>6} {'t_full':>7} {'t_stc':>7} {'ratio':>6}  targets"]
+    for name in names:
+        for D in COVERAGE_TOOL_SIZES:
+            amap = load_map(name, D)
+            try:
+                stc = plan_area(amap, k=k, seed=seed, coverage="stc")
+                t_stc = best_time(lambda a=amap: plan_area(a, k=k, seed=seed), repeats)
+                stc_reach = int(reachable_free(decompose(amap)).sum())
+                stc_txt = f"{int(stc.covered.sum()):>6}/{stc_reach:<6}" \
+                    f"{100 * stc.covered.sum() / stc_reach:3.0f}%"
+            except UserError:
+                stc, t_stc, stc_txt = None, float("nan"), f"{'no free block':>17}"
+            try:
+                full = plan_area(amap, k=k, seed=seed, coverage="full")
+            except UserError as err:
+                out.append(f"{name:<12} {D:4.2f} {stc_txt} full refused: {err.problem}")
+                continue
+            t_full = best_time(lambda a=amap: plan_area(a, k=k, seed=seed, coverage="full"),
+                               repeats)
+            info = full.info
+            n_full, reach = int(full.covered.sum()), info["reachable_cells"]
+            ratio = info["cost_over_lower_bound"]
+            lb2 = bridge_lower_bound(full.costs, amap.free, full.covered)
+            checks = [n_full == reach]
+            if D <= 0.5:
+                checks.append(ratio <= COST_TARGET)
+            if name == largest and D == 0.25:
+                checks.append(t_full <= TIME_TARGET)
+            if stc is not None:
+                checks.append(n_full >= int(stc.covered.sum()))
+            tr = f"{t_full / t_stc:5.1f}x" if t_stc == t_stc and t_stc > 0 else "     -"
+            out.append(f"{name:<12} {D:4.2f} {stc_txt} {n_full:>6}/{reach:<6}"
+                       f"{100 * n_full / reach:3.0f}% {ratio:7.3f} {full.cycle.cost / lb2:6.3f} "
+                       f"{info['walk_revisits']:7d} "
+                       f"{info['walk_method']:>6} {t_full:6.3f}s {t_stc:6.3f}s {tr}  "
+                       f"{'PASS' if all(checks) else 'MISS'}")
+    out.append(f"targets: full = 100 % of the robots' component; full >= stc cells; "
+               f"cost <= {COST_TARGET} x LB at D <= 0.5; {largest} at D = 0.25 in <= "
+               f"{TIME_TARGET} s. LB = sum over cells of the cheapest move out (uniform: "
+               "cells); LB2 adds forced returns over bridges (walk.bridge_lower_bound); t_stc "
+               "is the bare baseline (plan_area --coverage stc), same run")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     import os
 
     print(f"mjpatrol bench plan: best of {args.repeats}, seed {args.seed}, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
-    print(bench_cycle(args.cycle_size, args.seed, args.repeats), flush=True)
-    for line in bench_init(args.init_size, args.init_robots, args.seed, args.repeats):
-        print(line, flush=True)
-    print(bench_assign(args.assign_k, args.seed, args.repeats), flush=True)
+    if args.rows in ("all", "speed"):
+        print(bench_cycle(args.cycle_size, args.seed, args.repeats), flush=True)
+        for line in bench_init(args.init_size, args.init_robots, args.seed, args.repeats):
+            print(line, flush=True)
+        print(bench_assign(args.assign_k, args.seed, args.repeats), flush=True)
+    if args.rows in ("all", "coverage"):
+        for line in bench_coverage(args.coverage_robots, args.seed, args.repeats):
+            print(line, flush=True)
     return 0
