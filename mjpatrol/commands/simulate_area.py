@@ -52,7 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def parse_kill(text: str, k: int, duration: float):
     from ..errors import UserError
-    from ..sim.controller import Kill
+    from ..sim.area_scheduler import Kill
 
     try:
         rid, t = text.split("@")
@@ -121,10 +121,10 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
              engine: str = "kinematic", seed: int = 0, warmup: float | None = None,
              video: str | None = None, height=None) -> dict:
     """Run and measure: returns ``(results, run_plan, log)`` — the JSON-able results
-    (docs/simulate-schema.md), the controller's :class:`RunPlan` and the VisitLog."""
+    (docs/simulate-schema.md), the scheduler's :class:`RunPlan` and the VisitLog."""
     from .. import metrics
     from ..errors import UserError
-    from ..sim import controller, kinematic
+    from ..sim import area_scheduler, kinematic
 
     if not (duration > 0 and math.isfinite(duration)):
         raise UserError(f"--duration {duration:g} is not a finite time > 0",
@@ -134,7 +134,7 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
                         "give --warmup in seconds, >= 0")
     kinematic.check_spacing(plan)
     check_log_size(plan, duration)
-    rp = controller.plan_run(plan, duration, list(kills), list(events), strategy)
+    rp = area_scheduler.plan_run(plan, duration, list(kills), list(events), strategy)
     # the metrics window is known before the run: refuse an empty one before the work
     start = rp.t_start_patrol + max((r.start_wait for r in plan.robots), default=0.0)
     warm = start if warmup is None else float(warmup)
@@ -280,7 +280,8 @@ def run(args: argparse.Namespace) -> int:
         # with --heightmap the robot drives the hills: measured, not modelled, costs
         costs = planning_costs(amap, height)
     starts = parse_starts(args.starts)
-    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
+    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                     coverage=args.coverage)
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,

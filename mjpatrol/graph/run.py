@@ -176,7 +176,7 @@ def stp_grid_log(graph: PatrolGraph, map_yaml, k: int, duration: float, speed: f
     from ..area.grid import load_map
     from ..area.plan import plan_area
     from ..area.terrain import uniform_costs
-    from ..sim import controller, kinematic
+    from ..sim import area_scheduler, kinematic
 
     if map_yaml is None:
         raise UserError("stp-grid needs the graph's map", "use a bundled map or a .graph "
@@ -184,9 +184,9 @@ def stp_grid_log(graph: PatrolGraph, map_yaml, k: int, duration: float, speed: f
     amap = load_map(map_yaml, tool_size)
     costs = uniform_costs(amap.shape, tool_size / speed)
     plan = plan_area(amap, k=k, costs=costs, seed=seed)
-    from ..sim.controller import Kill
+    from ..sim.area_scheduler import Kill
 
-    rp = controller.plan_run(plan, duration, [Kill(r, t) for r, t in kills], [], "b")
+    rp = area_scheduler.plan_run(plan, duration, [Kill(r, t) for r, t in kills], [], "b")
     ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, duration,
                            on_collision="record")
     pos = np.asarray(ex.log.positions)

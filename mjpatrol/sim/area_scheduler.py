@@ -1,4 +1,4 @@
-"""The patrol controller: placement, deaths and events turned into robot timelines.
+"""The area scheduler: placement, deaths and events turned into robot timelines.
 
 Shared by the kinematic and MuJoCo executors: every decision (Initialization, robot death
 reorganization, PatrolEvent) is taken here, on :class:`~mjpatrol.sim.schedule.Timeline`
@@ -113,7 +113,7 @@ class EventReport:
 
 @dataclass
 class RunPlan:
-    """Timelines of every robot plus what the controller decided."""
+    """Timelines of every robot plus what the scheduler decided."""
 
     timelines: list[Timeline]
     t_start_patrol: float
@@ -142,7 +142,7 @@ def _decision_dict(d: EventDecision) -> dict:
                         for k, v in d.numbers.items()}}
 
 
-class Controller:
+class AreaScheduler:
     """Builds the run's timelines decision by decision (see the module docstring)."""
 
     def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None):
@@ -383,6 +383,12 @@ class Controller:
             raise UserError(f"event cell {tuple(ev.cell)} is not on the patrol cycle",
                             "put events on patrolled cells")
         k = len(ids)
+        x_cap = None
+        if self.cycle.direction == "walk":  # a covering walk may enter l several times
+            from ..area.walk import event_occurrence, spacing_slack
+            l_idx, gap = event_occurrence(self.cycle, l_flat, k, self.w)
+            c_l = float(self.cycle.edge_cost[l_idx])
+            x_cap = max(0.0, min(gap - c_l, spacing_slack(self.cycle, k, self.w)))
         c_l = float(self.cycle.edge_cost[l_idx])
         nv = [self.next_visit(i, l_idx, t) for i in ids]
         cycle_eta = np.array([tv - t for _, tv in nv])
@@ -411,7 +417,7 @@ class Controller:
         # rounds that fit in the deadline *and* in the run (a horizon of 1e9 s is legal)
         horizon = min(sub.deadline, self.t_end - t)
         d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap,
-                         horizon=horizon)
+                         horizon=horizon, x_cap=x_cap)
         rep.decisions.append({"at": t, **_decision_dict(d)})
         d_short = float(np.min(np.minimum(shortest_eta, cycle_eta)))
         rep.decisions[-1]["numbers"]["d_min_shortest_path"] = d_short
@@ -715,5 +721,5 @@ class Controller:
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),
              strategy: str = "b", graph=None) -> RunPlan:
     """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first)."""
-    ctl = Controller(plan, duration, strategy, graph)
+    ctl = AreaScheduler(plan, duration, strategy, graph)
     return ctl.run(list(kills), list(events))
