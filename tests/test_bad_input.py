@@ -62,7 +62,7 @@ def test_json_into_a_missing_folder_is_created(tmp_path, capsys):
     rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--json", str(dest))
     assert rc == 0, err
     assert json.loads(dest.read_text())["k"] == 2
-    assert "cycle:" in out  # the text summary beside the file
+    assert "robots: 2" in out  # the text summary beside the file
 
 
 @pytest.mark.parametrize("cmd", [
@@ -97,7 +97,7 @@ def test_a_failing_output_keeps_the_other_outputs(tmp_path, capsys, monkeypatch)
     rc, out, err = main(capsys, "plan", "area", "grid", "-D", "1", "-k", "2", "--json",
                         str(dest), "--plot", str(tmp_path / "p.png"))
     one_line(rc, err, "--plot", "No space left")
-    assert "cycle:" in out  # the summary is printed
+    assert "robots: 2" in out  # the summary is printed
     assert json.loads(dest.read_text())["k"] == 2  # and the JSON is written
 
 
