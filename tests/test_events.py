@@ -416,3 +416,57 @@ def test_printed_lemma9_round_count_is_not_maximal():
                        np.array([0, 25, 50, 75.0]))
     assert dec.outcome == "cooperate" and dec.rounds == 2 and dec.share == pytest.approx(1.0)
     assert dec.predicted_finish == pytest.approx(177.0)
+
+
+def test_isolated_recovery_as_printed_on_the_figures():
+    """Algorithm 7 on the configurations of Figs. 4.2 and 4.3 (C = 60, k = 6, s = 10):
+    it restores equidistance, waiting s (d <= s) or d - s (d > s), as Lemma 12 says."""
+    from mjpatrol.area.reorganize import isolated_recovery, respace_waits, spacing_error
+
+    fig42 = np.array([0.0, 4.0, 14.0, 24.0, 44.0, 54.0])     # A at l, D 4 ahead, empty 24-44
+    w, m = isolated_recovery(fig42, 60.0, 0)
+    assert m == pytest.approx(10.0) and w.tolist() == pytest.approx([6, 0, 0, 0, 10, 10])
+    assert spacing_error(fig42 - w, 60.0) == pytest.approx(0.0, abs=1e-12)
+    assert respace_waits(fig42, 60.0)[1] == pytest.approx(10.0)   # ours: the same here
+    fig43 = np.array([0.0, 14.0, 24.0, 34.0, 44.0, 54.0])    # E at l, F 14 ahead
+    w, m = isolated_recovery(fig43, 60.0, 0)
+    assert m == pytest.approx(4.0) and spacing_error(fig43 - w, 60.0) == pytest.approx(0.0)
+
+
+def test_isolated_recovery_as_printed_after_our_relays():
+    """Algorithm 7 run in the controller after each IsolatedEvent relay (80 seeds of the
+    'isolated' regime, 51 relays): its largest wait stays <= HC/k (Lemma 12's bound holds
+    for the waits), but it leaves the team unevenly spaced in 19 of 51 (spacing error up to
+    0.080 HC/k: it assumes one empty segment and every other gap HC/k, while relay stands
+    differ) and waits longer than the optimal respacing in 11 (e.g. 1.0 vs 0.942 HC/k).
+    Ours: always equidistant, wait <= HC/k."""
+    n = uneven = longer = 0
+    worst_err = worst_printed = worst_ours = 0.0
+    for seed in range(80):
+        got = _event_in_regime(seed, "isolated")
+        if got is None:
+            continue
+        plan, ev = got
+        s = plan.cycle.cost / plan.k
+        res = {}
+        for rec in ("optimal", "printed"):
+            ctl = controller.Controller(plan, ev.arrival + ev.deadline + 3 * plan.cycle.cost,
+                                        recovery=rec)
+            rep = ctl.run([], [ev]).events[0]
+            end = rep.finished_at + rep.recovery_time + 1e-6
+            for i in ctl.alive():
+                ctl.commit(i, end)
+            res[rec] = (rep.outcome, rep.recovery_wait / s, ctl.spacing_error(end) / s)
+        if res["optimal"][0] != "isolated":
+            continue
+        assert res["printed"][0] == "isolated"
+        n += 1
+        worst_ours = max(worst_ours, res["optimal"][1])
+        worst_printed = max(worst_printed, res["printed"][1])
+        assert res["optimal"][2] < 1e-9
+        uneven += res["printed"][2] > 1e-6
+        worst_err = max(worst_err, res["printed"][2])
+        longer += res["printed"][1] > res["optimal"][1] + 1e-9
+    assert n == 51 and (uneven, longer) == (19, 11)
+    assert worst_ours <= 1 + 1e-9 and worst_printed <= 1 + 1e-9
+    assert worst_err == pytest.approx(0.0798, abs=1e-3)

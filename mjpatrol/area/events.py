@@ -28,7 +28,8 @@ blocking its follower is ``x_cap = C/k - c_l`` (the dissertation's HC/k ignores 
   Dijkstra time leaves the cycle (ties: the one whose shortest path runs longest along
   its own cycle route), then a relay.
 - Recovery after SingleRound / Isolated: the optimal wait-only respacing
-  (:func:`mjpatrol.area.reorganize.respace_waits`) in place of IsolatedRecovery (Alg. 7).
+  (:func:`mjpatrol.area.reorganize.respace_waits`) in place of IsolatedRecovery (Alg. 7),
+  which is kept as a reference (:func:`mjpatrol.area.reorganize.isolated_recovery`).
 """
 
 from __future__ import annotations

@@ -51,6 +51,45 @@ def respace_waits(x: np.ndarray, length: float) -> tuple[np.ndarray, float]:
     return waits, float(w_sorted.max())
 
 
+def isolated_recovery(x: np.ndarray, length: float, r0: int) -> tuple[np.ndarray, float]:
+    """IsolatedRecovery (Algorithm 7) as printed, as waits (the interface of
+    :func:`respace_waits`): a reference strategy, not what the controller uses by default.
+
+    ``r0`` (index into ``x``) is the robot at the event location; r1 is its nearest
+    neighbour *ahead* along the cycle (reading of Figs. 4.2-4.3: D ahead of A, F ahead of
+    E) at distance d, s = C/m. If d > s, r0 moves d - s; else R = r0 and the robots
+    ahead of it while consecutive gaps are <= s; r0 moves d, the others in R move s. The
+    rest wait meanwhile (Fig. 4.2: "only robots A, D, B and C will need to move, while
+    the others wait"). Moving m_j while the others wait M = max m is the wait-only plan
+    W_j = M - m_j.
+
+    Returns ``(waits, max wait)``; the result need not be equidistant (see
+    :func:`spacing_error` and docs/events.md).
+    """
+    x = np.asarray(x, dtype=float)
+    m = x.size
+    if m <= 1:
+        return np.zeros(m), 0.0
+    s = length / m
+    y = np.mod(x, length)
+    ahead = np.mod(y - y[r0], length)
+    ahead[r0] = np.inf
+    order = np.argsort(np.mod(y - y[r0], length), kind="stable")   # r0 first, then ahead
+    d = float(ahead.min())
+    moves = np.zeros(m)
+    tol = 1e-9 * max(length, 1.0)
+    if d > s + tol:
+        moves[r0] = d - s
+    else:
+        moves[r0] = d
+        for a, b in zip(order[:-1], order[1:]):
+            if np.mod(y[b] - y[a], length) > s + tol:
+                break
+            moves[b] = s
+    waits = moves.max() - moves
+    return waits, float(waits.max())
+
+
 def spacing_error(x: np.ndarray, length: float) -> float:
     """How far virtual coordinates are from equidistant: max |gap - C/m| over cyclic gaps."""
     x = np.asarray(x, dtype=float)

@@ -34,7 +34,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..area.events import Event, EventDecision, patrol_event
-from ..area.reorganize import lemma6_bound, reinitialize, respace_waits, spacing_error
+from ..area.reorganize import (
+    isolated_recovery,
+    lemma6_bound,
+    reinitialize,
+    respace_waits,
+    spacing_error,
+)
 from ..area.types import AreaPlan
 from ..errors import UserError
 from .kinematic import flat_of_cycle, legs_of_walks
@@ -42,6 +48,7 @@ from .reservation import Grid, Reservations, WalkRequest, placement_walks, plan_
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
+RECOVERIES = ("optimal", "printed")
 HOLD_REASON = "; a relay would finish late, so one robot handles the rest and its " \
     "followers wait behind it"
 
@@ -145,10 +152,14 @@ def _decision_dict(d: EventDecision) -> dict:
 class Controller:
     """Builds the run's timelines decision by decision (see the module docstring)."""
 
-    def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None):
+    def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None,
+                 recovery: str = "optimal"):
         if strategy not in STRATEGIES:
             raise UserError(f"unknown strategy {strategy!r}", "use --strategy a or b")
+        if recovery not in RECOVERIES:
+            raise UserError(f"unknown recovery {recovery!r}", "use optimal or printed")
         self.plan, self.t_end, self.strategy = plan, float(t_end), strategy
+        self.recovery = recovery
         self.cycle = plan.cycle
         self.L = len(plan.cycle)
         self.C = plan.cycle.cost
@@ -248,10 +259,12 @@ class Controller:
             s += self.L
 
     # ------------------------------------------------------------------ respacing
-    def respace(self, t: float) -> tuple[float, float]:
-        """Optimal wait-only respacing of the living robots from time t.
+    def respace(self, t: float, printed_r0: int | None = None) -> tuple[float, float]:
+        """Optimal wait-only respacing of the living robots from time t; with
+        ``printed_r0`` (the robot at the event) IsolatedRecovery (Alg. 7) as printed.
 
-        Returns (end of the last wait, D*). Waits are taken at each robot's committed cell.
+        Returns (end of the last wait, largest wait). Waits are taken at each robot's
+        committed cell.
         """
         ids = self.alive()
         for i in ids:
@@ -259,7 +272,10 @@ class Controller:
         if len(ids) <= 1:
             return t, 0.0
         x = np.array([self.virtual(i, t) for i in ids])
-        waits, d_star = respace_waits(x, self.C)
+        if printed_r0 is not None and printed_r0 in ids:
+            waits, d_star = isolated_recovery(x, self.C, ids.index(printed_r0))
+        else:
+            waits, d_star = respace_waits(x, self.C)
         end = t
         tol = 1e-9 * max(self.C, 1.0)
         for i, wj in zip(ids, waits):
@@ -449,7 +465,10 @@ class Controller:
         rep.handlers = rep.handlers + handlers
         rep.finished_at = finish
         self._active, self._active_until = rep, finish
-        end, d_star = self.respace(finish)
+        r0 = None
+        if self.recovery == "printed" and rep.outcome.startswith("isolated") and handlers:
+            r0 = max(handlers, key=lambda h: h[1] + h[2])[0]    # the robot at l at the end
+        end, d_star = self.respace(finish, r0)
         # respace() committed at finish: handling waits before it are in the pasts
         rep.recovery_time = end - finish
         rep.recovery_wait = d_star
@@ -713,7 +732,10 @@ class Controller:
 
 
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),
-             strategy: str = "b", graph=None) -> RunPlan:
-    """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first)."""
-    ctl = Controller(plan, duration, strategy, graph)
+             strategy: str = "b", graph=None, recovery: str = "optimal") -> RunPlan:
+    """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first).
+
+    ``recovery``: after an IsolatedEvent, "optimal" wait-only respacing (default) or
+    "printed" IsolatedRecovery (Algorithm 7, a reference to compare against)."""
+    ctl = Controller(plan, duration, strategy, graph, recovery)
     return ctl.run(list(kills), list(events))
