@@ -293,3 +293,82 @@ def test_theorem13_equal_split_is_the_unique_worst_case_optimum_r3() -> None:
     assert best[0] == (pytest.approx(ts), pytest.approx(2.0), pytest.approx(4.0))
     assert best[1][0] == pytest.approx(ts + 0.25)         # a 0.1 m shift costs 0.25 s
     assert sum(v <= ts + 1e-9 for v, _, _ in best) == 1   # the optimum is unique
+
+
+# ---------------------------------------------------------------- audit: unchecked claims
+def test_lemma20_holds_at_o_minus_s_equal_1() -> None:
+    """Lemma 20's proof uses 2T(o-s) + 2T(1-p) > 2T + 2T(1-p), which is an equality at
+    o - s = 1; the conclusion still holds there: the edge max 2T(2-p) exceeds o = 1's
+    max(2p, 2(1-p)) T by 2T (p <= 1/2) or 4T(1-p) (p > 1/2), strictly for p < 1."""
+    for r in range(2, 9):
+        for o in range(2, r + 1):
+            s = o - 1
+            a = _point_stats(r, o, 0.0, s - 1, P_GRID)
+            b = _point_stats(r, 1, 0.0, s - 1, P_GRID)
+            T = a["T"]
+            np.testing.assert_allclose(a["max"], 2 * T + 2 * T * (1 - P_GRID), atol=1e-9)
+            margin = np.where(P_GRID <= 0.5, 2 * T, 4 * T * (1 - P_GRID))
+            np.testing.assert_allclose(a["max"] - b["max"], margin, atol=1e-9)
+            assert np.all(a["max"] > b["max"])
+
+
+def test_corollary23_uniformity_part_fails_pointwise() -> None:
+    """Corollary 23 says edge-segment uniformity worsens as o grows. Per point it does not
+    even change monotonically: leftmost segment (s = 1), p = 0.9: sigma = 0.8 T (o = 1),
+    0.2 T (o = 2), 1.2 T (o = 3). Per segment (pooled) it grows with o for fixed s, but
+    against o = 1 it fails at o = 8, s = 7 (Lemma 22's failure, inherited)."""
+    p = np.array([0.9])
+    sig = [_point_stats(4, o, 0.0, 0, p)["std"][0] / _point_stats(4, o, 0.0, 0, p)["T"]
+           for o in (1, 2, 3)]
+    np.testing.assert_allclose(sig, [0.8, 0.2, 1.2], atol=1e-9)
+    lay = FenceLayout(Polyline.straight(16.0), V, 8)
+    seg = {o: model.criteria(lay, MotionModel(V), o)["segments"]["std"] for o in range(1, 9)}
+    for i in range(7):                                  # segment i is edge for o > i + 1
+        vals = [seg[o][i] for o in range(i + 2, 9)]
+        assert np.all(np.diff(vals) > 0)
+    assert seg[8][6] / seg[1][6] == pytest.approx(0.969, abs=1e-3)
+
+
+def test_eq_6_12_divides_by_length_a_unit_slip() -> None:
+    """Eq 6.12: avg = sum / l with sum (6.11) = sum_i int_0^1 sum_p dp, sum_p = the period
+    (seconds). Dividing by l (metres) gives s/m: the same fence in time (T = 10 s) at
+    l = 6 m and l = 12 m (v doubled) has the same intervals, but "avg" halves. The
+    interval-weighted mean is sum / sum_i 2 s_i (6.13's normalization): 12 s for r = 3,
+    o = 2."""
+    out = []
+    for length in (6.0, 12.0):
+        v = length / 30.0                                   # T = l / (r v) = 10 s
+        lay = FenceLayout(Polyline.straight(length), v, 3)
+        mm = MotionModel(v)
+        total = 0.0
+        for i in range(3):
+            ser = model.series(lay, mm, 2, np.array([lay.boundaries[i] + 0.3 * length / 3]))
+            total += float(ser.period[0])                   # sum_p, p-independent here
+        weight = sum(2 * min(i + 1, 2) for i in range(3))
+        measured = model.criteria(lay, mm, 2)["fence"]["mean"]
+        out.append((total / length, total / weight, measured))
+    (a6, w6, m6), (a12, w12, m12) = out
+    assert w6 == pytest.approx(12.0) and m6 == pytest.approx(12.0, rel=1e-6)
+    assert m12 == pytest.approx(m6, rel=1e-6)
+    assert a6 == pytest.approx(20.0) and a12 == pytest.approx(10.0)     # printed 6.12
+
+
+def test_section_6_2_2_item2_lists_only_rightward_gaps() -> None:
+    """Section 6.2.2 item 2 takes the largest inter-robot gap in a middle segment over
+    the rightward gaps T + d((i+p)L) - d((i-1+p)L) only; the leftward gaps are
+    T + d((o-k+1-p)L) - d((o-k-p)L) (the slip of 6.8). For d = 0.8 x^0.5 (r = 5, o = 3,
+    L = 2 m, v = 0.2 m/s, t = 3 s, segment 3, p = 0.8) the largest gap is 10.733 s,
+    item 2 gives 10.506 s. For linear d they agree."""
+    L, r, o, p = 2.0, 5, 3, 0.8
+    for d, expect in ((PowerError(0.8, 0.5), (10.733, 10.506)), (PowerError(0.5, 1.0), None)):
+        lay = FenceLayout(Polyline.straight(r * L), V, r)
+        iv = model.series(lay, MotionModel(V, 3.0, d), o,
+                          np.array([lay.boundaries[2] + p * L])).intervals[0]
+        T = lay.segment_time
+        gaps = np.r_[iv[1:o], iv[o + 1:2 * o]]
+        item2 = max(T + float(d((i + p) * L) - d((i - 1 + p) * L)) for i in range(1, o))
+        if expect is None:
+            assert gaps.max() == pytest.approx(item2, abs=1e-9)
+        else:
+            assert (gaps.max(), item2) == (pytest.approx(expect[0], abs=1e-3),
+                                           pytest.approx(expect[1], abs=1e-3))
