@@ -470,3 +470,25 @@ def test_isolated_recovery_as_printed_after_our_relays():
     assert n == 51 and (uneven, longer) == (19, 11)
     assert worst_ours <= 1 + 1e-9 and worst_printed <= 1 + 1e-9
     assert worst_err == pytest.approx(0.0798, abs=1e-3)
+
+
+def test_single_round_no_bump_claim_needs_the_edge_out_of_l():
+    """Seed line 539: SingleRoundEvent's robots "will not bump into" their neighbour since
+    a stand is at most HC/k, the time between neighbours. With a stand of exactly HC/k
+    the follower enters l the moment the leader starts leaving it: the centres coincide
+    at l (distance 0) and the cell is shared for the leader's edge out of l (c_l). A
+    stand of x_cap = HC/k - c_l is the largest that shares nothing."""
+    from mjpatrol.sim.schedule import Timeline, find_collisions
+
+    s, c_in, c_l, w = 10.0, 2.0, 3.0, 3          # cells (0,0) -> (0,1) = l -> (0,2)
+    for stand, meets in ((s, True), (s - c_l, False)):
+        lead = Timeline(0, np.array([1, 2]), np.array([0.0, stand + c_l]),
+                        np.array([stand, 1e9]), np.array([1, 2]))
+        follow = Timeline(1, np.array([0, 1]), np.array([s - c_in, s]),
+                          np.array([s - c_in, 1e9]), np.array([0, 1]))
+        shared = find_collisions([lead, follow], w, 50.0)
+        ts = np.linspace(0.0, 20.0, 2001)
+        gap = np.linalg.norm(_centre(lead, w, ts) - _centre(follow, w, ts), axis=1).min()
+        assert bool(shared) == meets and (gap < 1e-9) == meets
+        if meets:
+            assert shared[0].cell == (0, 1) and shared[0].time == pytest.approx(s)
