@@ -161,6 +161,8 @@ def test_section_8_2_3_with_measured_and_seed_parameters() -> None:
     assert v[2] == pytest.approx(4.524, abs=1e-3) and v[2] > v[1]
     assert mj.best[1].tolist() == [1, 1, 2, 2, 2]             # r = 4, measured t and d
     assert nod.best[1].tolist() == [1, 1, 1, 1, 1]            # same t, d = 0
+    v = nod.value[(3, 5.4)]
+    assert (v[1], v[2]) == (pytest.approx(3.946, abs=1e-3), pytest.approx(4.606, abs=1e-3))
     assert mj.best[2].tolist() == [1, 2, 2, 2, 2]             # r = 5
     assert t6.best[2].tolist() == [1, 1, 1, 2, 2]
     assert pw.best[2].tolist() == [1, 1, 2, 2, 2]
