@@ -23,7 +23,7 @@ def add_fence_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--vertices", metavar="FILE",
                    help="polyline file: JSON {'vertices': [[x, y], ...], 'speed_limits': "
                         "[...]} or lines 'x y [limit of the edge starting here]'")
-    parser.add_argument("--robots", type=positive_int(100_000), required=True,
+    parser.add_argument("--robots", type=positive_int(1000), required=True,
                         help="number of robots r")
     parser.add_argument("--overlap", type=positive_int(), default=1,
                         help="FOP overlap factor o (1..r)")

@@ -206,6 +206,10 @@ def _quadrature(layout: FenceLayout, nodes: int = 16) -> tuple[np.ndarray, np.nd
     return x.ravel(), w.ravel()
 
 
+#: Points x robots per point_stats call in criteria (memory bound, ~16 MB per array).
+_CHUNK_ENTRIES = 2_000_000
+
+
 def criteria(layout: FenceLayout, motion: MotionModel, o: int, synchronized: bool = True,
              nodes: int = 16) -> dict[str, object]:
     """Segment- and fence-level criteria (pooled over the intervals of all points).
@@ -216,7 +220,11 @@ def criteria(layout: FenceLayout, motion: MotionModel, o: int, synchronized: boo
     variance; ``max`` the sup over the segment (under-bounded frequency 1/max).
     """
     x, w = _quadrature(layout, nodes)
-    st = point_stats(layout, motion, o, x, synchronized)
+    # in chunks: point_stats holds (points, o) arrays, 1 GB at r = o = 1000 in one go
+    step = max(1, _CHUNK_ENTRIES // max(o, 1))
+    parts = [point_stats(layout, motion, o, x[i:i + step], synchronized, with_min=False)
+             for i in range(0, x.size, step)]
+    st = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     seg = np.clip(np.searchsorted(layout.boundaries, x, side="right") - 1, 0, layout.r - 1)
     s = np.minimum(seg + 1, o if synchronized else 1)
     wi = w * 2.0 * s                               # each interval weighs the same
@@ -245,16 +253,50 @@ def criteria(layout: FenceLayout, motion: MotionModel, o: int, synchronized: boo
 
 
 def best_overlap(layout: FenceLayout, motion: MotionModel, criterion: str = "std",
-                 overlaps: range | None = None) -> tuple[int, dict[int, float]]:
+                 overlaps: range | None = None, exhaustive_max: int | None = None
+                 ) -> tuple[int, dict[int, float]]:
     """The overlap o in 1..r minimizing a fence-level criterion (``std`` = uniformity,
     ``mean`` = average frequency, ``max`` = under-bounded frequency, ``std_within``).
-    Ties go to the smaller o. Returns (best o, {o: value})."""
+    Ties go to the smaller o. Returns (best o, {o: value}) over the o evaluated: all of
+    1..r when r <= ``exhaustive_max`` (default :data:`EXHAUSTIVE_MAX_R`), else a coarse
+    grid refined around its best (exact when the criterion has one minimum in o, as on
+    every fence we checked; tests/test_fence_scaling.py compares it with trying all)."""
+    exhaustive_max = EXHAUSTIVE_MAX_R if exhaustive_max is None else exhaustive_max
     if criterion not in CRITERIA:
         raise UserError(f"unknown criterion {criterion!r}", f"use one of {', '.join(CRITERIA)}")
-    overlaps = overlaps or range(1, layout.r + 1)
-    vals = {o: float(criteria(layout, motion, o)["fence"][criterion]) for o in overlaps}
-    best = min(vals, key=lambda o: (round(vals[o], 12), o))
-    return best, vals
+
+    def value(o: int) -> float:
+        return float(criteria(layout, motion, o)["fence"][criterion])
+
+    def pick(vals: dict[int, float]) -> int:
+        return min(vals, key=lambda o: (round(vals[o], 12), o))
+
+    if overlaps is not None or layout.r <= exhaustive_max:
+        vals = {o: value(o) for o in (overlaps or range(1, layout.r + 1))}
+        return pick(vals), vals
+    # Every o costs O(r o) (quadrature points ~ r, robots per point ~ o): trying all r of
+    # them is O(r^3), minutes at r = 400. Beyond exhaustive_max: a coarse geometric grid
+    # of o, then every o between the best one's neighbours (O(r^2) in all).
+    vals = {o: value(o) for o in coarse_overlaps(layout.r)}
+    grid = sorted(vals)
+    i = grid.index(pick(vals))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    vals.update({o: value(o) for o in range(lo, hi + 1) if o not in vals})
+    return pick(vals), dict(sorted(vals.items()))
+
+
+#: best_overlap tries every o up to this many robots (beyond: coarse_overlaps + refinement).
+EXHAUSTIVE_MAX_R = 64
+
+
+def coarse_overlaps(r: int) -> list[int]:
+    """1..16, then every ~12 %, and r: the first pass of best_overlap for large r."""
+    out = set(range(1, min(r, 16) + 1)) | {r}
+    o = 16.0
+    while o < r:
+        out.add(int(round(o)))
+        o *= 1.12
+    return sorted(out)
 
 
 # ---------------------------------------------------------------------------------------
