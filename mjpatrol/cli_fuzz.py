@@ -39,7 +39,8 @@ REFUSED_BY_ALL = ["nan", "inf", "-inf", "abc", "", "1e400"]
 #: Valid values that keep a light command quick, by argument name.
 DEST_VALID = {"tool_size": ["0.5", "1"], "robots": ["1", "2", "3"], "duration": ["60", "300"],
               "length": ["2", "5.4"], "warmup": ["0", "10"], "seed": ["0", "1", "7"],
-              "cell_size": ["0.5", "1"]}
+              "cell_size": ["0.5", "1"], "overlap": ["1", "2"], "bw": ["1", "exact", "0.5"],
+              "robot_size": ["0", "0.1"]}
 #: Arguments a valid invocation usually needs although argparse does not require them.
 USUALLY_NEEDED = {"robots"}
 
@@ -113,6 +114,24 @@ class Fixtures:
                                      'x = [0, 1]\n')
         (r / "bad.toml").write_text('scenario = "toy.noisy"\nbase_seed = -1\nname = "../x"\n')
         (r / "dir").mkdir(exist_ok=True)
+        self._sweep(r / "sweep")
+
+    @staticmethod
+    def _sweep(out: Path) -> None:
+        """A stored sweep (rows written directly, nothing run) for `experiment report`."""
+        import json
+
+        from .runner.spec import spec_from_dict
+        from .runner.store import ResultStore, make_row
+
+        out.mkdir(exist_ok=True)
+        spec = spec_from_dict({"name": "fuzz", "scenario": "toy.noisy", "base_seed": 0,
+                               "repetitions": 2, "grid": {"x": [0, 1]}})
+        (out / "spec.json").write_text(json.dumps(spec.data))
+        store = ResultStore(out / "results.jsonl")
+        for i, task in enumerate(spec.tasks()):
+            store.append(make_row(task, {"status": "ok", "wall_s": 0.0,
+                                         "metrics": {m: 1.0 + i for m in spec.metrics}}))
 
     def files_in(self) -> list[str]:
         r = self.root
@@ -135,9 +154,11 @@ def _values(action: argparse.Action, fx: Fixtures) -> tuple[list, list, list]:
     """(valid, boundary, hostile) value pools for one argument."""
     r = fx.root
     dest = action.dest
+    if dest == "engine":  # physics runs take minutes: fuzzed through their validation only
+        return ["kinematic"], [], ["bogus", ""]
     if action.choices is not None and not isinstance(action.choices, dict):
         return [str(c) for c in action.choices], [], ["bogus", ""]
-    if _is_number(action):
+    if _is_number(action) or dest in ("bw",):
         return DEST_VALID.get(dest, NUM_VALID), NUM_BOUNDARY, NUM_HOSTILE
     if dest == "json":
         return ["-", str(r / "out.json")], [], fx.files_out(".json")
@@ -157,9 +178,9 @@ def _values(action: argparse.Action, fx: Fixtures) -> tuple[list, list, list]:
     if dest == "vertices":
         return [str(r / "fence.txt")], [str(r / "retrace.txt")], fx.files_in()
     if dest == "spec":
-        return [], [str(r / "bad.toml")], fx.files_in()
+        return [str(r / "spec.toml")], [str(r / "bad.toml")], fx.files_in()
     if dest == "dir":
-        return [str(r / "dir")], [], fx.files_in()
+        return [str(r / "sweep")], [str(r / "dir")], fx.files_in()
     if dest == "starts":
         return ["1,1", "3,4", "2,6"], ["0,0", "8,8"], ["a,b", "-1,-1", "1e9,0", "nan,1", ""]
     if dest == "kill":
@@ -212,6 +233,8 @@ def draw_argv(leaf: Leaf, fx: Fixtures, choose: Choose) -> list[str]:
         for group in leaf.parser._mutually_exclusive_groups:
             inside = [a for a in chosen if a in group._group_actions]
             chosen = [a for a in chosen if a not in inside[1:]]
+            if group.required and not inside:
+                chosen.append(choose(group._group_actions))
     bad = choose(chosen) if mode == "one" and chosen else None
     words: list[str] = []
     for a in chosen:

@@ -5,6 +5,7 @@ JSON schema: docs/fence-schema.md."""
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 
@@ -44,10 +45,12 @@ def add_fence_args(parser: argparse.ArgumentParser) -> None:
 def fence_from_args(args):
     """(layout, motion, points) from parsed arguments; UserError on bad input."""
     from ..fence.motion import MotionModel, parse_error
-    from ..fence.polyline import FenceLayout, Polyline, load_polyline
+    from ..fence.polyline import FenceLayout, Polyline, load_polyline, polyline_warnings
 
     poly = Polyline.straight(args.length) if args.length is not None \
         else load_polyline(args.vertices)
+    for warning in polyline_warnings(poly.vertices):
+        print(f"mjpatrol: warning: {warning}", file=sys.stderr)
     motion = MotionModel(args.speed, args.turn_time, parse_error(args.error), args.robot_size)
     layout = FenceLayout(poly, args.speed, args.robots, args.robot_size)
     if not 1 <= args.overlap <= args.robots:

@@ -22,6 +22,43 @@ import numpy as np
 
 from ..errors import UserError
 
+#: The shortest fence and edge accepted (m): shorter ones are typos (1e-12 m patrols in 0 s).
+MIN_LENGTH = 1e-3
+MIN_EDGE = 1e-6
+
+
+def polyline_warnings(vertices: np.ndarray) -> list[str]:
+    """What is legal but probably not meant: a closed fence (first vertex = last) and
+    edges that cross each other (robots would meet there physically; the model does not
+    know). Checked for up to 2000 edges."""
+    v = np.asarray(vertices, dtype=float)
+    out = []
+    length = float(np.linalg.norm(np.diff(v, axis=0), axis=1).sum())
+    if np.linalg.norm(v[0] - v[-1]) <= 1e-9 * max(length, 1.0):
+        out.append("the fence is closed (its first and last vertex coincide): FOP patrols "
+                   "it as an open fence whose two ends meet")
+    n = v.shape[0] - 1
+    if 3 <= n <= 2000:
+        p, q = v[:-1], v[1:]
+        d = q - p
+        for i in range(n - 2):
+            j = np.arange(i + 2, n)
+            if i == 0 and np.allclose(v[0], v[-1]):
+                j = j[j != n - 1]  # a closed fence's first and last edge share a vertex
+            if j.size == 0:
+                continue
+            den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
+            w = p[j] - p[i]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
+                s = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
+            hit = (np.abs(den) > 1e-15) & (t >= 0) & (t <= 1) & (s >= 0) & (s <= 1)
+            if hit.any():
+                out.append(f"fence edges {i} and {int(j[hit][0])} cross: the fence intersects "
+                           "itself (robots meet there physically; the model does not see it)")
+                break
+    return out
+
 
 @dataclass(frozen=True)
 class Polyline:
@@ -51,6 +88,18 @@ class Polyline:
         lengths = np.linalg.norm(np.diff(v, axis=0), axis=1)
         if np.any(lengths <= 0):
             raise UserError("consecutive fence vertices must differ (an edge has length 0)")
+        if lengths.sum() < MIN_LENGTH or lengths.min() < MIN_EDGE:
+            k = int(np.argmin(lengths))
+            raise UserError(f"the fence is {lengths.sum():.3g} m long with an edge of "
+                            f"{lengths[k]:.3g} m (edge {k})", f"give a fence of at least "
+                            f"{MIN_LENGTH:g} m with edges of at least {MIN_EDGE:g} m")
+        u = np.diff(v, axis=0) / lengths[:, None]
+        back = np.nonzero(np.einsum("ij,ij->i", u[:-1], u[1:]) < -1 + 1e-9)[0]
+        if back.size:  # the same ground twice: its points would be two fence coordinates
+            k = int(back[0])
+            raise UserError(f"fence edges {k} and {k + 1} retrace each other at vertex {k + 1} "
+                            f"({v[k + 1, 0]:g}, {v[k + 1, 1]:g})",
+                            "remove the vertex where the fence turns back on itself")
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "speed_limits", lim)
 
@@ -229,12 +278,30 @@ def load_polyline(path: str | Path) -> Polyline:
     that *starts* at this vertex (the last line's limit is ignored); ``#`` starts a comment.
     """
     path = Path(path)
+    if path.is_dir():
+        raise UserError(f"fence file {path} is a folder", "give a --vertices FILE")
     if not path.is_file():
         raise UserError(f"fence file {path} not found", "give an existing --vertices FILE")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise UserError(f"cannot read fence file {path} ({type(err).__name__})",
+                        "give a text or JSON file") from err
     try:
         if path.suffix.lower() == ".json":
             data = json.loads(text)
+            if not isinstance(data, dict):
+                raise UserError(f"fence file {path} is JSON {type(data).__name__}, not an "
+                                "object", "use JSON {'vertices': [[x, y], ...]}")
+            unknown = [k for k in data if k not in ("vertices", "speed_limits", "name")]
+            if unknown:
+                import difflib
+
+                close = difflib.get_close_matches(str(unknown[0]), ["vertices", "speed_limits"],
+                                                  n=1, cutoff=0.3)
+                raise UserError(f"fence file {path} has an unknown key {unknown[0]!r}",
+                                f"did you mean {close[0]!r}?" if close else
+                                "its keys are vertices, speed_limits")
             return Polyline(np.asarray(data["vertices"], dtype=float),
                             None if data.get("speed_limits") is None
                             else np.asarray(data["speed_limits"], dtype=float))
@@ -243,6 +310,10 @@ def load_polyline(path: str | Path) -> Polyline:
         xy = np.array([[float(r[0]), float(r[1])] for r in rows])
         lim = np.array([float(r[2]) if len(r) > 2 else np.inf for r in rows[:-1]])
         return Polyline(xy, lim)
+    except UserError:
+        raise
     except (ValueError, KeyError, IndexError, TypeError, json.JSONDecodeError) as err:
-        raise UserError(f"cannot read fence file {path}: {err}",
+        what = f"it lacks the key {err}" if isinstance(err, KeyError) else \
+            "its vertices are not rows of numbers"
+        raise UserError(f"cannot read fence file {path}: {what}",
                         "use JSON {'vertices': [[x, y], ...]} or lines 'x y [limit]'") from err
