@@ -313,3 +313,32 @@ def test_png_map_image_is_read_like_map_server(tmp_path):
                                      "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     amap = grid.load_map(tmp_path / "m.yaml", 0.5)
     assert amap.free[:8, :10].tolist() == (pix > 200).tolist()
+
+
+# --- fences accepted without a word ------------------------------------------------------
+
+@pytest.mark.parametrize("rows,rc,words", [
+    ("0 0\n2 0\n1 0\n", 2, "retrace"),
+    ("0 0\n2 0\n2 2\n0 2\n0 0\n", 0, "closed"),
+    ("0 0\n2 0\n2 2\n1 -1\n", 0, "edges 0 and 2 cross"),
+    ("0 0\n1e-12 0\n", 2, "long"),
+])
+def test_degenerate_fences_are_refused_or_warned(tmp_path, capsys, rows, rc, words):
+    path = tmp_path / "fence.txt"
+    path.write_text(rows)
+    code, out, err = main(capsys, "plan", "fence", "--vertices", str(path), "--robots", "2")
+    assert code == rc and len(err) == 1 and words in err[0], err
+    if rc == 0:
+        assert err[0].startswith("mjpatrol: warning:") and "period" in out
+
+
+@pytest.mark.parametrize("event,words", [
+    ("1,0.5,5,100", "no arrival time"),
+    ("1,0.5,5,100@-1", "outside the run"),
+    ("1,0.5,5,100@1e6", "outside the run"),
+    ("1,nan,5,100@1", "not a finite"),
+])
+def test_fence_events_need_a_time_inside_the_run(capsys, event, words):
+    rc, _, err = main(capsys, "simulate", "fence", "--length", "3", "--robots", "2",
+                      "--event", event)
+    one_line(rc, err, words)

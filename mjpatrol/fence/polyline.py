@@ -27,6 +27,20 @@ MIN_LENGTH = 1e-3
 MIN_EDGE = 1e-6
 
 
+def check_no_retrace(vertices: np.ndarray) -> None:
+    """Refuse a fence that turns back on itself (edge k+1 runs back along edge k): the same
+    ground would be two stretches of fence coordinates, visited and measured twice."""
+    v = np.asarray(vertices, dtype=float)
+    d = np.diff(v, axis=0)
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    back = np.nonzero(np.einsum("ij,ij->i", u[:-1], u[1:]) < -1 + 1e-9)[0]
+    if back.size:
+        k = int(back[0])
+        raise UserError(f"fence edges {k} and {k + 1} retrace each other at vertex {k + 1} "
+                        f"({v[k + 1, 0]:g}, {v[k + 1, 1]:g})",
+                        "remove the vertex where the fence turns back on itself")
+
+
 def polyline_warnings(vertices: np.ndarray) -> list[str]:
     """What is legal but probably not meant: a closed fence (first vertex = last) and
     edges that cross each other (robots would meet there physically; the model does not
@@ -93,13 +107,6 @@ class Polyline:
             raise UserError(f"the fence is {lengths.sum():.3g} m long with an edge of "
                             f"{lengths[k]:.3g} m (edge {k})", f"give a fence of at least "
                             f"{MIN_LENGTH:g} m with edges of at least {MIN_EDGE:g} m")
-        u = np.diff(v, axis=0) / lengths[:, None]
-        back = np.nonzero(np.einsum("ij,ij->i", u[:-1], u[1:]) < -1 + 1e-9)[0]
-        if back.size:  # the same ground twice: its points would be two fence coordinates
-            k = int(back[0])
-            raise UserError(f"fence edges {k} and {k + 1} retrace each other at vertex {k + 1} "
-                            f"({v[k + 1, 0]:g}, {v[k + 1, 1]:g})",
-                            "remove the vertex where the fence turns back on itself")
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "speed_limits", lim)
 
@@ -302,14 +309,15 @@ def load_polyline(path: str | Path) -> Polyline:
                 raise UserError(f"fence file {path} has an unknown key {unknown[0]!r}",
                                 f"did you mean {close[0]!r}?" if close else
                                 "its keys are vertices, speed_limits")
-            return Polyline(np.asarray(data["vertices"], dtype=float),
+            poly = Polyline(np.asarray(data["vertices"], dtype=float),
                             None if data.get("speed_limits") is None
                             else np.asarray(data["speed_limits"], dtype=float))
-        rows = [ln.split("#")[0].replace(",", " ").split() for ln in text.splitlines()]
-        rows = [r for r in rows if r]
-        xy = np.array([[float(r[0]), float(r[1])] for r in rows])
-        lim = np.array([float(r[2]) if len(r) > 2 else np.inf for r in rows[:-1]])
-        return Polyline(xy, lim)
+        else:
+            rows = [ln.split("#")[0].replace(",", " ").split() for ln in text.splitlines()]
+            rows = [r for r in rows if r]
+            xy = np.array([[float(r[0]), float(r[1])] for r in rows])
+            lim = np.array([float(r[2]) if len(r) > 2 else np.inf for r in rows[:-1]])
+            poly = Polyline(xy, lim)
     except UserError:
         raise
     except (ValueError, KeyError, IndexError, TypeError, json.JSONDecodeError) as err:
@@ -317,3 +325,5 @@ def load_polyline(path: str | Path) -> Polyline:
             "its vertices are not rows of numbers"
         raise UserError(f"cannot read fence file {path}: {what}",
                         "use JSON {'vertices': [[x, y], ...]} or lines 'x y [limit]'") from err
+    check_no_retrace(poly.vertices)
+    return poly
