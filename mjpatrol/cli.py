@@ -40,6 +40,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
     ("bench", "graph"): "mjpatrol.commands.bench_graph",
+    ("bench", "fuzz"): "mjpatrol.commands.bench_fuzz",
 }
 
 GROUP_HELP = {
