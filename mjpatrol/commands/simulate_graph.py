@@ -18,7 +18,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="bundled map name (e.g. DIAG_labs) or a .graph file (its .yaml "
                         "beside it gives the origin and the free-space check)")
     parser.add_argument("--strategy", choices=ALL_STRATEGIES, required=True,
-                        help="rr cr hcr hpcc cgg msp gbs sebs cbls dtag stp, or stp-grid "
+                        help="rr cr hcr hpcc cgg msp gbs sebs cbls dtag dtap stp, or stp-grid "
                         "(the area planner on the map, read at the graph's vertices)")
     parser.add_argument("--robots", type=int, required=True, metavar="K")
     parser.add_argument("--starts", metavar="v1,v2,...",

@@ -29,7 +29,7 @@ from .strategies import make_policy
 from .tsp import Tour, metric_closure, solve_tsp, walk_lower_bound
 
 GRAPH_STRATEGIES = ("rr", "cr", "hcr", "hpcc", "cgg", "msp", "gbs", "sebs", "cbls", "dtag",
-                    "stp")
+                    "dtap", "stp")
 ALL_STRATEGIES = GRAPH_STRATEGIES + ("stp-grid",)
 
 

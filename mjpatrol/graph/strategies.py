@@ -404,6 +404,93 @@ class DTAGreedy(_PathFollower):
         self.goal[r] = -1
 
 
+class DTAPartition(_PathFollower):
+    """DTAP (Farinelli, Iocchi & Nardi 2017; patrolling_sim SSIPatrolAgent +
+    DTASSIPart_Agent): sequential single-item auctions. A robot that reaches its goal
+    takes the vertices in decreasing shared idleness (theta_idleness 1, theta_navigation
+    0: params/DTA/DTASSI.params) and auctions them one by one: every robot bids
+    (path cost from the vertex to the centre of its task set, in pixels) x (its number of
+    tasks + 1), 0 for its own current goal; the requester's bid is forced first, a lower
+    or equal bid replaces it (hysteresis 0). The first vertex it wins is its next goal and
+    joins its tasks; a vertex won by another robot joins that robot's tasks. Centre = the
+    task (or the current vertex) of least summed path cost to all tasks. Messages are
+    instant and lossless; patrolling_sim waits 1 s for bids and auctions the goal after
+    next while moving, we auction on arrival and do not wait."""
+
+    name = "dtap"
+    BIG = 1e6    # patrolling_sim's BIG_NUMBER start idleness
+
+    def reset(self, graph, starts, speed, rng):
+        super().reset(graph, starts, speed, rng)
+        self.d, self.pred = metric_closure(graph)
+        scale = graph.pixel_cost.sum() / graph.length.sum() if graph.pixel_cost is not None \
+            else 1.0 / graph.resolution
+        self.dpx = self.d * scale
+        self.last = np.full(graph.n, -self.BIG)
+        self.bid_value = np.full(graph.n, np.inf)
+        self.bid_robot = np.full(graph.n, -1)
+        self.goal = [-1] * self.k
+        self.center = [int(s) for s in np.asarray(starts)]
+        self.cur = [int(s) for s in np.asarray(starts)]
+        self.alive = [True] * self.k
+        self.ntasks = [0] * self.k
+
+    def _recenter(self, j):
+        tasks = np.flatnonzero(self.bid_robot == j)
+        if tasks.size == 0:
+            self.center[j] = self.cur[j]
+            return
+        cand = np.r_[self.cur[j], tasks]
+        sums = self.dpx[np.ix_(cand, tasks)].sum(axis=1)
+        self.center[j] = int(cand[int(np.argmin(sums))])
+
+    def _auction(self, r, v):
+        """r's bid is forced, then the others' lower-or-equal bids replace it (robot id
+        order): does r win v?"""
+        row = self.dpx[v]
+        bids = [0.0 if v == self.goal[j] else row[self.center[j]] * (self.ntasks[j] + 1)
+                for j in range(self.k)]
+        value, win = bids[r], r
+        for j in range(self.k):
+            if j != r and self.alive[j] and value >= bids[j]:
+                value, win = bids[j], j
+        before = int(self.bid_robot[v])
+        self.bid_value[v], self.bid_robot[v] = value, win
+        if before != win:
+            self.ntasks[win] += 1
+            self._recenter(win)
+            if before >= 0:
+                self.ntasks[before] -= 1
+                self._recenter(before)
+        return win == r
+
+    def arrive(self, r, v, t):
+        self.cur[r] = v
+        if self.goal[r] == v or t == 0.0:
+            self.last[v] = t
+        nxt = self._follow(r)
+        if nxt is not None:
+            return nxt, 0.0
+        util = t - self.last
+        util[v] = -np.inf
+        order = np.argsort(-util, kind="stable")
+        goal = int(order[0])
+        for cand in order[:-1].tolist():
+            if self._auction(r, cand):
+                goal = cand
+                break
+        self.goal[r] = goal
+        path = [goal]
+        while path[-1] != v:
+            path.append(int(self.pred[v, path[-1]]))
+        self.path[r] = path[::-1][1:]
+        return self._follow(r), 0.0
+
+    def died(self, r, t):
+        self.alive[r] = False
+        self.goal[r] = -1
+
+
 # --------------------------------------------------------------------------- cyclic
 
 
@@ -628,7 +715,7 @@ STRATEGIES = {
     "rr": RandomReactive, "cr": ConscientiousReactive, "hcr": HeuristicCR,
     "hpcc": HeuristicPathfinderCC, "cgg": Cyclic, "msp": Partition, "gbs": GreedyBayesian,
     "sebs": StateExchangeBayesian, "cbls": ConcurrentBayesianLearning, "dtag": DTAGreedy,
-    "stp": STPGraph,
+    "dtap": DTAPartition, "stp": STPGraph,
 }
 
 
