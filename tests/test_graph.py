@@ -261,3 +261,63 @@ def test_random_strategy_depends_on_the_seed():
     a = execute(g, make_policy("rr"), [0, 5], 2000.0, seed=1)
     b = execute(g, make_policy("rr"), [0, 5], 2000.0, seed=2)
     assert not np.array_equal(a.log.time, b.log.time)
+
+
+# --------------------------------------------------------------------------- CLI, grid, specs
+
+
+def test_simulate_graph_cli_json_and_plot(capsys, tmp_path):
+    import json
+
+    from mjpatrol.cli import main
+
+    png = tmp_path / "g.png"
+    assert main(["simulate", "graph", "grid", "--strategy", "stp", "--robots", "3",
+                 "--duration", "3000", "--interference", "--seed", "2", "--json",
+                 "--plot", str(png)]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for key in ("strategy", "robots", "vertices", "tour_length", "lower_bound", "cycle_bound"):
+        assert key in res
+    for key in ("idleness_avg", "idleness_max", "interval_mean", "interval_max",
+                "interference"):
+        assert key in res["metrics"]
+    assert res["vertices"] == 25 and res["tour_length"] == pytest.approx(148.2, rel=1e-9)
+    assert res["metrics"]["idleness_max"] == pytest.approx(res["tour_length"] / 3, rel=1e-9)
+    assert res["lower_bound"] <= res["cycle_bound"]
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["nope", "--strategy", "cr", "--robots", "2", "--duration", "10"], "no bundled"),
+    (["grid", "--strategy", "cr", "--robots", "2", "--duration", "-1"], "duration"),
+    (["grid", "--strategy", "cr", "--robots", "2", "--duration", "9", "--starts", "0,99"],
+     "not in the graph"),
+    (["grid", "--strategy", "cr", "--robots", "2", "--duration", "9", "--kill", "5@3"],
+     "unknown robot"),
+    (["grid", "--strategy", "cr", "--robots", "2", "--duration", "9", "--plot", "x.pdf"],
+     "png"),
+])
+def test_simulate_graph_cli_errors_are_one_line_exit_2(capsys, argv, word):
+    from mjpatrol.cli import main
+
+    assert main(["simulate", "graph", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert word in err.lower() and "\n" not in err
+
+
+def test_stp_grid_read_at_vertices_is_the_grid_period():
+    g, _ = load_map_graph("grid")
+    from mjpatrol.graph.run import simulate
+
+    res, _ = simulate(g, "stp-grid", 2, 4000.0, speed=1.0, tool_size=0.5, seed=1,
+                      map_yaml=MAPS_DIR / "grid" / "grid.yaml", warmup=1500.0)
+    assert res["vertex_cell_offset_max"] == 0.0           # every vertex on a patrolled cell
+    assert res["metrics"]["idleness_max"] == pytest.approx(res["grid_period"], rel=1e-9)
+
+
+def test_baseline_specs_load():
+    from mjpatrol.runner import load_spec
+
+    for name in ("baselines_psim", "baselines_psim_grid", "baselines_psim_death"):
+        spec = load_spec(f"experiments/{name}.toml")
+        assert spec.scenario == "graph.baselines"
