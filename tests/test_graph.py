@@ -135,6 +135,8 @@ def test_executor_visits_match_brute_force():
         t = 0.0
         brute.append((routes[r][0], 0.0, r))
         for i in range(steps):
+            if waits[r][i] > 0 and t + waits[r][i] <= T:      # standing there until it leaves
+                brute.append((routes[r][i], t + waits[r][i], r))
             t += waits[r][i] + length[(routes[r][i], routes[r][i + 1])] / speed
             if t > T:
                 break

@@ -5,9 +5,11 @@ arrives at vertex v at time t, the executor records the visit, lets the policy u
 what r knows (its own visit and, for strategies that communicate, the broadcast every
 other robot hears at once) and asks it for ``(next vertex, wait)``: r waits ``wait``
 seconds at v, then travels the edge to the next vertex in ``length / speed`` seconds.
-A next vertex equal to v means "stay ``wait`` seconds, then decide again" (no visit is
-recorded for staying). Deaths remove a robot at a time, mid-edge or not; the policy is
-told (:meth:`Policy.died`).
+A next vertex equal to v means "stay ``wait`` seconds, then decide again". A robot that
+stands at a vertex keeps it observed: the end of every wait or stay is recorded as a
+visit too (so a robot parked on a vertex keeps its idleness at the stay length, and a
+placement or respacing wait does not count as neglect). Deaths remove a robot at a time,
+mid-edge or not; the policy is told (:meth:`Policy.died`).
 
 **Interference** (patrolling_sim ``PatrolAgent::check_interference``): a robot checks only
 robots with a *lower* id, so each meeting is found once, by the higher id, and a robot
@@ -113,6 +115,8 @@ def execute(graph: PatrolGraph, policy: Policy, starts, duration: float, speed: 
     seg_v = starts.tolist()
     seg_t0 = [0.0] * k
     seg_dep = [0.0] * k
+    pend_v = [0] * k         # a wait's end, recorded as a visit once the robot has left
+    pend_t = [-1.0] * k
     seg_t1 = [0.0] * k
     alive = [True] * k
     version = [0] * k
@@ -142,6 +146,11 @@ def execute(graph: PatrolGraph, policy: Policy, starts, duration: float, speed: 
                 alive[rd] = False
                 version[rd] += 1
                 seg_t1[rd] = td      # it stops where it is: no longer occupies later time
+                if 0.0 <= pend_t[rd] <= td:
+                    vp.append(pend_v[rd])
+                    vt.append(pend_t[rd])
+                    vr.append(rd)
+                pend_t[rd] = -1.0
                 deaths.append((rd, td))
                 policy.died(rd, td)
             continue
@@ -152,10 +161,14 @@ def execute(graph: PatrolGraph, policy: Policy, starts, duration: float, speed: 
             continue
         events += 1
         v = seg_v[r]
-        if seg_u[r] != v or t == 0.0:
-            vp.append(v)
-            vt.append(t)
+        if pend_t[r] >= 0.0:          # it stood at its last vertex until it left
+            vp.append(pend_v[r])
+            vt.append(pend_t[r])
             vr.append(r)
+            pend_t[r] = -1.0
+        vp.append(v)
+        vt.append(t)
+        vr.append(r)
         nxt, wait = policy.arrive(r, v, t)
         decisions += 1
         if nxt == v:
@@ -183,14 +196,22 @@ def execute(graph: PatrolGraph, policy: Policy, starts, duration: float, speed: 
                             t1 += wait_penalty
                         else:
                             seg_t1[hi] += wait_penalty
-                            if seg_u[hi] != seg_v[hi]:
+                            if seg_u[hi] != seg_v[hi] and seg_dep[hi] >= t:
                                 seg_dep[hi] += wait_penalty
+                                pend_v[hi], pend_t[hi] = seg_u[hi], seg_dep[hi]
                             version[hi] += 1
                             push(heap, (seg_t1[hi], seq, hi, version[hi]))
                             seq += 1
         seg_u[r], seg_v[r], seg_t0[r], seg_dep[r], seg_t1[r] = v, nxt, t, t0, t1
+        if nxt != v and t0 > t:
+            pend_v[r], pend_t[r] = v, t0
         push(heap, (t1, seq, r, version[r]))
         seq += 1
+    for r in range(k):
+        if alive[r] and 0.0 <= pend_t[r] <= duration:
+            vp.append(pend_v[r])
+            vt.append(pend_t[r])
+            vr.append(r)
     log = VisitLog.from_visits(graph.n, np.asarray(vp, dtype=np.int64),
                                np.asarray(vt, dtype=float), np.asarray(vr, dtype=np.int64),
                                0.0, float(duration), positions=graph.xy,

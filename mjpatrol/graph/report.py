@@ -61,6 +61,33 @@ def table(means: dict, map_name: str, key: str, ks: list[int]) -> str:
     return "\n".join(out)
 
 
+def stands(means: dict, maps: list[str], ks: list[int]) -> str:
+    """Where STP stands: its worst idleness against the best other graph strategy and
+    against CGG, and its ratio to the one-cycle bound, per map and k."""
+    out = ["### Where STP stands (worst idleness, mean over start draws)\n",
+           "| map | k | stp (s) | stp / cycle bound | best other (s) | stp / best other "
+           "| cgg (s) | stp / cgg | best avg idleness |",
+           "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |"]
+    for m in maps:
+        for k in ks:
+            st = means.get((m, "stp", k))
+            if not st or "idleness_max" not in st:
+                continue
+            others = [(d["idleness_max"][0], s) for (mm, s, kk), d in means.items()
+                      if mm == m and kk == k and s not in ("stp", "stp-grid")
+                      and "idleness_max" in d]
+            best, who = min(others) if others else (None, "–")
+            cgg = means.get((m, "cgg", k), {}).get("idleness_max", (None, 0))[0]
+            avg = [(d["idleness_avg"][0], s) for (mm, s, kk), d in means.items()
+                   if mm == m and kk == k and "idleness_avg" in d and s != "stp-grid"]
+            a, aw = min(avg)
+            v = st["idleness_max"][0]
+            cb = st["cycle_bound"][0]
+            out.append(f"| {m} | {k} | {_fmt(v)} | {v / cb:.3f} | {who} {_fmt(best)} | "
+                       f"{v / best:.2f} | {_fmt(cgg)} | {v / cgg:.2f} | {aw} {_fmt(a)} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sweeps", nargs="+", type=Path)
@@ -100,6 +127,7 @@ def main(argv=None) -> int:
                 and "idleness_avg" in d]
         fig = plot_baselines(rows, m, args.fig_dir / f"baselines_{m}.png")
         text.append(f"![{m}](figures/{fig.name})\n")
+    text.append(stands(means, maps, ks))
     if args.death is not None:
         drows = load_rows(args.death)
         dkeys = ("idleness_time_max_after", "time_max_over_cycle_bound_after",

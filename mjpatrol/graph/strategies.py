@@ -497,6 +497,8 @@ class DTAPartition(_PathFollower):
 class _WalkFollower(_Base):
     """Robots that follow a closed walk from a position on it."""
 
+    STAY = 1.0   # s between "still here" visits of a robot parked on its one vertex
+
     def reset(self, graph, starts, speed, rng):
         super().reset(graph, starts, speed, rng)
         self.pos = [0] * self.k          # index into self.walk[r] of the current vertex
@@ -511,7 +513,7 @@ class _WalkFollower(_Base):
             return self.lead[r].pop(0), 0.0
         w = self.walks[r]
         if len(w) <= 1:
-            return v, 1e9
+            return v, self.STAY       # a one-vertex region: stand on it
         wait, self.hold[r] = self.hold[r], 0.0
         self.pos[r] = (self.pos[r] + 1) % len(w)
         return w[self.pos[r]], wait
