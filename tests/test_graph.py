@@ -323,3 +323,15 @@ def test_baseline_specs_load():
     for name in ("baselines_psim", "baselines_psim_grid", "baselines_psim_death"):
         spec = load_spec(f"experiments/{name}.toml")
         assert spec.scenario == "graph.baselines"
+
+
+def test_simulate_graph_on_a_graph_built_from_the_grid(capsys):
+    import json
+
+    from mjpatrol.cli import main
+
+    assert main(["simulate", "graph", "grid", "--grid-spacing", "2", "--strategy", "cgg",
+                 "--robots", "2", "--duration", "2000", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["graph"] == "grid@2m" and res["vertices"] > 25
+    assert res["metrics"]["n_unrevisited"] == 0

@@ -15,8 +15,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from ..graph.run import ALL_STRATEGIES
 
     parser.add_argument("map", metavar="MAP",
-                        help="bundled map name (e.g. DIAG_labs) or a .graph file (its .yaml "
-                        "beside it gives the origin and the free-space check)")
+                        help="bundled map name (e.g. DIAG_labs), a .graph file (its .yaml "
+                        "beside it gives the origin and the free-space check), or with "
+                        "--grid-spacing a map YAML")
+    parser.add_argument("--grid-spacing", type=float, default=None, metavar="M",
+                        help="patrol a graph built from the map's free cells instead: one "
+                        "vertex per free M x M block, 4-connected")
     parser.add_argument("--strategy", choices=ALL_STRATEGIES, required=True,
                         help="rr cr hcr hpcc cgg msp gbs sebs cbls dtag dtap stp, or stp-grid "
                         "(the area planner on the map, read at the graph's vertices)")
@@ -71,6 +75,26 @@ def parse_starts(text: str) -> list[int]:
                         "write e.g. --starts 0,5,9") from err
 
 
+def _grid_graph(source: str, spacing: float):
+    """A graph from a map YAML (or a bundled map's) free cells at ``spacing`` metres."""
+    from pathlib import Path
+
+    from ..errors import UserError
+    from ..graph.io import graph_from_grid, read_map_image
+    from ..paths import MAPS_DIR
+
+    if not (spacing > 0 and math.isfinite(spacing)):
+        raise UserError(f"--grid-spacing {spacing:g}", "give a spacing > 0 in metres")
+    p = Path(source)
+    yaml = p if p.suffix in (".yaml", ".yml") else MAPS_DIR / source / f"{source}.yaml"
+    if not yaml.exists():
+        raise UserError(f"no map YAML {str(yaml)!r}", "give a map_server YAML or a bundled "
+                        "map name with --grid-spacing")
+    image = read_map_image(yaml)
+    return graph_from_grid(image.free, image.resolution, image.origin, spacing,
+                           name=f"{image.name}@{spacing:g}m"), image
+
+
 def _text(res: dict) -> str:
     m = res["metrics"]
     tl = res["tour_length"]
@@ -114,13 +138,16 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--plot {args.plot!r} is not a .png path", "give a PNG file name")
     kills = [parse_kill(s) for s in args.kill]
     starts = parse_starts(args.starts) if args.starts else None
-    graph, image = load_map_graph(args.map)
+    if args.grid_spacing is not None:
+        graph, image = _grid_graph(args.map, args.grid_spacing)
+    else:
+        graph, image = load_map_graph(args.map)
     yaml = None
     if args.strategy == "stp-grid":
         p = Path(args.map)
         from ..paths import MAPS_DIR
 
-        yaml = p.with_suffix(".yaml") if p.suffix == ".graph" else \
+        yaml = p.with_suffix(".yaml") if p.suffix in (".graph", ".yaml") else \
             MAPS_DIR / args.map / f"{args.map}.yaml"
     res, log = simulate(graph, args.strategy, args.robots, args.duration, starts=starts,
                         speed=args.speed, kills=kills, interference=args.interference,
