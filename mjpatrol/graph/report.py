@@ -66,7 +66,7 @@ def stands(means: dict, maps: list[str], ks: list[int]) -> str:
     against CGG, and its ratio to the one-cycle bound, per map and k."""
     out = ["### Where STP stands (worst idleness, mean over start draws)\n",
            "| map | k | stp (s) | stp / cycle bound | best other (s) | stp / best other "
-           "| cgg (s) | stp / cgg | best avg idleness |",
+           "| cgg (s) | stp / cgg | best time-avg idleness (stp's) |",
            "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |"]
     for m in maps:
         for k in ks:
@@ -78,13 +78,15 @@ def stands(means: dict, maps: list[str], ks: list[int]) -> str:
                       and "idleness_max" in d]
             best, who = min(others) if others else (None, "–")
             cgg = means.get((m, "cgg", k), {}).get("idleness_max", (None, 0))[0]
-            avg = [(d["idleness_avg"][0], s) for (mm, s, kk), d in means.items()
-                   if mm == m and kk == k and "idleness_avg" in d and s != "stp-grid"]
+            avg = [(d["idleness_time_avg"][0], s) for (mm, s, kk), d in means.items()
+                   if mm == m and kk == k and "idleness_time_avg" in d and s != "stp-grid"]
             a, aw = min(avg)
+            sa = st.get("idleness_time_avg", (float("nan"), 0))[0]
             v = st["idleness_max"][0]
             cb = st["cycle_bound"][0]
             out.append(f"| {m} | {k} | {_fmt(v)} | {v / cb:.3f} | {who} {_fmt(best)} | "
-                       f"{v / best:.2f} | {_fmt(cgg)} | {v / cgg:.2f} | {aw} {_fmt(a)} |")
+                       f"{v / best:.2f} | {_fmt(cgg)} | {v / cgg:.2f} | {aw} {_fmt(a)} "
+                       f"({_fmt(sa)}) |")
     return "\n".join(out) + "\n"
 
 
@@ -98,7 +100,7 @@ def main(argv=None) -> int:
     from ..plots.graph import plot_baselines
 
     text = []
-    keys = ("idleness_avg", "idleness_max", "cycle_bound", "lower_bound",
+    keys = ("idleness_avg", "idleness_time_avg", "idleness_max", "cycle_bound", "lower_bound",
             "max_over_cycle_bound", "interference", "idleness_time_max",
             "vertex_cell_offset_max")
     means: dict = {}
@@ -119,12 +121,12 @@ def main(argv=None) -> int:
                     ", ".join(f"k={k}: {_fmt(c)}" for k, c in zip(ks, cb)) +
                     "; any strategy " + ", ".join(f"k={k}: {_fmt(c)}" for k, c in zip(ks, lb))
                     + "\n")
-        for key in ("idleness_avg", "idleness_max", "interference"):
+        for key in ("idleness_avg", "idleness_time_avg", "idleness_max", "interference"):
             text.append(table(means, m, key, ks) + "\n")
-        rows = [{"strategy": s, "k": k, "idleness_avg": d["idleness_avg"][0],
-                 "idleness_max": d["idleness_max"][0], "cycle_bound": d["cycle_bound"][0]}
-                for (mm, s, k), d in means.items() if mm == m and "idleness_max" in d
-                and "idleness_avg" in d]
+        rows = [{"strategy": s, "k": k, "cycle_bound": d["cycle_bound"][0],
+                 **{key: d[key][0] if key in d else None
+                    for key in ("idleness_avg", "idleness_time_avg", "idleness_max")}}
+                for (mm, s, k), d in means.items() if mm == m]
         fig = plot_baselines(rows, m, args.fig_dir / f"baselines_{m}.png")
         text.append(f"![{m}](figures/{fig.name})\n")
     text.append(stands(means, maps, ks))

@@ -50,22 +50,31 @@ def plot_graph_run(graph, image, log, res: dict, path: str | Path) -> Path:
 
 
 def plot_baselines(rows: list[dict], map_name: str, path: str | Path) -> Path:
-    """Average and worst idleness against k, one line per strategy (rows: mean over
-    seeds, keys strategy, k, idleness_avg, idleness_max, cycle_bound)."""
+    """Average idleness (patrolling_sim's, at visits; SimPatrol's, over time) and worst
+    idleness against k, one line per strategy (rows: means over seeds, keys strategy,
+    k, idleness_avg, idleness_time_avg, idleness_max, cycle_bound)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), dpi=110)
     strategies = sorted({r["strategy"] for r in rows})
-    for ax, key, title in ((axes[0], "idleness_avg", "average idleness"),
-                           (axes[1], "idleness_max", "worst idleness")):
+    palette = plt.get_cmap("tab20").colors
+    others = [c for i, c in enumerate(palette) if i not in (6, 7)]   # no reds: stp's
+    colour = {s: others[i % len(others)] for i, s in enumerate(
+        x for x in strategies if x not in ("stp", "stp-grid"))}
+    for ax, key, title in ((axes[0], "idleness_avg", "average idleness at visits"),
+                           (axes[1], "idleness_time_avg", "average idleness over time"),
+                           (axes[2], "idleness_max", "worst idleness")):
         for s in strategies:
             rs = sorted((r for r in rows if r["strategy"] == s), key=lambda r: r["k"])
-            style = dict(lw=2.5, color="tab:red") if s == "stp" else dict(lw=1.2)
-            ax.plot([r["k"] for r in rs], [r[key] for r in rs], marker="o", ms=3, label=s,
+            style = dict(lw=2.8, color="crimson") if s == "stp" else \
+                dict(lw=1.2, color=colour.get(s, "grey"))
+            pts = [(r["k"], r[key]) for r in rs if r.get(key) is not None]
+            style = dict(lw=2.5, color="black", ls="-.") if s == "stp-grid" else style
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", ms=3, label=s,
                     **style)
         bound = sorted({(r["k"], r["cycle_bound"]) for r in rows})
         if key == "idleness_max":
@@ -75,7 +84,7 @@ def plot_baselines(rows: list[dict], map_name: str, path: str | Path) -> Path:
         ax.set_xlabel("robots k")
         ax.set_ylabel(f"{title} (s)")
         ax.set_title(f"{map_name}: {title}")
-    axes[1].legend(fontsize=7, ncol=2)
+    axes[2].legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
