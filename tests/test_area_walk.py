@@ -341,3 +341,58 @@ def test_cli_full_coverage_json(tmp_path):
     assert plan["cycle_cost"] == pytest.approx(sum(plan["cycle_edge_cost"]))
     assert plan["info"]["cost_over_lower_bound"] == pytest.approx(plan["cycle_cost"] / 46)
     assert (tmp_path / "p.png").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------- components
+
+
+def test_minmax_allocation_matches_brute_force():
+    from mjpatrol.area.allocate import brute_force_allocation, minmax_allocation
+
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        m = int(rng.integers(1, 5))
+        k = int(rng.integers(m, 9))
+        L = rng.uniform(1, 100, m) if rng.random() < 0.7 else rng.integers(1, 6, m) * 10.0
+        caps = rng.integers(1, k + 1, m) if rng.random() < 0.5 else None
+        a = minmax_allocation(L, k, caps)
+        assert (a >= 1).all() and a.sum() <= k
+        if caps is not None:
+            assert (a <= caps).all()
+        assert np.max(L / a) == pytest.approx(brute_force_allocation(L, k, caps))
+
+
+def two_rooms() -> np.ndarray:
+    """Two rooms joined by nothing the tool fits through (a wall), sizes 8x6 and 8x14."""
+    free = np.zeros((8, 22), dtype=bool)
+    free[:, :6] = True
+    free[:, 8:] = True
+    return free
+
+
+def test_components_get_their_own_walks_and_minmax_robots():
+    from mjpatrol.area.allocate import plan_components
+
+    free = two_rooms()
+    free[0, 20] = False  # a 1-cell speck elsewhere is reported, not patrolled
+    free[1, 21] = False
+    free[0, 21] = True
+    cp = plan_components(grid.AreaMap(free), k=4, seed=0)
+    assert len(cp.plans) == 2
+    reach = np.zeros_like(free)
+    for p in cp.plans:
+        comp = flood(free, p.robots[0].start)
+        assert (p.covered == comp).all()
+        reach |= comp
+        for r in p.robots:
+            assert comp[r.start]  # robots start in their own component
+    assert cp.allocation.sum() == 4
+    lengths = [p.cycle.cost for p in cp.plans]
+    assert cp.worst_interval == pytest.approx(max(L / a for L, a in zip(lengths, cp.allocation)))
+    assert cp.worst_interval == pytest.approx(cp.minmax_worst)
+    assert (cp.unpatrolled == (free & ~reach)).all() and cp.unpatrolled.sum() == 1
+    # given starts: the robots stay where they stand
+    starts = [(0, 0), (7, 9), (3, 12), (5, 18)]
+    fixed = plan_components(grid.AreaMap(two_rooms()), starts=starts)
+    assert sorted(fixed.allocation.tolist()) == [1, 3]
+    assert fixed.worst_interval >= fixed.minmax_worst - 1e-9

@@ -71,6 +71,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="Initialization's phase step BW in seconds (default: 1 for integer "
                         "costs, else the mean step cost); 'exact' tries every phase where a "
                         "position meets a cell")
+    parser.add_argument("--components", choices=("robots", "all"), default="robots",
+                        help="--coverage full: patrol the component the robots stand in "
+                        "(default), or every free component, each with its own walk and "
+                        "robots allocated to minimize the worst visit interval")
     add_json_argument(parser, "the plan", "docs/plan-schema.md")
     parser.add_argument("--plot", metavar="PATH", help="save a picture of the plan (PNG)")
 
@@ -144,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
 
     amap, costs = load_inputs(args)
     starts = [parse_cell(s) for s in args.starts] if args.starts else None
+    if args.components == "all":
+        return run_components(args, amap, costs, starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
                      bw=args.bw, coverage=args.coverage)
     if args.json:
@@ -156,4 +162,35 @@ def run(args: argparse.Namespace) -> int:
         plot_plan(plan, args.plot)
         if args.json != "-":
             print(f"plot: {args.plot}")
+    return 0
+
+
+def run_components(args: argparse.Namespace, amap, costs, starts) -> int:
+    """``--components all``: one walk per free component, min-max robot allocation."""
+    from ..area.allocate import plan_components
+    from ..area.plan import to_json
+    from ..errors import UserError
+
+    if args.coverage != "full":
+        raise UserError("--components all needs --coverage full", "drop --coverage stc")
+    cp = plan_components(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                         bw=args.bw)
+    if args.json:
+        emit_json({"schema": "mjpatrol.area-plan-components", "version": 1, **cp.info,
+                   "plans": [to_json(p) for p in cp.plans]}, args.json)
+    if args.json != "-":
+        info = cp.info
+        print(f"map {amap.name}: {len(cp.plans)} components patrolled "
+              f"({sum(info['component_cells'])} cells), {info['unpatrolled_cells']} free cells "
+              f"in {info['unpatrolled_components']} components left out")
+        walks = [round(c, 6) for c in info["walk_costs"]]
+        print(f"allocation {info['allocation']} of walks {walks} s: worst visit interval "
+              f"{cp.worst_interval:.6g} s (min-max allocation "
+              f"{info['minmax_allocation']}: {cp.minmax_worst:.6g} s)")
+        for i, p in enumerate(cp.plans):
+            print(f"component {i}: " + "; ".join(full_summary(p)[:2]).split("; ", 1)[1])
+    if args.plot:
+        from ..plots.area import plot_plan
+
+        plot_plan(cp.plans[0], args.plot)
     return 0
