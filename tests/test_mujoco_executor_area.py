@@ -164,3 +164,43 @@ def test_bundled_map_patrol_with_reversing_placement_paths():
     # nobody is stuck: each robot drove most of two laps' share after the start
     assert np.all(travelled > 0.8 * 2 * plan.cycle.cost / plan.k * SPEED)
     assert run.measured_period() == pytest.approx(plan.period, rel=0.05)
+
+
+def test_physics_patrols_the_full_walk_of_a_bundled_map_crop():
+    """--coverage full in physics: a 6 m x 8 m crop of DIAG_labs at D = 0.5 m (corridors
+    one and two cells wide, a dead end; STC patrols 8 of its 47 reachable cells). Every
+    reachable cell (an independent flood fill) is visited, and the worst interval is the
+    walk cost / k as on the kinematic executor."""
+    from scipy import ndimage
+
+    from mjpatrol.area import walk
+    from mjpatrol.area.grid import load_map
+    from mjpatrol.sim.kinematic import patrol_start
+
+    free = load_map("DIAG_labs", D).free[12:24, 20:36]
+    crop = AreaMap(free, D, (0.0, 0.0), "DIAG_labs-crop")
+    plan = plan_area(crop, k=2, costs=np.full((4, *free.shape), 2.007), seed=0,
+                     coverage="full")
+    stc = plan_area(crop, k=1, costs=np.full((4, *free.shape), 2.007), seed=0)
+    labels, _ = ndimage.label(free)
+    reach = labels == labels[plan.robots[0].start]
+    assert stc.covered.sum() < reach.sum() == plan.covered.sum()
+    assert len(plan.cycle) > reach.sum()  # the walk revisits cells
+    t0 = patrol_start(plan) + max(r.start_wait for r in plan.robots)
+    run = run_area_plan(plan, t0 + 2.5 * plan.period)
+    log = run.log.window(t0)
+    visited = np.zeros_like(free)
+    visited[tuple(log.positions[log.counts() >= 1].T)] = True
+    assert (visited == reach).all()
+    # intervals: each cell's longest measured gap vs the predicted pattern (worst = L / k).
+    # Physics is slower than the plan: the directional costs price straight moves only,
+    # and an excursion's U-turn (a->u->a) and the corners cost the wheeled robot extra
+    # time (measured on this crop: worst interval 1.11 x L / k; docs/area-planner.md)
+    want = walk.cell_intervals(plan.cycle, plan.k, free.shape[1])
+    worst = 0.0
+    for p, (r, c) in enumerate(log.positions):
+        ts = log.times(p)
+        if ts.size >= 2:
+            worst = max(worst, float(np.diff(ts).max()))
+            assert np.diff(ts).max() <= want[r * free.shape[1] + c].max() * 1.2
+    assert plan.period < worst < 1.2 * plan.period
