@@ -77,3 +77,35 @@ def plot_plan(plan: AreaPlan, path: str | Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def plot_coverage_comparison(stc: AreaPlan, full: AreaPlan, path: str | Path,
+                             dpi: int = 110) -> Path:
+    """``--coverage stc`` above ``--coverage full`` for the same map (PNG), each titled with
+    its patrolled / free cell counts (amber: free but not patrolled)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    h, w = stc.area.shape
+    scale = 10.0 / max(h, w)
+    fig, axes = plt.subplots(2, 1, figsize=(w * scale + 1.0, 2 * h * scale + 1.6), dpi=dpi)
+    n_free = int(stc.area.free.sum())
+    for ax, plan, label in ((axes[0], stc, "stc"), (axes[1], full, "full")):
+        _figure(plan, ax)
+        n = int(plan.covered.sum())
+        extra = ""
+        if plan.info.get("coverage") == "full":
+            extra = (f"; {plan.info['reachable_cells']} reachable; walk "
+                     f"{plan.info['cost_over_lower_bound']:.3f} x lower bound")
+        ax.set_title(f"{plan.area.name}, D = {plan.area.tool_size:g} m, --coverage {label}: "
+                     f"{n} of {n_free} free cells patrolled ({100 * n / n_free:.0f} %){extra}",
+                     fontsize=8)
+        ax.legend().set_visible(False)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
