@@ -1,0 +1,47 @@
+"""What a follower's vision hands to its formation controller (Chapter 9.2.1).
+
+A :class:`PatchEstimate` is one observation of the leader's rear colour patch: range and
+bearing in the follower's body frame, each with its standard deviation. This is the
+interface between ``mjpatrol.vision`` (producer) and ``mjpatrol.formation`` (consumer):
+separation-bearing (l-ψ) control needs exactly l = ``range`` and ψ = ``bearing``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PatchEstimate:
+    """One estimate of the leader seen by a follower.
+
+    ``t``: time of the frame (s). ``range``: distance (m) from the follower's torso centre
+    to the patch centre, in the ground plane. ``bearing``: direction of the patch (rad) in
+    the follower's body frame, + left (CCW), 0 straight ahead. ``range_std`` and
+    ``bearing_std``: one-sigma uncertainty (m, rad). ``range_valid``: False when the range
+    cannot be trusted (the blob is cut by the image border, or this is a prediction through
+    a loss with no fresh size measurement); the bearing may still be used.
+    ``rel_heading``: the leader's heading relative to the follower's (rad, + CCW) when it
+    was estimated (patch foreshortening), else None.
+    """
+
+    t: float
+    range: float
+    bearing: float  # rad, follower body frame, +left (CCW)
+    range_std: float
+    bearing_std: float
+    range_valid: bool
+    rel_heading: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("t", "range", "bearing", "range_std", "bearing_std"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"PatchEstimate.{name} must be finite")
+        if self.range < 0 or self.range_std < 0 or self.bearing_std < 0:
+            raise ValueError("PatchEstimate range and standard deviations must be >= 0")
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        """The patch position (m) in the follower's body frame (x forward, y left)."""
+        return self.range * math.cos(self.bearing), self.range * math.sin(self.bearing)
