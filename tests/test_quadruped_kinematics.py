@@ -122,16 +122,21 @@ def test_planar_motion_recovers_rigid_motion(dx, dy, dth):
     assert np.allclose(d, [dx, dy], atol=1e-12) and math.isclose(th, dth, abs_tol=1e-12)
 
 
-def test_motion_noise_level_is_relative_std_per_segment():
-    odo = Odometry(noise_level=20.0, rng=np.random.default_rng(1))
-    factors = []
-    for _ in range(4000):
-        odo.new_segment()
-        factors.append(odo._scale[0])
-    assert abs(np.mean(factors) - 1.0) < 0.02 and abs(np.std(factors) - 0.2) < 0.01
-    quiet = Odometry(noise_level=0.0)
-    quiet.new_segment()
-    assert quiet._scale == (1.0, 1.0)
+def test_odometry_belief_is_the_measured_motion_over_the_world_factor():
+    """Executed = s × believed: the odometry divides each measured increment by the
+    MotionNoise factor at that time, whatever the step length."""
+    from mjpatrol.locomotion.noise import MotionNoise
+
+    noise = MotionNoise(40, 2, correlation_time=0.5)
+    odo = Odometry(source="command", noise=noise)
+    for i in range(2000):  # 2 s straight at 0.2 m/s driven (executed) speed
+        odo.update(0.001, home_angles(), np.ones(4, bool), (0.2, 0.0), t=i * 0.001)
+    believed = sum(0.2 * 0.001 / noise.factors(i * 0.001)[0] for i in range(2000))
+    assert math.isclose(odo.pose[0], believed, rel_tol=1e-9)
+    assert abs(odo.pose[0] - 0.4) > 1e-3  # the noise is there
+    quiet = Odometry(source="command")
+    quiet.update(0.5, home_angles(), np.ones(4, bool), (0.2, 0.0), yaw_rate=0.1)
+    assert np.allclose(quiet.pose, [0.1, 0.0, 0.05]) and math.isclose(quiet.yaw, 0.05)
 
 
 def test_command_odometry_integrates_the_twist():

@@ -81,20 +81,24 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"turn {a:.0f}°", f"{math.degrees(r.turned):7.2f}° err "
                    f"{math.degrees(r.error):.2f}° in {r.seconds:.1f} s, drift {r.drift:.3f} m",
                    "err <= 5°", math.degrees(r.error) <= 5.0))
-    # --- odometry noise levels (Chapter 9.3.2) ------------------------------------------
-    # One straight segment per walk; its translation factor is 1 + N(0, level), so the
-    # relative end error should average E|N(0, s)| = s·sqrt(2/pi) on top of the base error.
+    # --- executed-motion noise (Chapter 9.3.2, MotionNoise) -----------------------------
+    # The robot walks on its own (noisy) belief, so the TRUE distance carries the error:
+    # its relative std over T seconds is distance_std(level, v, T) / (v T) (docs/perception.md).
+    from mjpatrol.locomotion.noise import distance_std
+
     walks = 3 if args.quick else 8
+    v, secs = 0.2, 5.0
     for level in (0.0, 20.0, 40.0):
         errs = []
         for s in range(walks):
-            cfg = LocomotionConfig(mode=args.mode, noise_level=level, speed_feedback=False)
-            r = trials.straight_walk(0.2, 5.0, config=cfg, seed=args.seed + s)
-            errs.append(r.odometry_error / max(r.speed * r.seconds, 1e-9))
-        model = level * math.sqrt(2 / math.pi)
-        print(_row(f"odometry noise {level:.0f}%",
-                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance ({walks} walks)",
-                   f"model ~{model:.0f}%", None))
+            cfg = LocomotionConfig(mode=args.mode, noise_level=level)
+            r = trials.straight_walk(v, secs, config=cfg, seed=args.seed + s)
+            errs.append((r.speed - v) / v)
+        model = 100 * distance_std(level, v, secs) / (v * secs)
+        rms = 100 * math.sqrt(sum(e * e for e in errs) / len(errs))
+        print(_row(f"motion noise {level:.0f}%",
+                   f"true distance error rms {rms:.1f}% ({walks} walks of {secs:g} s)",
+                   f"model {model:.1f}%", None))
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes

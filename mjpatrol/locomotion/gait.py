@@ -14,9 +14,10 @@ Pieces, each a pure function so tests can check them against their definitions:
 - :func:`foot_targets`: the foot positions for given leg phases, turned into joint
   targets by :func:`mjpatrol.locomotion.legs.leg_ik`.
 
-:class:`TrotController` closes heading on the IMU yaw (the command's integral is the
-reference), turns in place by a commanded angle, and corrects forward speed from the
-leg odometry and a calibration table (docs/quadruped.md gives every number).
+:class:`TrotController` closes heading on the robot's own yaw estimate (odometry; the
+command's integral is the reference), turns in place by a commanded angle, and corrects
+forward speed from the leg odometry and a calibration table (docs/quadruped.md gives
+every number).
 """
 
 from __future__ import annotations
@@ -168,11 +169,12 @@ class GaitState:
 
 
 class TrotController:
-    """Velocity-command trot with IMU heading hold and turn-in-place.
+    """Velocity-command trot with heading hold and turn-in-place on the estimated yaw.
 
     Call :meth:`command` (forward speed, turn rate) or :meth:`turn_by` (angle), then
-    :meth:`step` at the control rate with the IMU yaw and the odometry speed; it returns
-    leg joint targets (4, 3).
+    :meth:`step` at the control rate with the estimated yaw and the odometry speed; it
+    returns leg joint targets (4, 3). Re-sending the same command changes nothing, so a
+    controller may stream commands at any rate.
     """
 
     def __init__(self, params: GaitParams | None = None) -> None:
@@ -189,7 +191,7 @@ class TrotController:
         self.state.turn_target = None
 
     def turn_by(self, angle: float, yaw_now: float) -> None:
-        """Turn in place by ``angle`` (rad, + is left) from the IMU yaw ``yaw_now``."""
+        """Turn in place by ``angle`` (rad, + is left) from the estimated yaw ``yaw_now``."""
         self._cmd = (0.0, 0.0)
         self.state.turn_target = wrap_angle(yaw_now + angle)
         self.state.yaw_ref = self.state.turn_target
@@ -211,12 +213,16 @@ class TrotController:
 
     # --- control step ---------------------------------------------------------------
     def step(self, dt: float, yaw: float, v_odo: float = float("nan"),
-             roll: float = 0.0, pitch: float = 0.0) -> np.ndarray:
+             roll: float = 0.0, pitch: float = 0.0,
+             scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
         """Advance the gait by ``dt`` and return leg joint targets (4, 3).
 
-        ``yaw``, ``roll``, ``pitch``: IMU attitude (rad; roll + lifts the left side, pitch +
-        lowers the nose). ``v_odo``: forward speed estimated by odometry (m/s), averaged
-        over a gait cycle; NaN disables speed feedback and foot-placement correction.
+        ``yaw``: the robot's own heading estimate; ``roll``, ``pitch``: its attitude estimate
+        (rad; roll + lifts the left side, pitch + lowers the nose). ``v_odo``: forward speed
+        estimated by odometry (m/s), averaged over a gait cycle; NaN disables speed feedback
+        and foot-placement correction. ``scale``: executed-motion factors (s_v, s_w) of the
+        world's motion noise (:class:`mjpatrol.locomotion.noise.MotionNoise`): the legs are
+        driven with (s_v vx, s_w wz) while the controller believes it drives (vx, wz).
         """
         p, s = self.params, self.state
         if s.yaw_ref is None:
@@ -262,7 +268,8 @@ class TrotController:
             s.phase = (s.phase + p.frequency * dt) % 1.0
         a = s.activity
         t_stance = p.duty / p.frequency
-        stride = stance_stride(a * vx, 0.0, a * wz, t_stance)
+        s_v, s_w = scale
+        stride = stance_stride(a * s_v * vx, 0.0, a * s_w * wz, t_stance)
         if np.isfinite(v_odo):
             landing = raibert_offset(np.array([v_odo, 0.0]), np.array([a * s.vx, 0.0]),
                                      p.raibert_gain, p.raibert_limit) * a
@@ -277,6 +284,6 @@ class TrotController:
         u = leg_phases(s.phase) / p.duty
         lo, hi = p.planted_window
         s.planted = (u >= lo) & (u <= hi) if a > 0 else np.ones(4, dtype=bool)
-        s.twist = (a * vx, a * wz)
-        s.desired = (a * s.vx, a * wz)
+        s.twist = (a * s_v * vx, a * s_w * wz)
+        s.desired = (a * s_v * s.vx, a * s_w * wz)
         return leg_ik(feet - HIP_POS)

@@ -1,8 +1,12 @@
 """Odometry of the quadruped: own motion from leg kinematics or the commanded gait.
 
 The AIBO knew its motion only from its walking engine: the commanded walk and the joint
-encoders; the ERS-7 has accelerometers but no gyro. So odometry here uses no IMU and no
-ground truth and drifts from the truth through foot slip.
+encoders; the ERS-7 has accelerometers but no gyro. Here translation comes from the legs
+(or the command) and rotation from a yaw-rate sensor the caller passes in: in the MuJoCo
+driver a gyro with a per-robot bias and white noise (docs/quadruped.md says why: two
+diagonal contacts pivot, so leg-kinematic rotation drifted 12°/s), levelled with the
+estimated roll/pitch. No ground truth and no absolute orientation: the heading
+:attr:`Odometry.pose` [2] is the robot's own estimate and drifts.
 
 - ``source="kinematic"``: each control step the stance feet (gait phase) are taken as
   fixed on the ground. Their positions in the body frame at the previous step (a_i) and now
@@ -14,11 +18,12 @@ ground truth and drifts from the truth through foot slip.
 Both scale the translation by the slip table (true / leg-kinematic distance against the
 driven speed, measured offline), the walking-engine calibration the AIBO also relied on.
 
-Motion noise (Chapter 9.3.2): "a level of 20% Gaussian noise means that the standard
-deviation of target value X will be 20% of X". A target value is one commanded motion,
-so each command segment (:meth:`Odometry.new_segment`) draws factors
-1 + N(0, level/100) for its translation and its rotation, which scale every increment
-of that segment. Level 0 adds nothing.
+Motion noise (Chapter 9.3.2): :class:`mjpatrol.locomotion.noise.MotionNoise` gives factors
+(s_v, s_w) on the world's time line. The robot's belief of each increment is the measured
+increment divided by the factor, so a robot that closes its speed and heading loops on
+this belief *executes* s × what it believes: the executed value of a motion X has std
+level·X, the seed's definition, independent of how often commands are sent. Level 0
+adds nothing.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from collections import deque
 import numpy as np
 
 from .legs import foot_in_body
+from .noise import DEFAULT_CORRELATION_TIME, MotionNoise
 
 
 def planar_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -62,20 +68,26 @@ def level(points: np.ndarray, roll: float, pitch: float) -> np.ndarray:
 class Odometry:
     """Dead-reckoned planar pose (x, y, yaw) of one robot.
 
-    ``noise_level`` in percent (0, 20, 40). ``window`` is the span (s) of the speed
-    average handed to the gait (one trot cycle removes the stride ripple).
+    ``noise_level`` in percent (0, 20, 40) with ``correlation_time`` (s): the
+    :class:`MotionNoise` drawn from ``rng``; or pass ``noise`` directly. ``window`` is the
+    span (s) of the speed average handed to the gait (one trot cycle removes the stride
+    ripple).
     """
 
     def __init__(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0,
                  source: str = "kinematic", noise_level: float = 0.0,
                  rng: np.random.Generator | None = None, window: float = 1 / 3,
-                 slip: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.3, 1.0))) -> None:
+                 slip: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.3, 1.0)),
+                 correlation_time: float = DEFAULT_CORRELATION_TIME,
+                 noise: MotionNoise | None = None) -> None:
         if source not in ("kinematic", "command"):
             raise ValueError(f"unknown odometry source {source!r}")
         self.pose = np.array([x, y, yaw], dtype=float)
         self.source = source
         self.noise_level = float(noise_level)
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        self.noise = noise or MotionNoise(noise_level, rng, correlation_time)
+        self.t = 0.0  # own clock (s), advanced by update(); the world's time when given
         self.window = window
         # (speed, true / kinematic distance): the feet slip back a little in every stance
         # that leg kinematics cannot see; measured by `mjpatrol bench quadruped --calibrate`.
@@ -84,19 +96,15 @@ class Odometry:
         self._stance: np.ndarray | None = None
         self._hist: deque[tuple[float, float, float]] = deque()
         self._hist_sum = [0.0, 0.0, 0.0]
-        self._scale = (1.0, 1.0)
 
-    def new_segment(self) -> None:
-        """Start a new commanded motion: draw its noise factors (translation, rotation)."""
-        sd = self.noise_level / 100.0
-        if sd > 0:
-            self._scale = (1.0 + self.rng.normal(0, sd), 1.0 + self.rng.normal(0, sd))
-        else:
-            self._scale = (1.0, 1.0)
+    @property
+    def yaw(self) -> float:
+        """The robot's own heading estimate (rad)."""
+        return float(self.pose[2])
 
     def update(self, dt: float, leg_angles: np.ndarray, stance: np.ndarray,
                twist: tuple[float, float], yaw_rate: float | None = None,
-               tilt: tuple[float, float] = (0.0, 0.0)) -> None:
+               tilt: tuple[float, float] = (0.0, 0.0), t: float | None = None) -> None:
         """One control step: measured leg angles (4, 3), trusted-stance mask, driven twist.
 
         ``stance`` marks the legs taken as planted (the gait's settled stance window);
@@ -104,8 +112,11 @@ class Odometry:
         gyro, rad/s) replaces the kinematic rotation when given: two diagonal contacts
         pivot and slip in yaw, so their rotation is far worse than a gyro's. ``tilt``
         (IMU roll, pitch) levels the feet before projecting them on the ground plane: a
-        rolling torso otherwise looks like a sideways step (0.12 m × roll).
+        rolling torso otherwise looks like a sideways step (0.12 m × roll). ``t``: the
+        world time at the start of the step (s) for the motion noise; default: own clock.
         """
+        t0 = self.t if t is None else float(t)
+        self.t = t0 + dt
         d, dth = np.array([twist[0] * dt, 0.0]), twist[1] * dt
         if self.source == "kinematic":
             feet = level(foot_in_body(leg_angles), *tilt)[:, :2]
@@ -117,8 +128,9 @@ class Odometry:
         d = d * float(np.interp(abs(twist[0]), *self.slip_table))
         if yaw_rate is not None:
             dth = yaw_rate * dt
-        d = d * self._scale[0]
-        dth *= self._scale[1]
+        s_v, s_w = self.noise.factors(t0)
+        d = d / s_v  # belief = measured / executed factor (class docstring)
+        dth /= s_w
         x, y, th = self.pose
         c, s = math.cos(th), math.sin(th)
         self.pose = np.array([x + c * d[0] - s * d[1], y + s * d[0] + c * d[1],

@@ -20,6 +20,7 @@ import numpy as np
 from mjpatrol.errors import UserError
 from mjpatrol.locomotion.gait import GaitParams, TrotController
 from mjpatrol.locomotion.head import HeadController
+from mjpatrol.locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from mjpatrol.locomotion.odometry import Odometry
 
 from .aibo import AiboHandles
@@ -34,7 +35,12 @@ class LocomotionConfig:
     mode: str = "physics"
     control_dt: float = 0.004  # s, gait update (every 2 physics steps of 2 ms)
     odometry_source: str = "kinematic"
-    noise_level: float = 0.0  # percent, Chapter 9.3.2 motion noise on odometry
+    noise_level: float = 0.0  # percent, Chapter 9.3.2 executed-motion noise (MotionNoise)
+    noise_correlation_time: float = DEFAULT_CORRELATION_TIME  # s, its time grid
+    # Yaw-rate sensor the heading estimate integrates: per-robot constant bias (drawn from
+    # the seed with this std) plus white noise per read. The ERS-7 had none; docs say why.
+    gyro_bias_std: float = 0.002  # rad/s (0.11°/s: ~2° of heading drift in 20 s)
+    gyro_noise: float = 0.005  # rad/s per read
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
     odometry_slip: tuple[tuple[float, float], ...] = (
@@ -63,38 +69,53 @@ class AiboDriver:
         self._speed_feedback = self.config.speed_feedback and self.config.mode == "physics"
         self.gait = TrotController(self.config.gait)
         self.head = HeadController()
+        # the start pose is given to the robot (where it was put), then it is on its own
         x, y, yaw = handles.pose2d(physics)
-        self.odometry = Odometry(x, y, yaw, source=self.config.odometry_source,
-                                 noise_level=self.config.noise_level,
-                                 rng=np.random.default_rng(seed),
-                                 slip=self.config.odometry_slip)
+        cfg = self.config
+        self.noise = MotionNoise(cfg.noise_level, np.random.default_rng(seed),
+                                 cfg.noise_correlation_time)
+        self.odometry = Odometry(x, y, yaw, source=cfg.odometry_source, noise=self.noise,
+                                 slip=cfg.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
+        self.gyro_bias = float(self._rng.normal(0.0, cfg.gyro_bias_std))
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
 
     # --- commands ------------------------------------------------------------------
     def command(self, vx: float, wz: float = 0.0) -> None:
+        """Walk at ``vx`` m/s turning at ``wz`` rad/s; streaming it at any rate is the same."""
         self.gait.command(vx, wz)
-        self.odometry.new_segment()
 
     def turn_by(self, angle: float) -> None:
-        self.gait.turn_by(angle, self.h.imu_yaw(self.physics))
-        self.odometry.new_segment()
+        """Turn in place by ``angle`` (rad) as the robot's own heading estimate measures it."""
+        self.gait.turn_by(angle, self.odometry.yaw)
+
+    @property
+    def yaw_estimate(self) -> float:
+        return self.odometry.yaw
 
     # --- one control tick ----------------------------------------------------------
     def control(self) -> None:
         ph, h, dt = self.physics, self.h, self.config.control_dt
-        yaw, roll, pitch = h.imu_attitude(ph)
+        t = float(ph.data.time)
+        yaw = self.odometry.yaw  # own estimate: gyro (bias, noise) / motion-noise factor
+        _, roll, pitch = h.imu_attitude(ph)
         v_odo = self.odometry.forward_speed if self._speed_feedback else float("nan")
-        q = self.gait.step(dt, yaw, v_odo, roll, pitch)
+        scale = self.noise.factors(t)
+        q = self.gait.step(dt, yaw, v_odo, roll, pitch, scale=scale)
         h.set_leg_targets(ph, q)
-        gyro_z = float(h.imu_gyro(ph, self._rng)[2])
+        gyro_z = float(h.imu_gyro(ph, self._rng, self.config.gyro_noise)[2]) + self.gyro_bias
         self.odometry.update(dt, h.leg_angles(ph), self.gait.state.planted,
-                             self.gait.state.twist, yaw_rate=gyro_z, tilt=(roll, pitch))
-        h.set_head_targets(ph, self.head.step(dt, yaw))
+                             self.gait.state.twist, yaw_rate=gyro_z, tilt=(roll, pitch), t=t)
+        h.set_head_targets(ph, self.head.step(dt, self.odometry.yaw))
         if self.config.mode == "assisted":
-            self._assist(yaw)
+            self._assist(self._true_yaw())
+
+    def _true_yaw(self) -> float:
+        # the assisted servo is a force from the world (not the robot's control): it may
+        # use the world's state
+        return self.h.pose2d(self.physics)[2]
 
     def _assist(self, yaw: float) -> None:
         d = self.physics.data.ptr
@@ -114,22 +135,34 @@ class AiboDriver:
 
 def run(physics, drivers: Sequence[AiboDriver], seconds: float,
         on_tick: Callable[[float], None] | None = None) -> None:
-    """Advance ``physics`` by ``seconds``, ticking every driver at its control rate.
+    """Advance ``physics`` by ``seconds``, ticking every driver at its own control rate.
 
-    ``on_tick(t)`` is called after each control tick (logging, cameras, new commands).
+    Each driver's ``control_dt`` must be a whole number of physics steps; the loop steps
+    physics in chunks of the greatest common divisor and ticks a driver whenever its
+    period has elapsed (so a 4 ms and a 10 ms driver each run at their own rate).
+    ``on_tick(t)`` is called after each chunk (logging, cameras, new commands).
     """
     if not drivers:
         raise UserError("no robots to run", "attach at least one Aibo and make its driver")
     m, d = physics.model.ptr, physics.data.ptr
-    cdt = drivers[0].config.control_dt
-    nsub = max(1, round(cdt / m.opt.timestep))
-    ticks = int(round(seconds / cdt))
+    nsubs = []
+    for drv in drivers:
+        n = drv.config.control_dt / m.opt.timestep
+        if round(n) < 1 or abs(n - round(n)) > 1e-6:
+            raise UserError(f"control_dt {drv.config.control_dt} s is not a whole number of "
+                            f"{m.opt.timestep} s physics steps",
+                            "choose control_dt as a multiple of the model timestep")
+        nsubs.append(int(round(n)))
+    chunk = math.gcd(*nsubs)
+    chunks = int(round(seconds / (chunk * m.opt.timestep)))
     if seconds > 0:
-        ticks = max(ticks, 1)  # never a silent no-op (callers loop on physics time)
-    for _ in range(ticks):
-        for drv in drivers:
-            drv.control()
-        mujoco.mj_step(m, d, nstep=nsub)
+        chunks = max(chunks, 1)  # never a silent no-op (callers loop on physics time)
+    for _ in range(chunks):
+        k = int(round(d.time / (chunk * m.opt.timestep)))  # chunk index on the world clock
+        for drv, n in zip(drivers, nsubs, strict=True):
+            if (k * chunk) % n == 0:
+                drv.control()
+        mujoco.mj_step(m, d, nstep=chunk)
         if not np.isfinite(d.qacc).all():
             from mjpatrol.errors import SimulationError
 
