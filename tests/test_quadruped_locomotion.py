@@ -80,3 +80,26 @@ def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
     assert abs(math.degrees(math.atan2(view[1], view[0]))) < 3.0
     assert abs(math.degrees(rig.handles.head_angles(rig.physics)[1]) + 60) < 6.0
     assert np.isfinite(rig.handles.imu_gyro(rig.physics)).all()
+
+
+def test_run_ticks_each_driver_at_its_own_control_rate():
+    """run() used the first driver's control_dt for every robot (defect 1f)."""
+    from mjpatrol.sim.mujoco.robots.aibo_control import AiboDriver, run
+    from mjpatrol.sim.mujoco.robots.aibo_media import leader_follower
+
+    physics, (a, b) = leader_follower()
+    slow = AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.01), seed=1)
+    counts = {"fast": 0, "slow": 0}
+    fast_control, slow_control = a.control, slow.control
+
+    def count(name, f):
+        def g():
+            counts[name] += 1
+            f()
+        return g
+
+    a.control, slow.control = count("fast", fast_control), count("slow", slow_control)
+    run(physics, [a, slow], 1.0)
+    assert counts == {"fast": 250, "slow": 100}
+    with pytest.raises(UserError):
+        run(physics, [AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.003))], 0.1)

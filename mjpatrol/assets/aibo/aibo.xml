@@ -28,15 +28,15 @@
       </default>
       <default class="neck_tilt">
         <joint axis="0 1 0" range="-0.1 1.4"/>
-        <position kp="4" kv="0.05" forcerange="-1.5 1.5"/>
+        <position kp="20" kv="0.6" forcerange="-1.5 1.5"/>
       </default>
       <default class="head_pan">
         <joint axis="0 0 1" range="-1.55 1.55"/>
-        <position kp="4" kv="0.05" forcerange="-1.5 1.5"/>
+        <position kp="20" kv="0.6" forcerange="-1.5 1.5"/>
       </default>
       <default class="head_tilt">
         <joint axis="0 1 0" range="-0.3 0.8"/>
-        <position kp="4" kv="0.05" forcerange="-1.5 1.5"/>
+        <position kp="20" kv="0.6" forcerange="-1.5 1.5"/>
       </default>
       <default class="visual">
         <geom type="capsule" contype="0" conaffinity="0" group="2" density="0" material="shell"/>

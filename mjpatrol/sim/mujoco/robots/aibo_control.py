@@ -56,6 +56,28 @@ class LocomotionConfig:
                             f"use one of {', '.join(MODES)} (physics is the realistic default)")
 
 
+HEAD_LEAD_FRACTION = 0.7  # of (kv + damping)/kp: 1.0 overshot 7% on 0.1 rad steps (4 ms ZOH)
+
+
+def head_feedforward(physics, handles: AiboHandles) -> dict[str, np.ndarray]:
+    """Head servo feed-forward gains from the compiled model (the robot's servo spec).
+
+    A position servo gives torque kp (u - q) - kv q̇ - b q̇; with u = r + lead ṙ + ff r̈ and
+    lead = (kv + b)/kp, ff = I/kp it tracks r exactly (I: the joint's inertia at home).
+    """
+    m, d = physics.model.ptr, physics.data.ptr
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_forward(m, d)  # derived quantities only (the mass matrix); state untouched
+    mujoco.mj_fullM(m, d, full)
+    lead, ff = np.zeros(3), np.zeros(3)
+    for i, a in enumerate(handles.head_ctrl):
+        kp, kv = m.actuator_gainprm[a, 0], -m.actuator_biasprm[a, 2]
+        dof = int(m.jnt_dofadr[m.actuator_trnid[a, 0]])
+        lead[i] = HEAD_LEAD_FRACTION * (kv + m.dof_damping[dof]) / kp
+        ff[i] = full[dof, dof] / kp
+    return {"lead": lead, "accel_ff": ff}
+
+
 class AiboDriver:
     """One robot's controllers, bound to its handles in a compiled physics."""
 
@@ -68,7 +90,8 @@ class AiboDriver:
         # speed loop that would fight the servo
         self._speed_feedback = self.config.speed_feedback and self.config.mode == "physics"
         self.gait = TrotController(self.config.gait)
-        self.head = HeadController()
+        self.head = HeadController(**head_feedforward(physics, handles))
+        self.head.reset(handles.head_angles(physics))
         # the start pose is given to the robot (where it was put), then it is on its own
         x, y, yaw = handles.pose2d(physics)
         cfg = self.config
