@@ -30,6 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from dm_control import composer, mjcf  # noqa: E402
 
 from mjpatrol.paths import ASSETS_DIR  # noqa: E402
+from mjpatrol.vision.ir import is_floor_return, level_ray  # noqa: E402
 
 AIBO_XML = ASSETS_DIR / "aibo" / "aibo.xml"
 FLOOR_XML = ASSETS_DIR / "aibo" / "floor.xml"
@@ -39,6 +40,9 @@ HEAD_JOINTS = ("neck_tilt", "head_pan", "head_tilt")
 # Validity windows of the IR rangers (m): ERS-7 near ~0.05-0.5, far ~0.2-1.5.
 IR_NEAR_RANGE = (0.05, 0.5)
 IR_FAR_RANGE = (0.2, 1.5)
+IR_SENSORS = ("ir_near", "ir_far")
+IR_WINDOWS = {"ir_near": IR_NEAR_RANGE, "ir_far": IR_FAR_RANGE}
+IR_NOISE = {"ir_near": 0.005, "ir_far": 0.02}  # m, one sigma per read
 
 
 class Aibo(composer.Entity):
@@ -128,6 +132,14 @@ class Aibo(composer.Entity):
         return self._mjcf_root.find("geom", "rear_patch")
 
     @functools.cached_property
+    def ir_sites(self) -> list[mjcf.Element]:
+        return [self._mjcf_root.find("site", n) for n in IR_SENSORS]
+
+    @functools.cached_property
+    def head_body(self) -> mjcf.Element:
+        return self._mjcf_root.find("body", "head")
+
+    @functools.cached_property
     def sensors(self) -> dict[str, mjcf.Element]:
         names = ("imu_quat", "imu_gyro", "imu_accel", "ir_near", "ir_far")
         return {n: self._mjcf_root.find("sensor", n) for n in names}
@@ -174,6 +186,8 @@ class AiboHandles:
     home_qpos: np.ndarray
     home_height: float
     name: str
+    ir_site: dict[str, int]
+    head_body: int
 
     @classmethod
     def from_physics(cls, physics: mjcf.Physics, robot: Aibo) -> AiboHandles:
@@ -194,6 +208,9 @@ class AiboHandles:
             home_qpos=robot.home_qpos,
             home_height=robot.home_height,
             name=robot.name,
+            ir_site={n: int(physics.bind(s).element_id)
+                     for n, s in zip(IR_SENSORS, robot.ir_sites, strict=True)},
+            head_body=int(physics.bind(robot.head_body).element_id),
         )
 
     # --- state ---------------------------------------------------------------------------
@@ -275,23 +292,55 @@ class AiboHandles:
         a = self._sensor(physics, "imu_accel", 3)
         return a if rng is None else a + rng.normal(0.0, noise, 3)
 
+    def ir_ray_body(self, physics: mjcf.Physics, sensor: str) -> tuple[np.ndarray, np.ndarray]:
+        """Origin and unit direction of an IR ray in the torso frame.
+
+        This is the robot's kinematic model of its own head (neck, pan and tilt encoders
+        through the compiled model's frames): no ground truth about the world.
+        """
+        d = physics.data.ptr
+        site = self.ir_site[sensor]
+        rot = d.xmat[self.torso_body].reshape(3, 3)
+        origin = rot.T @ (d.site_xpos[site] - d.xpos[self.torso_body])
+        direction = rot.T @ d.site_xmat[site].reshape(3, 3)[:, 2]
+        return origin, direction
+
+    def ir(self, physics: mjcf.Physics, sensor: str, rng: np.random.Generator | None = None,
+           noise: float | None = None, reject_floor: bool = True,
+           attitude: tuple[float, float] | None = None) -> float:
+        """One IR range (m) or NaN: outside the window, no hit, or (``reject_floor``) a
+        return whose hit point lies at floor height given the head pose, the (roll, pitch)
+        ``attitude`` estimate (default: the IMU's) and the nominal body height."""
+        sd = IR_NOISE[sensor] if noise is None else noise
+        r = _ranged(self._sensor(physics, sensor, 1)[0], IR_WINDOWS[sensor], rng, sd)
+        if reject_floor and math.isfinite(r):
+            roll, pitch = attitude if attitude is not None else self.imu_attitude(physics)[1:]
+            origin, direction = self.ir_ray_body(physics, sensor)
+            z0, dz = level_ray(origin, direction, roll, pitch, self.home_height)
+            if is_floor_return(z0, dz, r, range_std=sd if rng is not None else 0.0):
+                return float("nan")
+        return r
+
     def ir_near(self, physics: mjcf.Physics, rng: np.random.Generator | None = None,
-                noise: float = 0.005) -> float:
-        """Near IR range (m), NaN outside 0.05-0.5 m; Gaussian noise when ``rng`` is given."""
-        return _ranged(self._sensor(physics, "ir_near", 1)[0], IR_NEAR_RANGE, rng, noise)
+                noise: float = 0.005, reject_floor: bool = True) -> float:
+        """Near IR range (m), NaN outside 0.05-0.5 m or on the floor; noise when ``rng``."""
+        return self.ir(physics, "ir_near", rng, noise, reject_floor)
 
     def ir_far(self, physics: mjcf.Physics, rng: np.random.Generator | None = None,
-               noise: float = 0.02) -> float:
-        """Far IR range (m), NaN outside 0.2-1.5 m; Gaussian noise when ``rng`` is given."""
-        return _ranged(self._sensor(physics, "ir_far", 1)[0], IR_FAR_RANGE, rng, noise)
+               noise: float = 0.02, reject_floor: bool = True) -> float:
+        """Far IR range (m), NaN outside 0.2-1.5 m or on the floor; noise when ``rng``."""
+        return self.ir(physics, "ir_far", rng, noise, reject_floor)
 
 
 def _ranged(raw: float, window: tuple[float, float], rng: np.random.Generator | None,
             noise: float) -> float:
-    # MuJoCo returns -1 for no hit and clips at `cutoff`; the real sensor reports nothing
-    # outside its window. Noise is added by us: MuJoCo stores `noise` but never applies it.
+    # MuJoCo returns -1 (clipped to -cutoff) for no hit and clips a hit beyond `cutoff` TO
+    # `cutoff`: both mean "nothing in range" and must stay that, so they are decided on the
+    # raw value before any noise (adding noise first turned the clipped 0.5 into phantom
+    # 0.48-0.50 m obstacles in half the reads). Noise is added by us: MuJoCo stores
+    # `noise` but never applies it.
     lo, hi = window
-    if raw < 0:
+    if raw < 0 or raw >= hi:
         return float("nan")
     r = raw if rng is None else raw + rng.normal(0.0, noise)
     return float(r) if lo <= r < hi else float("nan")
