@@ -64,9 +64,10 @@
       <freejoint name="root"/>
       <geom name="torso_collision" class="collision" type="box" size="0.10 0.05 0.035" mass="0.94"/>
       <geom name="torso_visual" class="visual" type="ellipsoid" size="0.105 0.055 0.04"/>
-      <geom name="rear_patch" class="visual" type="box" size="0.002 0.035 0.022"
-            pos="-0.104 0 0.008" material="patch"/>
-      <geom name="tail" class="visual" size="0.006" fromto="-0.1 0 0.038 -0.125 0 0.062"
+      <!-- 0.09 x 0.07 m: the range estimator measures its height (docs/perception.md) -->
+      <geom name="rear_patch" class="visual" type="box" size="0.002 0.045 0.035"
+            pos="-0.106 0 0.0" material="patch"/>
+      <geom name="tail" class="visual" size="0.006" fromto="-0.098 0 0.042 -0.108 0 0.072"
             material="dark"/>
       <site name="imu" pos="0 0 0"/>
 

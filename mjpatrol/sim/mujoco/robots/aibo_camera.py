@@ -22,6 +22,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mjpatrol.errors import UserError  # noqa: E402
+from mjpatrol.vision.camera import HeadKinematics, Intrinsics, Link  # noqa: E402
 
 from .aibo import AiboHandles  # noqa: E402
 
@@ -33,6 +34,27 @@ FOVY_DEG = 45.2
 def horizontal_fov(fovy: float, width: int, height: int) -> float:
     """Horizontal field of view (rad) of a pinhole camera with vertical field ``fovy``."""
     return 2.0 * math.atan(math.tan(fovy / 2.0) * width / height)
+
+
+def head_kinematics(physics, robot: AiboHandles) -> HeadKinematics:
+    """The head chain of ``robot`` read from the compiled model (body offsets, hinge
+    anchors and axes, camera mount): the data :mod:`mjpatrol.vision.camera` needs."""
+    m = physics.model.ptr
+    links = []
+    for a in robot.head_ctrl:
+        j = int(m.actuator_trnid[a, 0])
+        b = int(m.jnt_bodyid[j])
+        links.append(Link(tuple(m.body_pos[b]), tuple(m.body_quat[b]), tuple(m.jnt_pos[j]),
+                          tuple(m.jnt_axis[j])))
+    cam = robot.camera
+    if int(m.cam_bodyid[cam]) != int(m.jnt_bodyid[m.actuator_trnid[robot.head_ctrl[-1], 0]]):
+        raise ValueError("the head camera must sit on the head-tilt body")
+    return HeadKinematics(tuple(links), tuple(m.cam_pos[cam]), tuple(m.cam_quat[cam]))
+
+
+def camera_intrinsics(physics, robot: AiboHandles, width: int, height: int) -> Intrinsics:
+    """Intrinsics of ``robot``'s head camera rendered at ``width`` × ``height``."""
+    return Intrinsics(width, height, math.radians(float(physics.model.ptr.cam_fovy[robot.camera])))
 
 
 class HeadCamera:
