@@ -1,0 +1,222 @@
+"""Combined formation control (seed §9.2.2) and the adaptive combination (§9.3.2's
+"second level of multiplexing", left undone there); docs/formations.md, "Combining".
+
+One state machine serves all three (``kind``):
+
+- ``visual``: the l-ψ controller drives and the head gazes at the patch. Fusing also runs
+  the communication controller and commands the average of the two. Once vision puts
+  the follower within ``tolerance`` of its slot (on ``settle`` consecutive frames), it
+  re-anchors its odometry on that visual fix and switches to
+- ``communication``: open loop only, the head scans for obstacles, for ``timeout`` s; then
+- ``reacquire``: still open loop, the head points at the bearing where communication +
+  odometry predict the patch; the first patch estimate returns to ``visual`` (and measures
+  the open-loop drift). After ``reacquire_limit`` s without one, ``search``: the head
+  sweeps while communication keeps driving, until the patch is seen.
+- A patch lost during ``visual`` for more than the visual controller's ``hold`` is
+  recorded in :attr:`SwitchingController.losses` and handled as ``reacquire``.
+
+``adaptive`` estimates the odometry noise level from each return's drift
+(:class:`NoiseEstimator`) and picks fusing or multiplexing and the timeout from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..locomotion.head import scan_pattern
+from ..locomotion.noise import DEFAULT_CORRELATION_TIME, distance_std
+from .comm import CommController
+from .geometry import from_frame, to_frame
+from .interface import Command, Observation
+from .lpsi import VisualController
+
+KINDS = ("multiplexing", "fusing", "adaptive")
+
+
+@dataclass(frozen=True)
+class SwitchParams:
+    """tolerance (m), timeout (s, the seed's 8 s), settle (frames), reacquire_limit (s),
+    scan amplitude (rad) and period (s) of the obstacle scan."""
+
+    tolerance: float = 0.05
+    timeout: float = 8.0
+    settle: int = 3
+    reacquire_limit: float = 3.0
+    scan_amplitude: float = 1.2
+    scan_period: float = 4.0
+
+
+@dataclass(frozen=True)
+class AdaptiveParams:
+    """budget (m): the drift allowed over one open-loop period; timeout_range (s);
+    fuse_above: noise level (fraction) above which fusing replaces multiplexing (the seed's
+    finding: multiplexing wins at 0 %, fusing at 20-40 %); speed (m/s): assumed walking
+    speed before any drift was measured; correlation_time (s) of the motion noise."""
+
+    budget: float = 0.10
+    timeout_range: tuple[float, float] = (2.0, 20.0)
+    fuse_above: float = 0.10
+    correlation_time: float = DEFAULT_CORRELATION_TIME
+
+
+class NoiseEstimator:
+    """Odometry noise level from the drift measured at each return to visual control.
+
+    Two robots' independent speed noise over an open-loop stretch of T s at speed v
+    moves them apart by about sqrt(2)·distance_std(σ, v, T) (docs/formations.md).
+    Each return gives D² − σ_vis² (vision's own variance removed) against
+    2·distance_std(1, v, T)²; σ̂² is the ratio of their sums (least squares through 0).
+    """
+
+    def __init__(self, correlation_time: float = DEFAULT_CORRELATION_TIME) -> None:
+        self.tau = correlation_time
+        self.num = 0.0
+        self.den = 0.0
+        self.samples: list[tuple[float, float, float, float]] = []  # (t, D, T, v)
+
+    def add(self, t: float, drift: float, seconds: float, speed: float,
+            vision_var: float = 0.0) -> None:
+        g = math.sqrt(2.0) * distance_std(100.0, max(speed, 0.02), seconds, self.tau)
+        self.num += max(drift * drift - vision_var, 0.0) * g * g
+        self.den += g ** 4
+        self.samples.append((t, drift, seconds, speed))
+
+    @property
+    def level(self) -> float | None:
+        """σ̂ as a fraction (0.2 = 20 %), None before the first return."""
+        return math.sqrt(self.num / self.den) if self.den > 0 else None
+
+
+@dataclass
+class SwitchingController:
+    """Multiplexing / fusing / adaptive follower (see the module docstring)."""
+
+    kind: str
+    visual: VisualController
+    comm: CommController
+    params: SwitchParams = SwitchParams()
+    adaptive: AdaptiveParams = AdaptiveParams()
+    mode: str = "visual"
+    fuse: bool = False
+    timeout: float = 0.0
+    losses: list = field(default_factory=list)  # (t, mode) where the patch was lost
+    switches: list = field(default_factory=list)  # (t, new mode)
+    drifts: list = field(default_factory=list)  # (t, drift m, open-loop s)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown combination {self.kind!r}")
+        self.fuse = self.kind == "fusing"
+        self.timeout = self.params.timeout
+        self.noise = NoiseEstimator(self.adaptive.correlation_time)
+        self._t_mode = 0.0
+        self._settled = 0
+        self._t_open = 0.0
+        self._odo_open = (0.0, 0.0, 0.0)
+        self._started = False
+
+    def _switch(self, t: float, mode: str) -> None:
+        self.mode, self._t_mode = mode, t
+        self.switches.append((t, mode))
+
+    def _predicted_bearing(self, t: float, obs: Observation) -> float:
+        a = self.comm.anchor_pose(t)
+        px, py = from_frame(a, self.visual.p.patch_x, 0.0)
+        qx, qy = to_frame(self.comm.own_pose(obs), px, py)
+        return math.atan2(qy, qx)
+
+    def _visual_step(self, t: float, obs: Observation) -> Command | None:
+        vis = self.visual.step(t, obs)
+        if vis is None:
+            return None
+        if self.fuse:
+            com = self.comm.step(t, obs)
+            vis = Command(0.5 * (vis.v + com.v), 0.5 * (vis.omega + com.omega), vis.pan,
+                          "gaze", "visual", ((vis.v, vis.omega), (com.v, com.omega)))
+        return vis
+
+    def _adapt(self) -> None:
+        lvl = self.noise.level
+        if self.kind != "adaptive" or lvl is None:
+            return
+        a = self.adaptive
+        self.fuse = lvl > a.fuse_above
+        speed = self.noise.samples[-1][3]
+        lo, hi = a.timeout_range
+        if lvl <= 0:
+            self.timeout = hi
+            return
+        # largest T in range with sqrt(2)·distance_std(σ̂, v, T) <= budget (monotone in T)
+        f = lambda T: math.sqrt(2.0) * distance_std(100 * lvl, speed, T, a.correlation_time)  # noqa: E731
+        if f(hi) <= a.budget:
+            self.timeout = hi
+        elif f(lo) >= a.budget:
+            self.timeout = lo
+        else:
+            a_, b_ = lo, hi
+            for _ in range(40):
+                m = 0.5 * (a_ + b_)
+                a_, b_ = (m, b_) if f(m) <= a.budget else (a_, m)
+            self.timeout = a_
+
+    def step(self, t: float, obs: Observation) -> Command:
+        self.comm.receive(obs.messages)
+        if not self._started:
+            self._started = True
+            self._switch(t, "visual")
+        if self.mode == "visual":
+            cmd = self._visual_step(t, obs)
+            if cmd is None:
+                self.losses.append((t, "visual"))
+                self._switch(t, "reacquire")
+                self._t_open = t
+                self._odo_open = obs.pose
+            else:
+                ok = self.visual.error_estimate <= self.params.tolerance and obs.patch
+                self._settled = self._settled + 1 if ok else 0
+                if self._settled >= self.params.settle:
+                    self.comm.reanchor(t, obs, self.visual.rel_pose)
+                    self._settled = 0
+                    self._switch(t, "communication")
+                    self._t_open = t
+                    self._odo_open = obs.pose
+                    com = self.comm.step(t, obs)
+                    return self._scan(t, com)
+                return cmd
+        if self.mode == "communication":
+            if t - self._t_mode >= self.timeout - 1e-9:
+                self._switch(t, "reacquire")
+                self.visual.reset()
+            else:
+                return self._scan(t, self.comm.step(t, obs))
+        # reacquire / search: open loop until the patch is seen
+        if obs.patch is not None:
+            pred = self.comm.rel_pose(t, obs)
+            self.visual.reset()
+            cmd = self._visual_step(t, obs)
+            if cmd is not None and self.visual.rel_pose is not None:
+                vis = self.visual.rel_pose
+                drift = math.hypot(vis[0] - pred[0], vis[1] - pred[1])
+                seconds = t - self._t_open
+                dist = math.hypot(obs.pose[0] - self._odo_open[0],
+                                  obs.pose[1] - self._odo_open[1])
+                var = obs.patch.range_std ** 2 + (obs.patch.range * obs.patch.bearing_std) ** 2
+                self.drifts.append((t, drift, seconds))
+                if seconds > 0.5:
+                    self.noise.add(t, drift, seconds, dist / seconds, var)
+                    self._adapt()
+                self._switch(t, "visual")
+                return cmd
+        com = self.comm.step(t, obs)
+        if self.mode == "reacquire" and t - self._t_mode > self.params.reacquire_limit:
+            self._switch(t, "search")
+        if self.mode == "search":
+            return self._scan(t, com, mode="search")
+        return Command(com.v, com.omega, self._predicted_bearing(t, obs), "fixed",
+                       "reacquire")
+
+    def _scan(self, t: float, com: Command, mode: str = "communication") -> Command:
+        pan = scan_pattern(t - self._t_mode, self.params.scan_amplitude,
+                           self.params.scan_period)
+        return Command(com.v, com.omega, pan, "scan", mode)

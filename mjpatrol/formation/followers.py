@@ -1,0 +1,92 @@
+"""Follower controllers by name: what ``--controller`` picks (docs/formations.md).
+
+``visual`` (:class:`VisualFollower`), ``communication``
+(:class:`~mjpatrol.formation.comm.CommController`), ``multiplexing``, ``fusing`` and
+``adaptive`` (:class:`~mjpatrol.formation.combine.SwitchingController`). Every one has
+``step(t, Observation) -> Command``; :func:`make_follower` builds one.
+"""
+
+from __future__ import annotations
+
+from ..locomotion.head import scan_pattern
+from .combine import AdaptiveParams, SwitchingController, SwitchParams
+from .comm import CommController, CommParams
+from .geometry import Pose
+from .interface import DEFAULT_LIMITS, Command, Limits, Observation
+from .lpsi import VisualController, VisualParams
+from .shape import Slot
+
+CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
+
+
+class VisualFollower:
+    """Visual control alone. A patch lost for longer than ``hold`` stops the follower
+    (it cannot know where to go) and its head sweeps wide (mode ``search``) until the patch
+    is seen again; each loss is recorded in :attr:`losses`."""
+
+    def __init__(self, visual: VisualController, scan_amplitude: float = 1.5,
+                 scan_period: float = 4.0) -> None:
+        self.visual = visual
+        self.amp, self.period = scan_amplitude, scan_period
+        self.mode = "visual"
+        self.losses: list = []
+        self.switches: list = []
+        self._t_mode = 0.0
+
+    def step(self, t: float, obs: Observation) -> Command:
+        if not self.switches:
+            self.switches.append((t, "visual"))
+        if self.mode == "search" and obs.patch is not None:
+            self.visual.reset()
+            self.mode, self._t_mode = "visual", t
+            self.switches.append((t, "visual"))
+        if self.mode == "visual":
+            cmd = self.visual.step(t, obs)
+            if cmd is not None:
+                return cmd
+            self.losses.append((t, "visual"))
+            self.mode, self._t_mode = "search", t
+            self.switches.append((t, "search"))
+        pan = scan_pattern(t - self._t_mode, self.amp, self.period)
+        return Command(0.0, 0.0, pan, "scan", "search")
+
+
+class CommFollower:
+    """Communication control alone (head free for the obstacle scan all along)."""
+
+    def __init__(self, comm: CommController, scan_amplitude: float = 1.2,
+                 scan_period: float = 4.0) -> None:
+        self.comm = comm
+        self.amp, self.period = scan_amplitude, scan_period
+        self.mode = "communication"
+        self.losses: list = []
+        self.switches: list = []
+
+    def step(self, t: float, obs: Observation) -> Command:
+        if not self.switches:
+            self.switches.append((t, "communication"))
+        cmd = self.comm.step(t, obs)
+        cmd.pan = scan_pattern(t, self.amp, self.period)
+        return cmd
+
+
+def make_follower(kind: str, slot: Slot, start_pose: Pose, *,
+                  visual: VisualParams | None = None, comm: CommParams | None = None,
+                  switch: SwitchParams | None = None, adaptive: AdaptiveParams | None = None,
+                  limits: Limits = DEFAULT_LIMITS):
+    """The follower controller ``kind`` (one of :data:`CONTROLLERS`) for ``slot``.
+
+    ``start_pose``: the follower's ideal start pose, where its odometry frame begins."""
+    visual = visual or VisualParams()
+    comm = comm or CommParams()
+    switch = switch or SwitchParams()
+    adaptive = adaptive or AdaptiveParams()
+    if kind == "visual":
+        return VisualFollower(VisualController(slot, visual, limits))
+    if kind == "communication":
+        return CommFollower(CommController(slot, start_pose, comm, limits))
+    if kind in ("multiplexing", "fusing", "adaptive"):
+        return SwitchingController(kind, VisualController(slot, visual, limits),
+                                   CommController(slot, start_pose, comm, limits),
+                                   switch, adaptive)
+    raise ValueError(f"unknown controller {kind!r}; choose one of {', '.join(CONTROLLERS)}")

@@ -1,0 +1,45 @@
+"""A formation's controllers, wired to one message bus: what an engine instantiates.
+
+:func:`build_team` returns one controller per robot id (index = id): the leader's
+:class:`~mjpatrol.formation.leader.LeaderController`, each follower's controller from
+:func:`~mjpatrol.formation.followers.make_follower`, and every anchor wrapped in
+:class:`~mjpatrol.formation.comm.Broadcasting` (the leader, and a follower that another
+follower keeps its place to). Both engines call ``team[i].step(t, obs_i)`` identically.
+"""
+
+from __future__ import annotations
+
+from ..fence.bus import Bus
+from .comm import Broadcaster, Broadcasting
+from .course import Course
+from .followers import make_follower
+from .geometry import Pose
+from .leader import LeaderController
+from .shape import Formation
+
+
+def start_poses(formation: Formation, leader_pose: Pose = (0.0, 0.0, 0.0)) -> list[Pose]:
+    """Ideal start poses: where every robot's odometry frame begins."""
+    return formation.ideal_poses(leader_pose)
+
+
+def build_team(formation: Formation, course: Course, controller: str, bus: Bus,
+               broadcast_period: float = 0.5, leader_pose: Pose = (0.0, 0.0, 0.0),
+               **params) -> list:
+    """Controllers by robot id; ``params`` go to :func:`make_follower` (visual=, comm=,
+    switch=, adaptive=, limits=)."""
+    poses = start_poses(formation, leader_pose)
+    team: list = [None] * formation.n
+    team[formation.leader] = LeaderController(course, params.get("limits",
+                                                                 _default_limits()))
+    for s in formation.slots:
+        team[s.robot] = make_follower(controller, s, poses[s.robot], **params)
+    for a in formation.anchors():
+        team[a] = Broadcasting(team[a], Broadcaster(bus.port(a), broadcast_period))
+    return team
+
+
+def _default_limits():
+    from .interface import DEFAULT_LIMITS
+
+    return DEFAULT_LIMITS
