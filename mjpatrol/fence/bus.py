@@ -36,14 +36,20 @@ class Bus:
 
     ``latency`` is a constant (seconds) or a ``(low, high)`` pair: each delivery then draws
     a latency uniformly, from a numpy Generator seeded by ``seed``. Deliveries at equal
-    times come out in send order (a stable heap), so runs are deterministic.
+    times come out in send order (a stable heap), so runs are deterministic. ``drop`` is
+    the probability that one delivery is lost (drawn from the same Generator; 0 draws
+    nothing, so runs without drops are unchanged).
     """
 
     def __init__(self, n_robots: int, latency: float | tuple[float, float] = 0.0,
-                 seed: int | None = 0) -> None:
+                 seed: int | None = 0, drop: float = 0.0) -> None:
         lo, hi = (latency, latency) if np.isscalar(latency) else latency
         if not 0 <= lo <= hi:
             raise ValueError(f"latency must satisfy 0 <= low <= high, got {latency}")
+        if not 0.0 <= drop < 1.0:
+            raise ValueError(f"drop probability must be in [0, 1), got {drop}")
+        self.drop = float(drop)
+        self.dropped = 0
         self.n = int(n_robots)
         self._lo, self._hi = float(lo), float(hi)
         self._rng = np.random.default_rng(seed)
@@ -60,6 +66,9 @@ class Bus:
         self.sent += 1
         for rid in range(self.n):
             if rid != msg.sender:
+                if self.drop and self._rng.random() < self.drop:
+                    self.dropped += 1
+                    continue
                 heapq.heappush(self._queue, (msg.sent + self._latency(), self._seq, rid, msg))
                 self._seq += 1
 

@@ -36,15 +36,19 @@ KINDS = ("multiplexing", "fusing", "adaptive")
 
 @dataclass(frozen=True)
 class SwitchParams:
-    """tolerance (m), timeout (s, the seed's 8 s), settle (frames), reacquire_limit (s),
+    """tolerance (m), timeout (s, the seed's 8 s), settle (frames), mature (heading
+    measurements the visual estimate needs before a switch), reacquire_limit (s),
     scan amplitude (rad) and period (s) of the obstacle scan."""
 
     tolerance: float = 0.05
     timeout: float = 8.0
     settle: int = 3
+    mature: int = 5
     reacquire_limit: float = 3.0
     scan_amplitude: float = 1.2
     scan_period: float = 4.0
+    search_amplitude: float = 0.8
+    search_period: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -162,9 +166,11 @@ class SwitchingController:
 
     def step(self, t: float, obs: Observation) -> Command:
         self.comm.receive(obs.messages)
-        if not self._started:
+        if not self._started:  # open loop until the patch is first seen
             self._started = True
-            self._switch(t, "visual")
+            self._switch(t, "reacquire")
+            self._t_open = t
+            self._odo_open = obs.pose
         if self.mode == "visual":
             cmd = self._visual_step(t, obs)
             if cmd is None:
@@ -173,7 +179,9 @@ class SwitchingController:
                 self._t_open = t
                 self._odo_open = obs.pose
             else:
-                ok = self.visual.error_estimate <= self.params.tolerance and obs.patch
+                ok = (self.visual.error_estimate <= self.params.tolerance
+                      and obs.patch is not None
+                      and self.visual.heading_updates >= self.params.mature)
                 self._settled = self._settled + 1 if ok else 0
                 if self._settled >= self.params.settle:
                     self.comm.reanchor(t, obs, self.visual.rel_pose)
@@ -212,7 +220,15 @@ class SwitchingController:
         if self.mode == "reacquire" and t - self._t_mode > self.params.reacquire_limit:
             self._switch(t, "search")
         if self.mode == "search":
-            return self._scan(t, com, mode="search")
+            # alternately stand (a follower that drifted ahead lets its anchor pass) and
+            # walk on communication (one behind keeps up), the head sweeping
+            # ±search_amplitude around the predicted bearing
+            u = t - self._t_mode
+            pan = self._predicted_bearing(t, obs) + scan_pattern(
+                u, self.params.search_amplitude, self.params.scan_period)
+            if int(u / self.params.search_period) % 2 == 0:
+                return Command(0.0, 0.0, pan, "scan", "search")
+            return Command(com.v, com.omega, pan, "scan", "search")
         return Command(com.v, com.omega, self._predicted_bearing(t, obs), "fixed",
                        "reacquire")
 

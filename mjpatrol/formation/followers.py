@@ -35,8 +35,11 @@ class VisualFollower:
 
     def step(self, t: float, obs: Observation) -> Command:
         if not self.switches:
-            self.switches.append((t, "visual"))
-        if self.mode == "search" and obs.patch is not None:
+            self.mode = "reacquire"  # look where the patch should be, from the ideal slot
+            self.switches.append((t, "reacquire"))
+        if self.mode == "reacquire" and obs.patch is None:
+            return Command(0.0, 0.0, self.visual.expected_bearing, "fixed", "reacquire")
+        if self.mode in ("search", "reacquire") and obs.patch is not None:
             self.visual.reset()
             self.mode, self._t_mode = "visual", t
             self.switches.append((t, "visual"))

@@ -121,6 +121,15 @@ class _Track:
         return ((self.stx - self.st * self.sx / n) / den,
                 (self.sty - self.st * self.sy / n) / den)
 
+    def fitted(self, t: float, min_span: float) -> tuple[float, float] | None:
+        """The least-squares line's position at time t (None without a usable fit)."""
+        vel = self.velocity(min_span)
+        if vel is None:
+            return None
+        n = self.n
+        u = t - self.t0 - self.st / n
+        return self.sx / n + vel[0] * u, self.sy / n + vel[1] * u
+
     @property
     def last(self) -> tuple[float, float, float]:
         u, x, y = self.q[-1]
@@ -134,7 +143,9 @@ class VisualParams:
     k1, k2 (1/s): l and ψ error rates; d (m): offset point ahead of the centre;
     window (s): least-squares span of the leader-velocity estimate; min_span (s): the
     shortest span that gives an estimate; heading_speed (m/s): below it the velocity's
-    direction says nothing about the leader's heading, which is then held; hold (s): how
+    direction says nothing about the leader's heading, which is then held; heading_tau (s):
+    time constant of the first-order filter on that direction; heading_span (s): the track
+    span a heading measurement needs; hold (s): how
     long a lost patch is predicted from the track before the controller gives up;
     feedforward: "estimate" or "none" (the leader's motion as a disturbance).
     """
@@ -143,8 +154,10 @@ class VisualParams:
     k2: float = 0.8
     d: float = 0.10
     window: float = 1.0
-    min_span: float = 0.15
+    min_span: float = 0.5
     heading_speed: float = 0.04
+    heading_tau: float = 1.0
+    heading_span: float = 0.9
     hold: float = 0.5
     feedforward: str = "estimate"
     patch_x: float = PATCH_X
@@ -174,32 +187,46 @@ class VisualController:
         self.heads = _Track(params.window)  # (t, unwrapped leader heading, 0)
         self.theta_l: float | None = None  # leader heading in own odometry frame
         self._unwrapped = 0.0
+        self._t_heading: float | None = None
         self.w_l = 0.0
         self.v_l = 0.0
         self.rel_pose: tuple[float, float, float] | None = None
         self.error_estimate = math.inf
         self.frames = 0  # frames with the patch since the last reset
+        self.heading_updates = 0  # heading measurements since the last reset
         rx, ry = slot.x + params.d, slot.y
         self.l_d, self.psi_d = math.hypot(rx, ry), math.atan2(ry, rx)
+
+    @property
+    def expected_bearing(self) -> float:
+        """Bearing of the anchor's patch from the ideal slot (headings equal): where to
+        look first, before anything was seen."""
+        return math.atan2(-self.slot.y, self.p.patch_x - self.slot.x)
 
     def reset(self) -> None:
         """Forget the track (after an open-loop period: the old positions are stale)."""
         self.track.clear()
         self.heads.clear()
         self.frames = 0
+        self.heading_updates = 0
         self.error_estimate = math.inf
 
     def seed_heading(self, theta_l: float) -> None:
         """Leader heading (own odometry frame) to assume until vision can tell."""
         self.theta_l = theta_l
 
-    def _heading(self, t: float, th: float) -> None:
-        if self.theta_l is not None:
-            self._unwrapped += wrap(th - self.theta_l)
-        else:
-            self._unwrapped = th
-        self.theta_l = wrap(th)
+    def _heading(self, t: float, th: float, tau: float) -> None:
+        """Fold a heading measurement into the estimate (first-order filter, ``tau`` s)."""
+        if self.theta_l is None:
+            self.theta_l = th
+        dt = t - self._t_heading if self._t_heading is not None else 0.0
+        gain = 1.0 if tau <= 0 else dt / (tau + dt)
+        step = gain * wrap(th - self.theta_l)
+        self._unwrapped += step
+        self.theta_l = wrap(self.theta_l + step)
+        self._t_heading = t
         self.heads.add(t, self._unwrapped, 0.0)
+        self.heading_updates += 1
 
     def step(self, t: float, obs: Observation) -> Command | None:
         p = self.p
@@ -207,37 +234,34 @@ class VisualController:
         if self.theta_l is None:
             self.theta_l = th  # the formation starts from its ideal poses, aligned
         patch: PatchEstimate | None = obs.patch
+        tr = self.track
         if patch is not None:
             sx, sy = patch.xy
-            if not patch.range_valid and self.track.n:
+            if not patch.range_valid and tr.n:
                 # bearing only: take the range the track predicts along that bearing
-                tl, wx, wy = self.track.last
-                vel = self.track.velocity(p.min_span) or (0.0, 0.0)
-                px, py = to_frame(obs.pose, wx + vel[0] * (t - tl), wy + vel[1] * (t - tl))
+                px, py = to_frame(obs.pose, *self._predict(t))
                 rng = math.hypot(px, py)
                 sx, sy = rng * math.cos(patch.bearing), rng * math.sin(patch.bearing)
             wx, wy = from_frame(obs.pose, sx, sy)
-            self.track.add(t, wx, wy)
+            tr.add(t, wx, wy)
             self.frames += 1
-            if patch.rel_heading is not None:
-                self._heading(t, th + patch.rel_heading)
         else:
-            if not self.track.n:
+            if not tr.n or t - tr.last[0] > p.hold:
                 return None
-            tl, wx, wy = self.track.last
-            if t - tl > p.hold:
-                return None
-            vel = self.track.velocity(p.min_span) or (0.0, 0.0)
-            sx, sy = to_frame(obs.pose, wx + vel[0] * (t - tl), wy + vel[1] * (t - tl))
-        vel = self.track.velocity(p.min_span)
-        if vel is not None:
-            self.v_l = math.hypot(vel[0], vel[1])
-            if (patch is None or patch.rel_heading is None) and self.v_l > p.heading_speed:
-                self._heading(t, math.atan2(vel[1], vel[0]))
-        else:
-            self.v_l = 0.0
-        w = self.heads.velocity(0.3)
-        self.w_l = w[0] if w is not None else 0.0
+        # filtered patch position (the track's line at t) and the leader's velocity
+        vel = tr.velocity(p.min_span)
+        wx, wy = self._predict(t)
+        sx, sy = to_frame(obs.pose, wx, wy)
+        if patch is not None and patch.rel_heading is not None:
+            self._heading(t, th + patch.rel_heading, 0.0)
+            w = self.heads.velocity(0.3)
+            self.w_l = w[0] if w is not None else 0.0
+        elif vel is not None:
+            self.w_l = 0.0  # a turn is not observable from the track: a disturbance
+            span = tr.q[-1][0] - tr.q[0][0]
+            if math.hypot(vel[0], vel[1]) > p.heading_speed and span >= p.heading_span:
+                self._heading(t, math.atan2(vel[1], vel[0]), p.heading_tau)
+        self.v_l = math.hypot(vel[0], vel[1]) if vel is not None else 0.0
         gamma = wrap(self.theta_l - th)
         # follower centre c and offset point r in the anchor's frame
         cg, sg = math.cos(gamma), math.sin(gamma)
@@ -253,3 +277,12 @@ class VisualController:
         v, w = lpsi_law(rx, ry, gamma, v_l, w_l, self.l_d, self.psi_d, p.k1, p.k2, p.d)
         v, w = self.limits.clip(v, w)
         return Command(v, w, pan=math.atan2(sy, sx), head="gaze", mode="visual")
+
+    def _predict(self, t: float) -> tuple[float, float]:
+        """The patch in the odometry frame at t: the track's fitted line, else its last
+        point moved on at the estimated velocity (zero when none)."""
+        fit = self.track.fitted(t, self.p.min_span)
+        if fit is not None:
+            return fit
+        _, wx, wy = self.track.last
+        return wx, wy

@@ -1,0 +1,359 @@
+"""Kinematic formation engine: unicycles, a synthetic head camera, IR ray casts
+(docs/formations.md, "Kinematic engine"). The same controllers as physics
+(:mod:`mjpatrol.formation`), the same motion noise (:class:`~mjpatrol.locomotion.noise.
+MotionNoise`); ground truth only for the log.
+
+Each control step (``dt``, default 0.1 s = 10 Hz) at time t:
+
+1. the bus delivers every message due by t;
+2. each robot senses: a follower's camera frame of its anchor's patch (field of view,
+   range limits, the patch facing the camera, occlusion by other robots and obstacles,
+   Gaussian noise), IR ranges cast along the head and the chest against the obstacles;
+3. each controller steps on its own Observation and returns a Command;
+4. each robot moves for dt: the executed speed follows the command through a first-order
+   lag τ with an acceleration limit (fitted to the physics gait: 0.10 → 0.25 m/s reaches
+   90 % in 0.42 s, so τ = 0.42 / ln 10 = 0.182 s), the true motion is that times the noise
+   factors (s_v, s_w), odometry integrates it without them; both as exact arcs of the
+   step's mean twist. The head pans toward its target at the pan speed limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..fence.bus import Bus
+from ..formation.course import Circle, Course, Rect
+from ..formation.geometry import exp_twist, wrap
+from ..formation.interface import (
+    DEFAULT_LIMITS,
+    IR_CHEST_X,
+    IR_HEAD_X,
+    IR_RANGES,
+    Limits,
+    Observation,
+)
+from ..formation.shape import PATCH_X, Formation
+from ..formation.team import build_team, start_poses
+from ..locomotion.head import PAN_LIMIT
+from ..locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
+from ..vision.estimate import PatchEstimate
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """tau (s): first-order lag of forward speed and yaw rate; accel (m/s²) and
+    yaw_accel (rad/s²): limits (placeholders that the measured 0.10 → 0.25 m/s step never
+    reaches: its initial acceleration is 0.15/τ = 0.82 m/s²); radius (m): the body disk
+    for occlusion and contact; pan_speed (rad/s): head pan speed limit (a placeholder,
+    ERS-7 servo speed not measured here)."""
+
+    tau: float = 0.42 / math.log(10.0)
+    accel: float = 1.0
+    yaw_accel: float = 6.0
+    radius: float = 0.13
+    pan_speed: float = 3.0
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """The synthetic head camera. fov (rad): horizontal field of view (ERS-7 56.9°);
+    x (m): camera ahead of the torso centre; range (m): where the patch blob is usable;
+    facing (rad): the flat rear patch is seen only within this angle of its normal;
+    range_rel_std, bearing_std: noise, PLACEHOLDERS until the vision benchmark measures
+    them (docs/formations.md); rel_heading_std: None = vision gives no relative heading."""
+
+    fov: float = math.radians(56.9)
+    x: float = 0.16
+    range_min: float = 0.15
+    range_max: float = 2.0
+    facing: float = math.radians(75.0)
+    half_width: float = 0.035
+    range_rel_std: float = 0.03
+    bearing_std: float = math.radians(0.5)
+    rel_heading_std: float | None = None
+
+
+def ray_circle(ox: float, oy: float, dx: float, dy: float, c: Circle) -> float:
+    """Distance along the unit ray (o, d) to circle c, inf if it misses."""
+    fx, fy = ox - c.x, oy - c.y
+    b = fx * dx + fy * dy
+    q = fx * fx + fy * fy - c.r * c.r
+    disc = b * b - q
+    if disc < 0:
+        return INF
+    s = math.sqrt(disc)
+    t0 = -b - s
+    if t0 >= 0:
+        return t0
+    return 0.0 if -b + s >= 0 else INF
+
+
+def ray_rect(ox: float, oy: float, dx: float, dy: float, r: Rect) -> float:
+    """Distance along the unit ray (o, d) to rectangle r (slab method), inf if it misses."""
+    c, s = math.cos(r.yaw), math.sin(r.yaw)
+    px, py = c * (ox - r.cx) + s * (oy - r.cy), -s * (ox - r.cx) + c * (oy - r.cy)
+    ux, uy = c * dx + s * dy, -s * dx + c * dy
+    tmin, tmax = -INF, INF
+    for p, u, h in ((px, ux, r.hx), (py, uy, r.hy)):
+        if abs(u) < 1e-12:
+            if abs(p) > h:
+                return INF
+            continue
+        a, b = (-h - p) / u, (h - p) / u
+        if a > b:
+            a, b = b, a
+        tmin, tmax = max(tmin, a), min(tmax, b)
+        if tmin > tmax:
+            return INF
+    if tmax < 0:
+        return INF
+    return max(tmin, 0.0)
+
+
+def ray_cast(ox: float, oy: float, ang: float, obstacles) -> tuple[float, int]:
+    """(distance, obstacle index) of the first obstacle along a ray; (inf, -1) if none."""
+    dx, dy = math.cos(ang), math.sin(ang)
+    best, who = INF, -1
+    for i, ob in enumerate(obstacles):
+        d = ray_circle(ox, oy, dx, dy, ob) if isinstance(ob, Circle) else ray_rect(
+            ox, oy, dx, dy, ob)
+        if d < best:
+            best, who = d, i
+    return best, who
+
+
+def _segment_hits_disk(ax, ay, bx, by, cx, cy, r) -> bool:
+    ux, uy = bx - ax, by - ay
+    L2 = ux * ux + uy * uy
+    s = ((cx - ax) * ux + (cy - ay) * uy) / L2 if L2 > 0 else 0.0
+    s = 0.0 if s < 0 else (1.0 if s > 1 else s)
+    ex, ey = ax + s * ux - cx, ay + s * uy - cy
+    return ex * ex + ey * ey < r * r
+
+
+def overlaps(x: float, y: float, radius: float, ob) -> bool:
+    """Does the disk (x, y, radius) touch obstacle ob?"""
+    if isinstance(ob, Circle):
+        return math.hypot(x - ob.x, y - ob.y) < radius + ob.r
+    c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+    px, py = c * (x - ob.cx) + s * (y - ob.cy), -s * (x - ob.cx) + c * (y - ob.cy)
+    qx = max(-ob.hx, min(ob.hx, px))
+    qy = max(-ob.hy, min(ob.hy, py))
+    return math.hypot(px - qx, py - qy) < radius
+
+
+class _Normals:
+    """Standard normals from one Generator, drawn in blocks, consumed in order."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng, self.buf, self.i = rng, [], 0
+
+    def __call__(self) -> float:
+        if self.i >= len(self.buf):
+            self.buf, self.i = self.rng.standard_normal(4096).tolist(), 0
+        self.i += 1
+        return self.buf[self.i - 1]
+
+
+@dataclass
+class FormationLog:
+    """Everything a run produced: ground truth, what each controller did, and the
+    controllers themselves (their loss / switch / drift records)."""
+
+    formation: Formation
+    course: Course
+    controller: str
+    dt: float
+    t: np.ndarray  # (N,)
+    true: np.ndarray  # (n, N, 3)
+    odom: np.ndarray  # (n, N, 3)
+    cmd: np.ndarray  # (n, N, 2)
+    modes: list  # per robot: list of mode labels per step
+    heads: list  # per robot: list of head labels per step
+    seen: np.ndarray  # (n, N) bool: a patch estimate this frame
+    team: list
+    leg_ends: list
+    obstacle_seen: list = field(default_factory=list)  # per robot: set of obstacle ids
+    contacts: list = field(default_factory=list)  # per robot: set of obstacle ids touched
+    messages: tuple[int, int] = (0, 0)  # (sent, dropped)
+
+
+def run_formation_kinematic(formation: Formation, course: Course, controller: str,
+                            duration: float, noise: float = 0.0, seed: int = 0,
+                            dt: float = 0.1, latency: float = 0.05, drop: float = 0.0,
+                            broadcast_period: float = 0.5,
+                            motion: MotionParams = MotionParams(),
+                            camera: CameraParams = CameraParams(),
+                            limits: Limits = DEFAULT_LIMITS,
+                            correlation_time: float = DEFAULT_CORRELATION_TIME,
+                            start_offsets: dict | None = None,
+                            initial_speed: float = 0.0, **params) -> FormationLog:
+    """Run one formation for ``duration`` s; ``noise`` in percent (Chapter 9.3.2).
+
+    ``start_offsets``: {robot: (dx, dy, dθ)} added to a robot's TRUE start pose (its
+    odometry still starts at the ideal pose: what the robot believes). ``initial_speed``:
+    every robot starts already walking at this speed. ``params`` go to the controllers
+    (visual=, comm=, switch=, adaptive=)."""
+    n = formation.n
+    ss = np.random.SeedSequence(seed)
+    kids = ss.spawn(2 * n + 1)
+    noises = [MotionNoise(noise, np.random.default_rng(kids[i]), correlation_time)
+              for i in range(n)]
+    normals = [_Normals(np.random.default_rng(kids[n + i])) for i in range(n)]
+    bus_seed = int(np.random.default_rng(kids[2 * n]).integers(2**31))
+    bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
+    team = build_team(formation, course, controller, bus, broadcast_period,
+                      limits=limits, **params)
+    starts = start_poses(formation)
+    true = [list(p) for p in starts]
+    for r, off in (start_offsets or {}).items():
+        true[r] = [true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2])]
+    odo = [list(p) for p in starts]
+    vel = [[initial_speed, 0.0] for _ in range(n)]
+    pan = [0.0] * n
+    inbox: list[list] = [[] for _ in range(n)]
+    anchor = {s.robot: s.anchor for s in formation.slots}
+    obstacles = tuple(course.obstacles)
+    steps = int(round(duration / dt))
+    N = steps + 1
+    T = np.empty(N)
+    TRUE = np.empty((n, N, 3))
+    ODO = np.empty((n, N, 3))
+    CMD = np.zeros((n, N, 2))
+    SEEN = np.zeros((n, N), dtype=bool)
+    modes = [[None] * N for _ in range(n)]
+    heads = [[None] * N for _ in range(n)]
+    seen_ob = [set() for _ in range(n)]
+    cmds: list = [None] * n
+    touched = [set() for _ in range(n)]
+    # motion constants
+    a_v = math.exp(-dt / motion.tau) if motion.tau > 0 else 0.0
+    mean_k = (motion.tau * (1 - a_v) / dt) if motion.tau > 0 else 0.0
+    dv_max, dw_max = motion.accel * dt, motion.yaw_accel * dt
+    dpan = motion.pan_speed * dt
+    half_fov = 0.5 * camera.fov
+    cos_facing = math.cos(camera.facing)
+    radius = motion.radius
+    cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot
+    for k in range(N):
+        t = k * dt
+        T[k] = t
+        while bus.next_time() <= t + 1e-9:
+            _, rid, msg = bus.pop()
+            inbox[rid].append(msg)
+        for i in range(n):
+            x, y, th = true[i]
+            TRUE[i, k] = true[i]
+            ODO[i, k] = odo[i]
+        if k == steps:
+            break
+        for i in range(n):
+            x, y, th = true[i]
+            # -- camera: the anchor's patch ------------------------------------------
+            patch = None
+            a = anchor.get(i)
+            if a is not None:
+                ax, ay, ath = true[a]
+                ca, sa = cos(ath), sin(ath)
+                px, py = ax + ca * PATCH_X, ay + sa * PATCH_X
+                c, s = cos(th), sin(th)
+                cx, cy = x + c * camera.x, y + s * camera.x
+                dx, dy = px - cx, py - cy
+                dist = hypot(dx, dy)
+                ok = camera.range_min <= dist <= camera.range_max
+                if ok:
+                    ang = wrap(atan2(dy, dx) - th - pan[i])
+                    ok = abs(ang) <= half_fov - math.atan(camera.half_width / dist)
+                if ok:
+                    ok = dx * ca + dy * sa >= cos_facing * dist
+                if ok:
+                    for j in range(n):
+                        if j != i and j != a and _segment_hits_disk(
+                                cx, cy, px, py, true[j][0], true[j][1], radius):
+                            ok = False
+                            break
+                if ok and obstacles:
+                    d_ob, _ = ray_cast(cx, cy, atan2(dy, dx), obstacles)
+                    ok = d_ob >= dist
+                if ok:
+                    bx, by = px - x, py - y
+                    rng = hypot(bx, by)
+                    brg = wrap(atan2(by, bx) - th)
+                    z = normals[i]
+                    r_std = camera.range_rel_std * rng
+                    rng_m = max(0.0, rng + r_std * z())
+                    brg_m = wrap(brg + camera.bearing_std * z())
+                    rel = None
+                    if camera.rel_heading_std is not None:
+                        rel = wrap(ath - th + camera.rel_heading_std * z())
+                    patch = PatchEstimate(t, rng_m, brg_m, r_std, camera.bearing_std, True,
+                                          rel)
+                    SEEN[i, k] = True
+            # -- IR --------------------------------------------------------------------
+            if obstacles:
+                c, s = cos(th), sin(th)
+                hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
+                d_head, who = ray_cast(hx, hy, th + pan[i], obstacles)
+                d_chest, who_c = ray_cast(x + c * IR_CHEST_X, y + s * IR_CHEST_X, th,
+                                          obstacles)
+                ir = tuple(d if lo <= d < hi else INF for d, (lo, hi) in
+                           zip((d_head, d_head, d_chest), IR_RANGES))
+                if ir[0] < INF or ir[1] < INF:
+                    seen_ob[i].add(who)
+                if ir[2] < INF:
+                    seen_ob[i].add(who_c)
+                for j, ob in enumerate(obstacles):
+                    if overlaps(x, y, radius, ob):
+                        touched[i].add(j)
+            else:
+                ir = (INF, INF, INF)
+            obs = Observation(t, tuple(odo[i]), (vel[i][0], vel[i][1]), patch,
+                              tuple(inbox[i]), ir, pan[i])
+            inbox[i].clear()
+            cmd = team[i].step(t, obs)
+            modes[i][k] = cmd.mode
+            heads[i][k] = cmd.head
+            vc, wc = limits.clip(cmd.v, cmd.omega)
+            CMD[i, k, 0], CMD[i, k, 1] = vc, wc
+            cmds[i] = (vc, wc, cmd.pan)
+        # every robot sensed the same instant; now all move
+        for i in range(n):
+            vc, wc, tpan = cmds[i]
+            # -- head ------------------------------------------------------------------
+            tp = max(-PAN_LIMIT, min(PAN_LIMIT, tpan))
+            dp = tp - pan[i]
+            pan[i] += dpan if dp > dpan else (-dpan if dp < -dpan else dp)
+            # -- motion ----------------------------------------------------------------
+            v0, w0 = vel[i]
+            v1 = vc + (v0 - vc) * a_v
+            w1 = wc + (w0 - wc) * a_v
+            if abs(v1 - v0) > dv_max or abs(w1 - w0) > dw_max:
+                v1 = v0 + max(-dv_max, min(dv_max, v1 - v0))
+                w1 = w0 + max(-dw_max, min(dw_max, w1 - w0))
+                vm, wm = 0.5 * (v0 + v1), 0.5 * (w0 + w1)
+            else:
+                vm = vc + (v0 - vc) * mean_k
+                wm = wc + (w0 - wc) * mean_k
+            vel[i][0], vel[i][1] = v1, w1
+            nz = noises[i]
+            if nz.sigma:
+                k0 = nz.interval(t)
+                sv, sw = nz.factors(t) if k0 == nz.interval(t + dt) else nz.mean_factors(
+                    t, t + dt)
+            else:
+                sv = sw = 1.0
+            for pose, vv, ww in ((true[i], vm * sv, wm * sw), (odo[i], vm, wm)):
+                ex, ey, eth = exp_twist(vv, ww, dt)
+                c, s = cos(pose[2]), sin(pose[2])
+                pose[0] += c * ex - s * ey
+                pose[1] += s * ex + c * ey
+                pose[2] = wrap(pose[2] + eth)
+    leader = team[formation.leader]
+    return FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
+                        SEEN, team, list(leader.leg_ends), seen_ob, touched,
+                        (bus.sent, bus.dropped))
