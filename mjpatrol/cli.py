@@ -30,6 +30,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("plan", "fence"): "mjpatrol.commands.plan_fence",
     ("simulate", "area"): "mjpatrol.commands.simulate_area",
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
+    ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",
@@ -38,6 +39,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "runner"): "mjpatrol.commands.bench_runner",
     ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
+    ("bench", "formation"): "mjpatrol.commands.bench_formation",
 }
 
 GROUP_HELP = {
