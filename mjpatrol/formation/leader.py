@@ -85,7 +85,8 @@ class LeaderController:
         self.leg_ends.append((t, self.course.legs[self.leg][0]))
 
     def _sense(self, obs: Observation) -> None:
-        x, y, th = obs.pose
+        if not obs.ir or min(obs.ir) == math.inf:
+            return
         for i, r in enumerate(obs.ir[:3]):
             lo, hi = IR_RANGES[i]
             if not (lo <= r < hi):

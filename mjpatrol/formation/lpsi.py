@@ -121,11 +121,8 @@ class _Track:
         return ((self.stx - self.st * self.sx / n) / den,
                 (self.sty - self.st * self.sy / n) / den)
 
-    def fitted(self, t: float, min_span: float) -> tuple[float, float] | None:
-        """The least-squares line's position at time t (None without a usable fit)."""
-        vel = self.velocity(min_span)
-        if vel is None:
-            return None
+    def fitted(self, t: float, vel: tuple[float, float]) -> tuple[float, float]:
+        """The least-squares line (velocity ``vel`` from :meth:`velocity`) at time t."""
         n = self.n
         u = t - self.t0 - self.st / n
         return self.sx / n + vel[0] * u, self.sy / n + vel[1] * u
@@ -239,7 +236,9 @@ class VisualController:
             sx, sy = patch.xy
             if not patch.range_valid and tr.n:
                 # bearing only: take the range the track predicts along that bearing
-                px, py = to_frame(obs.pose, *self._predict(t))
+                vel0 = tr.velocity(p.min_span)
+                px, py = to_frame(obs.pose, *(tr.fitted(t, vel0) if vel0 is not None
+                                              else tr.last[1:]))
                 rng = math.hypot(px, py)
                 sx, sy = rng * math.cos(patch.bearing), rng * math.sin(patch.bearing)
             wx, wy = from_frame(obs.pose, sx, sy)
@@ -250,7 +249,7 @@ class VisualController:
                 return None
         # filtered patch position (the track's line at t) and the leader's velocity
         vel = tr.velocity(p.min_span)
-        wx, wy = self._predict(t)
+        wx, wy = tr.fitted(t, vel) if vel is not None else tr.last[1:]
         sx, sy = to_frame(obs.pose, wx, wy)
         if patch is not None and patch.rel_heading is not None:
             self._heading(t, th + patch.rel_heading, 0.0)
@@ -277,12 +276,3 @@ class VisualController:
         v, w = lpsi_law(rx, ry, gamma, v_l, w_l, self.l_d, self.psi_d, p.k1, p.k2, p.d)
         v, w = self.limits.clip(v, w)
         return Command(v, w, pan=math.atan2(sy, sx), head="gaze", mode="visual")
-
-    def _predict(self, t: float) -> tuple[float, float]:
-        """The patch in the odometry frame at t: the track's fitted line, else its last
-        point moved on at the estimated velocity (zero when none)."""
-        fit = self.track.fitted(t, self.p.min_span)
-        if fit is not None:
-            return fit
-        _, wx, wy = self.track.last
-        return wx, wy

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..fence.bus import Bus
 from ..formation.course import Circle, Course, Rect
-from ..formation.geometry import exp_twist, wrap
+from ..formation.geometry import wrap
 from ..formation.interface import (
     DEFAULT_LIMITS,
     IR_CHEST_X,
@@ -221,16 +221,15 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     obstacles = tuple(course.obstacles)
     steps = int(round(duration / dt))
     N = steps + 1
-    T = np.empty(N)
-    TRUE = np.empty((n, N, 3))
-    ODO = np.empty((n, N, 3))
-    CMD = np.zeros((n, N, 2))
-    SEEN = np.zeros((n, N), dtype=bool)
+    rows_true: list = []  # one flat tuple per step: (x0, y0, th0, x1, ...)
+    rows_odo: list = []
+    rows_cmd: list = []
+    seen_rows: list = []
     modes = [[None] * N for _ in range(n)]
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
-    cmds: list = [None] * n
     touched = [set() for _ in range(n)]
+    cmds: list = [None] * n
     # motion constants
     a_v = math.exp(-dt / motion.tau) if motion.tau > 0 else 0.0
     mean_k = (motion.tau * (1 - a_v) / dt) if motion.tau > 0 else 0.0
@@ -239,63 +238,65 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     half_fov = 0.5 * camera.fov
     cos_facing = math.cos(camera.facing)
     radius = motion.radius
-    cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot
+    cam_x, r_min, r_max = camera.x, camera.range_min, camera.range_max
+    r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
+    cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
+    pi, two_pi = math.pi, 2.0 * math.pi
+    # noise factors are piecewise constant: keep each robot's pair until its next edge
+    fac = [(1.0, 1.0)] * n
+    edge = [-INF] * n
+    followers = [(i, anchor[i]) for i in range(n) if i in anchor]
+    no_ir = (INF, INF, INF)
     for k in range(N):
         t = k * dt
-        T[k] = t
         while bus.next_time() <= t + 1e-9:
             _, rid, msg = bus.pop()
             inbox[rid].append(msg)
-        for i in range(n):
-            x, y, th = true[i]
-            TRUE[i, k] = true[i]
-            ODO[i, k] = odo[i]
+        rows_true.append([tuple(p) for p in true])
+        rows_odo.append([tuple(p) for p in odo])
         if k == steps:
             break
-        for i in range(n):
+        patches = [None] * n
+        seen = [False] * n
+        for i, a in followers:
+            # -- camera: the anchor's patch (all robots as they are at t) -------------
             x, y, th = true[i]
-            # -- camera: the anchor's patch ------------------------------------------
-            patch = None
-            a = anchor.get(i)
-            if a is not None:
-                ax, ay, ath = true[a]
-                ca, sa = cos(ath), sin(ath)
-                px, py = ax + ca * PATCH_X, ay + sa * PATCH_X
-                c, s = cos(th), sin(th)
-                cx, cy = x + c * camera.x, y + s * camera.x
-                dx, dy = px - cx, py - cy
-                dist = hypot(dx, dy)
-                ok = camera.range_min <= dist <= camera.range_max
-                if ok:
-                    ang = wrap(atan2(dy, dx) - th - pan[i])
-                    ok = abs(ang) <= half_fov - math.atan(camera.half_width / dist)
-                if ok:
-                    ok = dx * ca + dy * sa >= cos_facing * dist
-                if ok:
-                    for j in range(n):
-                        if j != i and j != a and _segment_hits_disk(
-                                cx, cy, px, py, true[j][0], true[j][1], radius):
-                            ok = False
-                            break
-                if ok and obstacles:
-                    d_ob, _ = ray_cast(cx, cy, atan2(dy, dx), obstacles)
-                    ok = d_ob >= dist
-                if ok:
-                    bx, by = px - x, py - y
-                    rng = hypot(bx, by)
-                    brg = wrap(atan2(by, bx) - th)
-                    z = normals[i]
-                    r_std = camera.range_rel_std * rng
-                    rng_m = max(0.0, rng + r_std * z())
-                    brg_m = wrap(brg + camera.bearing_std * z())
-                    rel = None
-                    if camera.rel_heading_std is not None:
-                        rel = wrap(ath - th + camera.rel_heading_std * z())
-                    patch = PatchEstimate(t, rng_m, brg_m, r_std, camera.bearing_std, True,
-                                          rel)
-                    SEEN[i, k] = True
+            ax, ay, ath = true[a]
+            ca, sa = cos(ath), sin(ath)
+            px, py = ax + ca * PATCH_X, ay + sa * PATCH_X
+            c, s = cos(th), sin(th)
+            cx, cy = x + c * cam_x, y + s * cam_x
+            dx, dy = px - cx, py - cy
+            dist = hypot(dx, dy)
+            if not r_min <= dist <= r_max:
+                continue
+            ang = (atan2(dy, dx) - th - pan[i] + pi) % two_pi - pi
+            if abs(ang) > half_fov - atan(camera.half_width / dist):
+                continue
+            if dx * ca + dy * sa < cos_facing * dist:
+                continue
+            blocked = False
+            for j in range(n):
+                if j != i and j != a and _segment_hits_disk(cx, cy, px, py, true[j][0],
+                                                            true[j][1], radius):
+                    blocked = True
+                    break
+            if blocked or (obstacles and ray_cast(cx, cy, atan2(dy, dx), obstacles)[0] < dist):
+                continue
+            bx, by = px - x, py - y
+            rng = hypot(bx, by)
+            z = normals[i]
+            r_std = r_rel * rng
+            rng_m = max(0.0, rng + r_std * z())
+            brg_m = (atan2(by, bx) - th + b_std * z() + pi) % two_pi - pi
+            rel = None if h_std is None else (ath - th + h_std * z() + pi) % two_pi - pi
+            patches[i] = PatchEstimate(t, rng_m, brg_m, r_std, b_std, True, rel)
+            seen[i] = True
+        seen_rows.append(seen)
+        for i in range(n):
             # -- IR --------------------------------------------------------------------
             if obstacles:
+                x, y, th = true[i]
                 c, s = cos(th), sin(th)
                 hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
                 d_head, who = ray_cast(hx, hy, th + pan[i], obstacles)
@@ -311,21 +312,21 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                     if overlaps(x, y, radius, ob):
                         touched[i].add(j)
             else:
-                ir = (INF, INF, INF)
-            obs = Observation(t, tuple(odo[i]), (vel[i][0], vel[i][1]), patch,
-                              tuple(inbox[i]), ir, pan[i])
-            inbox[i].clear()
+                ir = no_ir
+            box = inbox[i]
+            obs = Observation(t, tuple(odo[i]), tuple(vel[i]), patches[i],
+                              tuple(box) if box else (), ir, pan[i])
+            box.clear()
             cmd = team[i].step(t, obs)
             modes[i][k] = cmd.mode
             heads[i][k] = cmd.head
-            vc, wc = limits.clip(cmd.v, cmd.omega)
-            CMD[i, k, 0], CMD[i, k, 1] = vc, wc
-            cmds[i] = (vc, wc, cmd.pan)
+            cmds[i] = limits.clip(cmd.v, cmd.omega) + (cmd.pan,)
+        rows_cmd.append([c3[:2] for c3 in cmds])
         # every robot sensed the same instant; now all move
         for i in range(n):
             vc, wc, tpan = cmds[i]
             # -- head ------------------------------------------------------------------
-            tp = max(-PAN_LIMIT, min(PAN_LIMIT, tpan))
+            tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
             dp = tp - pan[i]
             pan[i] += dpan if dp > dpan else (-dpan if dp < -dpan else dp)
             # -- motion ----------------------------------------------------------------
@@ -339,20 +340,40 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             else:
                 vm = vc + (v0 - vc) * mean_k
                 wm = wc + (w0 - wc) * mean_k
-            vel[i][0], vel[i][1] = v1, w1
+            vel[i] = (v1, w1)
             nz = noises[i]
             if nz.sigma:
-                k0 = nz.interval(t)
-                sv, sw = nz.factors(t) if k0 == nz.interval(t + dt) else nz.mean_factors(
-                    t, t + dt)
+                if t + dt > edge[i] or t < edge[i] - nz.tau:
+                    kk = nz.interval(t)
+                    if kk == nz.interval(t + dt):
+                        fac[i] = nz.factors(t)
+                        edge[i] = (kk + 1) * nz.tau - nz.phase
+                    else:  # the step straddles an edge: its exact mean
+                        fac[i] = nz.mean_factors(t, t + dt)
+                        edge[i] = -INF
+                sv, sw = fac[i]
             else:
                 sv = sw = 1.0
             for pose, vv, ww in ((true[i], vm * sv, wm * sw), (odo[i], vm, wm)):
-                ex, ey, eth = exp_twist(vv, ww, dt)
+                # exact arc at constant twist (geometry.exp_twist, inlined)
+                eth = ww * dt
+                if -1e-9 < eth < 1e-9:
+                    ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
+                else:
+                    r = vv / ww
+                    ex, ey = r * sin(eth), r * (1.0 - cos(eth))
                 c, s = cos(pose[2]), sin(pose[2])
                 pose[0] += c * ex - s * ey
                 pose[1] += s * ex + c * ey
-                pose[2] = wrap(pose[2] + eth)
+                pose[2] = (pose[2] + eth + pi) % two_pi - pi
+    T = np.arange(N) * dt
+    TRUE = np.asarray(rows_true).transpose(1, 0, 2).copy()
+    ODO = np.asarray(rows_odo).transpose(1, 0, 2).copy()
+    CMD = np.zeros((n, N, 2))
+    if steps:
+        CMD[:, :steps] = np.asarray(rows_cmd).transpose(1, 0, 2)
+    SEEN = np.zeros((n, N), dtype=bool)
+    SEEN[:, :steps] = np.asarray(seen_rows, dtype=bool).T
     leader = team[formation.leader]
     return FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                         SEEN, team, list(leader.leg_ends), seen_ob, touched,
