@@ -180,13 +180,9 @@ def test_fusing_command_is_the_average_of_both_controllers():
     checked = 0
     for obs in _walk(80):
         cmd = fused.step(obs.t, obs)
-        if fused.mode != "visual" or cmd.parts is None:
-            continue
         # brute force: the two controllers run on their own on the same observations
-        a = vis.step(obs.t, obs) if checked or vis.frames else None
-        if a is None:
-            a = vis.step(obs.t, obs) if not vis.frames else a
-        b = com.step(obs.t, obs)
+        a, b = vis.step(obs.t, obs), com.step(obs.t, obs)
+        assert fused.mode == "visual" and cmd.parts is not None
         assert cmd.parts[0] == (a.v, a.omega) and cmd.parts[1] == (b.v, b.omega)
         assert cmd.v == 0.5 * (a.v + b.v) and cmd.omega == 0.5 * (a.omega + b.omega)
         checked += 1
