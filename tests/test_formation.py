@@ -3,6 +3,7 @@ property against the derivation, a brute-force reference or the definition."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -176,17 +177,21 @@ def test_fusing_command_is_the_average_of_both_controllers():
     start = TRI.ideal_poses((0, 0, 0))[1]
     fused = SwitchingController("fusing", VisualController(s), CommController(s, start),
                                 SwitchParams(tolerance=1e-6))  # never switches
-    vis, com = VisualController(s), CommController(s, start)
     checked = 0
-    for obs in _walk(80):
-        cmd = fused.step(obs.t, obs)
-        # brute force: the two controllers run on their own on the same observations
+    for obs in _walk(120):
+        # brute force: copies of its two controllers, stepped on their own on the same
+        # observation (with the heading hint the combination gives the visual one)
+        vis, com = copy.deepcopy(fused.visual), copy.deepcopy(fused.comm)
+        com.receive(obs.messages)
+        vis.hint = com.anchor_pose(obs.t)[2] - com.correction[2]
         a, b = vis.step(obs.t, obs), com.step(obs.t, obs)
+        cmd = fused.step(obs.t, obs)
         assert fused.mode == "visual" and cmd.parts is not None
         assert cmd.parts[0] == (a.v, a.omega) and cmd.parts[1] == (b.v, b.omega)
         assert cmd.v == 0.5 * (a.v + b.v) and cmd.omega == 0.5 * (a.omega + b.omega)
         checked += 1
-    assert checked > 50
+    assert checked == 120
+    assert fused.drifts  # communication took the visual fix once vision had converged
 
 
 def test_runs_are_deterministic():

@@ -36,14 +36,18 @@ KINDS = ("multiplexing", "fusing", "adaptive")
 
 @dataclass(frozen=True)
 class SwitchParams:
-    """tolerance (m), timeout (s, the seed's 8 s), settle (frames), mature (heading
-    measurements the visual estimate needs before a switch), reacquire_limit (s),
+    """tolerance (m), timeout (s, the seed's 8 s), settle (frames), mature (visual
+    heading measurements since the last reacquisition before a switch: the heading filter
+    must have converged, or the re-anchoring writes a wrong heading into odometry),
+    heading_hint (the visual estimate takes communication's anchor heading while vision
+    cannot see one: the anchor turning in place), reacquire_limit (s),
     scan amplitude (rad) and period (s) of the obstacle scan."""
 
     tolerance: float = 0.05
     timeout: float = 8.0
     settle: int = 3
-    mature: int = 5
+    mature: int = 30
+    heading_hint: bool = True
     reacquire_limit: float = 3.0
     scan_amplitude: float = 1.2
     scan_period: float = 4.0
@@ -116,12 +120,15 @@ class SwitchingController:
         self.noise = NoiseEstimator(self.adaptive.correlation_time)
         self._t_mode = 0.0
         self._settled = 0
-        self._t_open = 0.0
-        self._odo_open = (0.0, 0.0, 0.0)
         self._started = False
+        self._fixed = False  # re-anchored during this visual phase (fusing)
+        self._t_anchor = 0.0  # last visual fix (the odometry frames start exact at 0)
+        self._odo_anchor = (0.0, 0.0, 0.0)
 
     def _switch(self, t: float, mode: str) -> None:
         self.mode, self._t_mode = mode, t
+        if mode != "visual":
+            self._fixed = False  # the next visual phase gives a new fix
         self.switches.append((t, mode))
 
     def _predicted_bearing(self, t: float, obs: Observation) -> float:
@@ -131,6 +138,9 @@ class SwitchingController:
         return math.atan2(qy, qx)
 
     def _visual_step(self, t: float, obs: Observation) -> Command | None:
+        if self.params.heading_hint:
+            # the anchor's heading as communication predicts it, in own odometry frame
+            self.visual.hint = self.comm.anchor_pose(t)[2] - self.comm.correction[2]
         vis = self.visual.step(t, obs)
         if vis is None:
             return None
@@ -139,6 +149,22 @@ class SwitchingController:
             vis = Command(0.5 * (vis.v + com.v), 0.5 * (vis.omega + com.omega), vis.pan,
                           "gaze", "visual", ((vis.v, vis.omega), (com.v, com.omega)))
         return vis
+
+    def _measure_drift(self, t: float, obs: Observation) -> None:
+        """How far communication + odometry drifted since the last visual fix: measured
+        when vision is trusted again (the switch back to communication)."""
+        pred = self.comm.rel_pose(t, obs)
+        vis = self.visual.rel_pose
+        drift = math.hypot(vis[0] - pred[0], vis[1] - pred[1])
+        seconds = t - self._t_anchor
+        dist = math.hypot(obs.pose[0] - self._odo_anchor[0], obs.pose[1] - self._odo_anchor[1])
+        self.drifts.append((t, drift, seconds))
+        p = obs.patch
+        var = (p.range_std ** 2 + (p.range * p.bearing_std) ** 2) if p is not None else 0.0
+        if seconds > 0.5:
+            self.noise.add(t, drift, seconds, dist / seconds, var)
+            self._adapt()
+        self._t_anchor, self._odo_anchor = t, obs.pose
 
     def _adapt(self) -> None:
         lvl = self.noise.level
@@ -169,26 +195,29 @@ class SwitchingController:
         if not self._started:  # open loop until the patch is first seen
             self._started = True
             self._switch(t, "reacquire")
-            self._t_open = t
-            self._odo_open = obs.pose
+            self._odo_anchor = obs.pose
         if self.mode == "visual":
             cmd = self._visual_step(t, obs)
             if cmd is None:
                 self.losses.append((t, "visual"))
                 self._switch(t, "reacquire")
-                self._t_open = t
-                self._odo_open = obs.pose
             else:
+                mature = self.visual.heading_updates >= self.params.mature
+                if self.fuse and mature and not self._fixed and obs.patch is not None:
+                    # both run: communication takes the (now converged) visual fix, so
+                    # the average does not pull toward a drifted slot
+                    self._measure_drift(t, obs)
+                    self.comm.reanchor(t, obs, self.visual.rel_pose)
+                    self._fixed = True
                 ok = (self.visual.error_estimate <= self.params.tolerance
-                      and obs.patch is not None
-                      and self.visual.heading_updates >= self.params.mature)
+                      and obs.patch is not None and mature)
                 self._settled = self._settled + 1 if ok else 0
                 if self._settled >= self.params.settle:
+                    if not self._fixed:
+                        self._measure_drift(t, obs)
                     self.comm.reanchor(t, obs, self.visual.rel_pose)
                     self._settled = 0
                     self._switch(t, "communication")
-                    self._t_open = t
-                    self._odo_open = obs.pose
                     com = self.comm.step(t, obs)
                     return self._scan(t, com)
                 return cmd
@@ -200,20 +229,9 @@ class SwitchingController:
                 return self._scan(t, self.comm.step(t, obs))
         # reacquire / search: open loop until the patch is seen
         if obs.patch is not None:
-            pred = self.comm.rel_pose(t, obs)
             self.visual.reset()
             cmd = self._visual_step(t, obs)
-            if cmd is not None and self.visual.rel_pose is not None:
-                vis = self.visual.rel_pose
-                drift = math.hypot(vis[0] - pred[0], vis[1] - pred[1])
-                seconds = t - self._t_open
-                dist = math.hypot(obs.pose[0] - self._odo_open[0],
-                                  obs.pose[1] - self._odo_open[1])
-                var = obs.patch.range_std ** 2 + (obs.patch.range * obs.patch.bearing_std) ** 2
-                self.drifts.append((t, drift, seconds))
-                if seconds > 0.5:
-                    self.noise.add(t, drift, seconds, dist / seconds, var)
-                    self._adapt()
+            if cmd is not None:
                 self._switch(t, "visual")
                 return cmd
         com = self.comm.step(t, obs)

@@ -62,11 +62,14 @@ class Broadcasting:
 
 @dataclass(frozen=True)
 class CommParams:
-    """k (1/s): offset-point position gain; d (m): offset point; heading_gain (1/s) and
-    heading_rate (rad/s, the per-step limit of the heading correction)."""
+    """k (1/s): offset-point position gain; d (m): offset point (0.3 m: the slot of a
+    follower swings sideways at ω_L·0.52 m/s while the anchor turns in place, and ω = that
+    / d; a short d spins the body, and every rotation adds heading noise);
+    heading_gain (1/s) and heading_rate (rad/s, the per-step limit of the heading
+    correction)."""
 
     k: float = 1.0
-    d: float = 0.10
+    d: float = 0.30
     heading_gain: float = 0.5
     heading_rate: float = 0.15
 

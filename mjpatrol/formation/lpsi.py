@@ -142,7 +142,8 @@ class VisualParams:
     shortest span that gives an estimate; heading_speed (m/s): below it the velocity's
     direction says nothing about the leader's heading, which is then held; heading_tau (s):
     time constant of the first-order filter on that direction; heading_span (s): the track
-    span a heading measurement needs; hold (s): how
+    span a heading measurement needs; hint_tau (s): filter time constant of a heading hint
+    (communication's, in a combined follower) used while vision has none; hold (s): how
     long a lost patch is predicted from the track before the controller gives up;
     feedforward: "estimate" or "none" (the leader's motion as a disturbance).
     """
@@ -155,6 +156,7 @@ class VisualParams:
     heading_speed: float = 0.04
     heading_tau: float = 1.0
     heading_span: float = 0.9
+    hint_tau: float = 0.3
     hold: float = 0.5
     feedforward: str = "estimate"
     patch_x: float = PATCH_X
@@ -191,6 +193,7 @@ class VisualController:
         self.error_estimate = math.inf
         self.frames = 0  # frames with the patch since the last reset
         self.heading_updates = 0  # heading measurements since the last reset
+        self.hint: float | None = None  # anchor heading (own odometry frame) from elsewhere
         rx, ry = slot.x + params.d, slot.y
         self.l_d, self.psi_d = math.hypot(rx, ry), math.atan2(ry, rx)
 
@@ -212,7 +215,7 @@ class VisualController:
         """Leader heading (own odometry frame) to assume until vision can tell."""
         self.theta_l = theta_l
 
-    def _heading(self, t: float, th: float, tau: float) -> None:
+    def _heading(self, t: float, th: float, tau: float, count: bool = True) -> None:
         """Fold a heading measurement into the estimate (first-order filter, ``tau`` s)."""
         if self.theta_l is None:
             self.theta_l = th
@@ -223,7 +226,7 @@ class VisualController:
         self.theta_l = wrap(self.theta_l + step)
         self._t_heading = t
         self.heads.add(t, self._unwrapped, 0.0)
-        self.heading_updates += 1
+        self.heading_updates += count
 
     def step(self, t: float, obs: Observation) -> Command | None:
         p = self.p
@@ -255,11 +258,16 @@ class VisualController:
             self._heading(t, th + patch.rel_heading, 0.0)
             w = self.heads.velocity(0.3)
             self.w_l = w[0] if w is not None else 0.0
-        elif vel is not None:
+        else:
             self.w_l = 0.0  # a turn is not observable from the track: a disturbance
             span = tr.q[-1][0] - tr.q[0][0]
-            if math.hypot(vel[0], vel[1]) > p.heading_speed and span >= p.heading_span:
+            if (vel is not None and math.hypot(vel[0], vel[1]) > p.heading_speed
+                    and span >= p.heading_span):
                 self._heading(t, math.atan2(vel[1], vel[0]), p.heading_tau)
+            elif self.hint is not None:
+                # no visual heading now (anchor turning or stopped, track too short):
+                # a combined follower takes the heading communication predicts
+                self._heading(t, self.hint, p.hint_tau, count=False)
         self.v_l = math.hypot(vel[0], vel[1]) if vel is not None else 0.0
         gamma = wrap(self.theta_l - th)
         # follower centre c and offset point r in the anchor's frame
