@@ -58,13 +58,15 @@ class SwitchParams:
 @dataclass(frozen=True)
 class AdaptiveParams:
     """budget (m): the drift allowed over one open-loop period; timeout_range (s);
-    fuse_above: noise level (fraction) above which fusing replaces multiplexing (the seed's
-    finding: multiplexing wins at 0 %, fusing at 20-40 %); speed (m/s): assumed walking
-    speed before any drift was measured; correlation_time (s) of the motion noise."""
+    fuse_above: noise level (fraction) above which fusing replaces multiplexing, or None:
+    the default adapts only the timeout and keeps multiplexing, because our kinematic
+    sweeps do not reproduce the seed's finding that fusing wins at 20-40 % noise
+    (docs/formations.md, "Results"); 0.1 restores the seed's switch.
+    correlation_time (s) of the motion noise."""
 
     budget: float = 0.10
     timeout_range: tuple[float, float] = (2.0, 20.0)
-    fuse_above: float = 0.10
+    fuse_above: float | None = None
     correlation_time: float = DEFAULT_CORRELATION_TIME
 
 
@@ -171,7 +173,7 @@ class SwitchingController:
         if self.kind != "adaptive" or lvl is None:
             return
         a = self.adaptive
-        self.fuse = lvl > a.fuse_above
+        self.fuse = a.fuse_above is not None and lvl > a.fuse_above
         speed = self.noise.samples[-1][3]
         lo, hi = a.timeout_range
         if lvl <= 0:

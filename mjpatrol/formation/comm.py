@@ -62,14 +62,14 @@ class Broadcasting:
 
 @dataclass(frozen=True)
 class CommParams:
-    """k (1/s): offset-point position gain; d (m): offset point (0.3 m: the slot of a
-    follower swings sideways at ω_L·0.52 m/s while the anchor turns in place, and ω = that
-    / d; a short d spins the body, and every rotation adds heading noise);
+    """k (1/s): offset-point position gain; d (m): offset point (a longer d spins the
+    body less while the slot swings sideways in the anchor's turn, which helps under
+    noise, but leaves larger heading-times-d errors after it: docs/formations.md);
     heading_gain (1/s) and heading_rate (rad/s, the per-step limit of the heading
     correction)."""
 
     k: float = 1.0
-    d: float = 0.30
+    d: float = 0.10
     heading_gain: float = 0.5
     heading_rate: float = 0.15
 
