@@ -265,3 +265,17 @@ def test_formation_file(tmp_path):
     log = run_formation_kinematic(f, STRAIGHT, "communication", 20.0)
     e, _ = slot_errors(log.true[0], log.true[2], f.slot_in_leader_frame(2))
     assert e[log.t >= 10].max() < 1e-3  # the chain's broadcasts reach the last follower
+
+
+def test_course_file_with_waypoints(tmp_path):
+    p = tmp_path / "square.json"
+    p.write_text('{"speed": 0.2, "legs": [{"straight": 5}, {"turn_deg": 90}], '
+                 '"waypoints": [[1.0, 2.0], [0.0, 3.0]]}')
+    course = parse_course(str(p))
+    assert course.turns == 1 and course.legs[-1][0] == "waypoints"
+    log = run_formation_kinematic(TRI, course, "communication", 60.0)
+    ends = [k for _, k in log.leg_ends]
+    assert ends == ["straight", "turn", "waypoints"]
+    # the leader passed within 0.1 m of each waypoint (the switching radius)
+    for wx, wy in ((1.0, 2.0), (0.0, 3.0)):
+        assert np.hypot(log.true[0][:, 0] - wx, log.true[0][:, 1] - wy).min() < 0.12

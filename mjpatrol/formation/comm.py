@@ -40,7 +40,11 @@ class Broadcaster:
     def maybe_send(self, t: float, obs: Observation) -> None:
         if t + 1e-9 >= self._next:
             x, y, th = obs.pose
-            self.port.send(t, ODOM, payload=(x, y, th, obs.twist[0], obs.twist[1]))
+            v, w = obs.twist
+            # physics odometry reports NaN speed until its averaging window fills
+            v = v if math.isfinite(v) else 0.0
+            w = w if math.isfinite(w) else 0.0
+            self.port.send(t, ODOM, payload=(x, y, th, v, w))
             while self._next <= t + 1e-9:
                 self._next += self.period
 
@@ -57,6 +61,8 @@ class Broadcasting:
         return cmd
 
     def __getattr__(self, name):
+        if name == "inner":  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
 

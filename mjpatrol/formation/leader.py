@@ -137,7 +137,8 @@ class LeaderController:
                 v, w = self._follow_line(obs)
             elif kind == "turn":
                 err = wrap(self._goal - obs.pose[2])
-                if abs(err) < 0.005 and abs(obs.twist[1]) < 0.05:
+                w_odo = obs.twist[1] if math.isfinite(obs.twist[1]) else 0.0
+                if abs(err) < 0.005 and abs(w_odo) < 0.05:
                     self._heading = self._goal
                     self._end_leg(t)
                     self._start_leg(t, obs)
