@@ -9,7 +9,8 @@ Per follower, on the control-step samples t_k:
   ``rms_error``: RMS of e_k over the whole run; ``time_in_formation``: fraction of window
   samples with e_k <= tolerance;
 - ``patch_visible``: fraction of the visual-mode steps (mode "visual") with a patch
-  estimate; ``scan_time``: seconds with the head scanning; ``modes``: maximal runs of one
+  estimate; ``patch_time``: seconds with the patch in view (any mode); ``scan_time``:
+  seconds with the head scanning; ``modes``: maximal runs of one
   mode label as {mode, start, end}.
 
 The window (:func:`measurement_window`) is [t_w, T]: t_w is the time the leader finished
@@ -81,6 +82,7 @@ def follower_metrics(t: np.ndarray, leader: np.ndarray, follower: np.ndarray,
         "time_in_formation": float(np.mean(e[w] <= tolerance)) if w.any() else None,
         "patch_visible": float(seen[vis].mean()) if n_vis else None,
         "visual_time": n_vis * dt,
+        "patch_time": float(seen.sum()) * dt,
         "scan_time": sum(1 for x in heads if x == "scan") * dt,
         "modes": mode_intervals(t, modes, float(t[-1])),
     }
