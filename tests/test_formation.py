@@ -279,3 +279,39 @@ def test_course_file_with_waypoints(tmp_path):
     # the leader passed within 0.1 m of each waypoint (the switching radius)
     for wx, wy in ((1.0, 2.0), (0.0, 3.0)):
         assert np.hypot(log.true[0][:, 0] - wx, log.true[0][:, 1] - wy).min() < 0.12
+
+
+def _inside(ob, x, y):
+    from mjpatrol.sim.formation_kinematic import overlaps
+
+    return overlaps(x, y, 1e-9, ob)
+
+
+def test_ray_casts_match_marching_along_the_ray():
+    from mjpatrol.formation.course import Rect
+
+    rng = np.random.default_rng(2)
+    obstacles = (Circle(1.0, 0.5, 0.3), Rect(-0.5, 1.0, 0.4, 0.15, 0.6), Circle(-1, -1, 0.2))
+    step = 1e-3
+    s = np.arange(0, 4.0, step)
+    for _ in range(60):
+        ox, oy, ang = rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-np.pi, np.pi)
+        d, who = ray_cast(ox, oy, ang, obstacles)
+        hits = [k for k, si in enumerate(s) if any(
+            _inside(ob, ox + si * math.cos(ang), oy + si * math.sin(ang)) for ob in obstacles)]
+        if not hits:
+            assert d == math.inf and who == -1
+        else:
+            assert abs(d - s[hits[0]]) <= 2 * step
+            x, y = ox + (d + 2 * step) * math.cos(ang), oy + (d + 2 * step) * math.sin(ang)
+            assert _inside(obstacles[who], x, y)
+
+
+def test_camera_is_occluded_by_a_robot_in_the_line_of_sight(tmp_path):
+    from mjpatrol.formation.shape import Formation, Slot
+
+    # robot 1 stands straight between the leader's patch and robot 2
+    f = Formation(3, 0, (Slot(1, 0, -0.6, 0.0), Slot(2, 0, -1.2, 0.0)))
+    log = run_formation_kinematic(f, STRAIGHT, "visual", 5.0, camera=EXACT_CAMERA)
+    assert log.seen[1, 5:-1].all()  # the near follower sees the patch
+    assert not log.seen[2].any()  # the far one never does
