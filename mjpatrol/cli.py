@@ -31,6 +31,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("simulate", "area"): "mjpatrol.commands.simulate_area",
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
     ("simulate", "graph"): "mjpatrol.commands.simulate_graph",
+    ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",
@@ -41,6 +42,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
     ("bench", "graph"): "mjpatrol.commands.bench_graph",
     ("bench", "fuzz"): "mjpatrol.commands.bench_fuzz",
+    ("bench", "formation"): "mjpatrol.commands.bench_formation",
 }
 
 GROUP_HELP = {
