@@ -179,3 +179,72 @@ def test_levelling_undoes_the_tilt(roll, pitch):
     dz = (pts @ rot.T)[:, 2] - pts[:, 2]
     approx = attitude_heights(np.array([roll, pitch]), limit=1.0)
     assert np.allclose(approx, dz, atol=0.15 * 0.2**2 + 1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.floats(-0.3, 0.3),
+                          st.floats(-1.2, 1.2), st.floats(-0.02, 0.02), st.floats(0, 0.025),
+                          st.floats(-0.1, 0.1), st.floats(-0.1, 0.1), st.floats(0, 1)),
+                min_size=1, max_size=4))
+def test_vectorized_trot_targets_equal_the_reference_pieces(robots):
+    """trot_joint_targets (one flat pass for a team) against the definitions: leg_ik of
+    foot_targets + attitude_heights, robot by robot."""
+    from mjpatrol.locomotion.gait import (
+        GaitParams,
+        TrotController,
+        attitude_heights,
+        trot_joint_targets,
+    )
+
+    p = GaitParams()
+    gaits = []
+    for phase, vx, wz, lx, lift, roll, pitch, act in robots:
+        g = TrotController(p)
+        s = g.state
+        s.phase, s.twist, s.landing, s.lift, s.trim, s.activity = (
+            phase, (vx, wz), (lx, 0.0), lift, (roll, pitch), act)
+        gaits.append(g)
+    q = trot_joint_targets(gaits)
+    for g, qi in zip(gaits, q, strict=True):
+        s = g.state
+        stride = stance_stride(s.twist[0], 0.0, s.twist[1], p.duty / p.frequency)
+        feet, stance = foot_targets(leg_phases(s.phase), p.duty, stride,
+                                    np.array(s.landing), s.lift)
+        feet[:, 2] += attitude_heights(np.array(s.trim), p.attitude_limit)
+        assert np.allclose(qi, leg_ik(feet - HIP_POS), atol=1e-12)
+        assert np.array_equal(g.state.stance, stance)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.lists(angles, min_size=4, max_size=4), st.floats(-0.2, 0.2),
+                          st.floats(-0.2, 0.2), st.floats(-0.02, 0.02), st.floats(-0.02, 0.02),
+                          st.floats(-0.3, 0.3), st.lists(st.booleans(), min_size=4,
+                                                         max_size=4)),
+                min_size=1, max_size=4))
+def test_vectorized_odometry_pieces_equal_the_reference(robots):
+    """ground_feet = level(foot_in_body) and planar_motions = planar_motion per robot."""
+    from mjpatrol.locomotion.legs import foot_in_body
+    from mjpatrol.locomotion.odometry import ground_feet, level, planar_motions
+
+    q = np.array([r[0] for r in robots])
+    q[:, :, 2] *= KNEE_SIGN
+    tilts = [(r[1], r[2]) for r in robots]
+    feet = ground_feet(q, tilts)
+    for i, (roll, pitch) in enumerate(tilts):
+        ref = level(foot_in_body(q[i]), roll, pitch)[:, :2]
+        assert np.allclose(feet[:, 4 * i:4 * i + 4].T, ref, atol=1e-12)
+    # the same ground points seen after a rigid motion, with a mask per robot
+    moved = np.empty_like(feet)
+    for i, (_, _, _, dx, dy, dth, _) in enumerate(robots):
+        c, s = math.cos(dth), math.sin(dth)
+        a = feet[:, 4 * i:4 * i + 4].T
+        moved[:, 4 * i:4 * i + 4] = ((a - [dx, dy]) @ np.array([[c, -s], [s, c]])).T
+    mask = np.array([m for r in robots for m in r[6]])
+    for i, mo in enumerate(planar_motions(feet, moved, mask)):
+        w = mask[4 * i:4 * i + 4]
+        if w.sum() < 2:
+            assert mo is None
+            continue
+        d, th = planar_motion(feet[:, 4 * i:4 * i + 4].T[w], moved[:, 4 * i:4 * i + 4].T[w])
+        assert np.allclose(mo, [d[0], d[1], th], atol=1e-9)
+        assert np.allclose(mo, robots[i][3:6], atol=1e-9)

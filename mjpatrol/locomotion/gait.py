@@ -21,12 +21,14 @@ leg odometry and a calibration table (docs/quadruped.md gives every number).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .legs import HIP_POS, NOMINAL_FOOT, leg_ik
+from .legs import HIP_POS, KNEE_SIGN, NOMINAL_FOOT, ik_flat
+from .scalar import clip, interp
 
 # Phase offset of each leg (FL, FR, RL, RR) in the trot cycle.
 TROT_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])
@@ -147,8 +149,8 @@ class GaitParams:
     # Forward speed the body actually reaches per commanded speed (open loop), measured
     # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
     calibration: tuple[tuple[float, float], ...] = (
-        (0.0, 1.15), (0.05, 1.15), (0.1, 1.135), (0.15, 1.133), (0.2, 1.14), (0.25, 1.138),
-        (0.3, 1.135))
+        (0.0, 1.15), (0.05, 1.15), (0.1, 1.138), (0.15, 1.135), (0.2, 1.14), (0.25, 1.139),
+        (0.3, 1.137))
 
 
 @dataclass
@@ -159,12 +161,18 @@ class GaitState:
     yaw_ref: float | None = None
     speed_bias: float = 0.0  # integral of (command - odometry speed)
     yaw_int: float = 0.0  # integral heading correction (rad/s)
-    tilt_int: np.ndarray = field(default_factory=lambda: np.zeros(2))  # roll, pitch (rad)
+    tilt_int: tuple[float, float] = (0.0, 0.0)  # roll, pitch trims (rad)
     turn_target: float | None = None
     stance: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
     planted: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
     twist: tuple[float, float] = (0.0, 0.0)  # body twist the legs were driven with
     desired: tuple[float, float] = (0.0, 0.0)  # twist wanted (ramped, uncalibrated)
+    # what the leg layer needs this tick (set by TrotController.plan)
+    landing: tuple[float, float] = (0.0, 0.0)  # m, Raibert offset
+    lift: float = 0.0  # m, foot lift
+    trim: tuple[float, float] = (0.0, 0.0)  # (roll, pitch) fed to attitude_heights
+
+
 
 
 class TrotController:
@@ -172,13 +180,16 @@ class TrotController:
 
     Call :meth:`command` (forward speed, turn rate) or :meth:`turn_by` (angle), then
     :meth:`step` at the control rate with the IMU yaw and the odometry speed; it returns
-    leg joint targets (4, 3).
+    leg joint targets (4, 3). A team steps in one vectorized pass: :meth:`plan` each
+    robot (scalar feedback loops), then :func:`trot_joint_targets` for all of them.
     """
 
     def __init__(self, params: GaitParams | None = None) -> None:
         self.params = params or GaitParams()
         self.state = GaitState()
         self._cmd = (0.0, 0.0)
+        tab = np.array(self.params.calibration)
+        self._calib = (tab[:, 0].tolist(), tab[:, 1].tolist())
 
     # --- commands -------------------------------------------------------------------
     def command(self, vx: float, wz: float = 0.0) -> None:
@@ -205,8 +216,7 @@ class TrotController:
 
     def calibrated_speed(self, vx: float) -> float:
         """Speed to command so the open-loop body reaches ``vx`` (inverse of the table)."""
-        tab = np.array(self.params.calibration)
-        ratio = float(np.interp(abs(vx), tab[:, 0], tab[:, 1]))
+        ratio = interp(abs(vx), *self._calib)
         return vx / max(ratio, 0.2)
 
     # --- control step ---------------------------------------------------------------
@@ -218,13 +228,20 @@ class TrotController:
         lowers the nose). ``v_odo``: forward speed estimated by odometry (m/s), averaged
         over a gait cycle; NaN disables speed feedback and foot-placement correction.
         """
+        self.plan(dt, yaw, v_odo, roll, pitch)
+        return trot_joint_targets([self])[0]
+
+    def plan(self, dt: float, yaw: float, v_odo: float = float("nan"),
+             roll: float = 0.0, pitch: float = 0.0) -> None:
+        """The scalar half of :meth:`step`: heading, speed and attitude loops, phase, and
+        the stride, landing, lift and trim the leg layer turns into foot targets."""
         p, s = self.params, self.state
         if s.yaw_ref is None:
             s.yaw_ref = yaw
         vx_cmd, wz_cmd = self._cmd
         if s.turn_target is not None:
             err = wrap_angle(s.turn_target - yaw)
-            wz = float(np.clip(p.turn_kp * err, -p.max_yaw_rate, p.max_yaw_rate))
+            wz = clip(p.turn_kp * err, -p.max_yaw_rate, p.max_yaw_rate)
             # keep a minimum rate so friction does not stall the last degrees
             if abs(err) > p.turn_tolerance:
                 wz = math.copysign(max(abs(wz), 0.25), err)
@@ -240,43 +257,120 @@ class TrotController:
                 err = math.copysign(p.yaw_error_limit, err)
             moving = vx_cmd != 0.0 or wz_cmd != 0.0
             if moving:
-                s.yaw_int = float(np.clip(s.yaw_int + p.yaw_ki * err * dt,
-                                          -p.yaw_int_limit, p.yaw_int_limit))
+                s.yaw_int = clip(s.yaw_int + p.yaw_ki * err * dt,
+                                  -p.yaw_int_limit, p.yaw_int_limit)
             wz = wz_cmd + (p.yaw_kp * err + s.yaw_int if moving or s.activity > 0 else 0.0)
-            wz = float(np.clip(wz, -p.max_yaw_rate, p.max_yaw_rate))
+            wz = clip(wz, -p.max_yaw_rate, p.max_yaw_rate)
 
         # ramp the forward command; integrate the speed error seen by odometry
-        s.vx += float(np.clip(vx_cmd - s.vx, -p.accel * dt, p.accel * dt))
+        s.vx += clip(vx_cmd - s.vx, -p.accel * dt, p.accel * dt)
         vx_ff = self.calibrated_speed(s.vx)
-        if np.isfinite(v_odo) and vx_cmd != 0.0 and s.activity > 0.99:
-            s.speed_bias += p.speed_ki * (s.vx - v_odo) * dt
-            s.speed_bias = float(np.clip(s.speed_bias, -0.1, 0.1))
+        odo_ok = math.isfinite(v_odo)
+        if odo_ok and vx_cmd != 0.0 and s.activity > 0.99:
+            s.speed_bias = clip(s.speed_bias + p.speed_ki * (s.vx - v_odo) * dt, -0.1, 0.1)
         elif vx_cmd == 0.0:
             s.speed_bias = 0.0
         vx = vx_ff + s.speed_bias
 
         target = 1.0 if moving else 0.0
         rate = p.activity_rate * dt
-        s.activity += float(np.clip(target - s.activity, -rate, rate))
+        s.activity += clip(target - s.activity, -rate, rate)
         if s.activity > 0.0:
             s.phase = (s.phase + p.frequency * dt) % 1.0
         a = s.activity
-        t_stance = p.duty / p.frequency
-        stride = stance_stride(a * vx, 0.0, a * wz, t_stance)
-        if np.isfinite(v_odo):
-            landing = raibert_offset(np.array([v_odo, 0.0]), np.array([a * s.vx, 0.0]),
-                                     p.raibert_gain, p.raibert_limit) * a
+        if odo_ok:  # raibert_offset on the forward axis (the lateral error is 0 - 0)
+            lx = clip(p.raibert_gain * (v_odo - a * s.vx), -p.raibert_limit, p.raibert_limit)
+            s.landing = (lx * a, 0.0)
         else:
-            landing = np.zeros(2)
-        feet, s.stance = foot_targets(leg_phases(s.phase), p.duty, stride, landing,
-                                      a * p.swing_height)
-        tilt = np.array([roll, pitch])
+            s.landing = (0.0, 0.0)
         if a > 0:
-            s.tilt_int = np.clip(s.tilt_int + p.attitude_ki * tilt * dt, -0.1, 0.1)
-        feet[:, 2] += attitude_heights(p.attitude_kp * tilt + s.tilt_int, p.attitude_limit)
-        u = leg_phases(s.phase) / p.duty
-        lo, hi = p.planted_window
-        s.planted = (u >= lo) & (u <= hi) if a > 0 else np.ones(4, dtype=bool)
+            r0, p0 = s.tilt_int
+            s.tilt_int = (clip(r0 + p.attitude_ki * roll * dt, -0.1, 0.1),
+                          clip(p0 + p.attitude_ki * pitch * dt, -0.1, 0.1))
+        s.trim = (p.attitude_kp * roll + s.tilt_int[0], p.attitude_kp * pitch + s.tilt_int[1])
+        s.lift = a * p.swing_height
         s.twist = (a * vx, a * wz)
         s.desired = (a * s.vx, a * wz)
-        return leg_ik(feet - HIP_POS)
+
+
+
+
+def trot_joint_targets(gaits: list[TrotController]) -> np.ndarray:
+    """Leg joint targets (n, 4, 3) of n planned gaits in one vectorized pass.
+
+    The flat-array form of :func:`foot_targets` (with :func:`stance_stride` and
+    :func:`attitude_heights`) followed by :func:`~mjpatrol.locomotion.legs.leg_ik`, over
+    all robots' legs at once; tests/test_quadruped_kinematics.py checks it against them.
+    It also stores each gait's stance and planted masks. All gaits share their duty,
+    frequency and planted window (one team, one gait).
+
+    Stance and swing share one formula: with s_st = min(u / duty, 1) and s_sw =
+    max((u - duty) / (1 - duty), 0) (u the leg phase), exactly one of them is "active",
+    and the foot's horizontal position is nominal + stride·G + landing·L with
+    G = s_st + g(s_sw) - 1 and L = 1 - s_st + h01(s_sw), where g, h01 come from the
+    Hermite swing (:func:`swing_path`) and both terms reduce to the stance line when
+    s_sw = 0. No masks, no ``np.where``: the gait costs ~40 array operations per tick
+    whatever the number of robots.
+    """
+    p = gaits[0].params
+    n = len(gaits)
+    c = _leg_constants(n, p.duty, p.frequency)
+    rows = [(s.phase, s.twist[0], s.twist[1], s.landing[0], s.lift, s.trim[0], s.trim[1])
+            for s in (g.state for g in gaits)]
+    phase, vx, wz, lx, lift, roll, pitch = np.repeat(np.array(rows).T, 4, axis=1)
+    ph = (phase + c.offsets) % 1.0
+    u = ph * (1.0 / p.duty)
+    s_st = np.minimum(u, 1.0)
+    s_sw = np.maximum((ph - p.duty) * (1.0 / (1.0 - p.duty)), 0.0)
+    s2 = s_sw * s_sw
+    s3 = s2 * s_sw
+    h01 = 3.0 * s2 - 2.0 * s3
+    # g = (h00 - h01) / 2 + k (h10 + h11): the stride's share along the swing
+    g = (2.0 * s3 - 3.0 * s2 + 0.5) + c.k * (2.0 * s3 - 3.0 * s2 + s_sw)
+    big_g = s_st + g - 1.0
+    sx = wz * c.ry_ts - vx * c.t_stance  # stance_stride: -(vx - wz ry) t, -(wz rx) t
+    sy = wz * c.mrx_ts
+    x = c.nom_hip_x + sx * big_g + lx * (1.0 - s_st + h01)
+    y = c.nom_hip_y + sy * big_g
+    dz = np.minimum(np.maximum(roll * c.ry - pitch * c.rx, -p.attitude_limit),
+                    p.attitude_limit)
+    z = c.nom_hip_z + lift * (0.5 - 0.5 * np.cos(c.two_pi * s_sw)) + dz
+    stance = (ph < p.duty).reshape(n, 4)
+    lo, hi = p.planted_window
+    planted = ((u >= lo) & (u <= hi)).reshape(n, 4)
+    for i, g_ in enumerate(gaits):
+        s = g_.state
+        s.stance = stance[i]
+        s.planted = planted[i] if s.activity > 0 else _ALL_PLANTED
+    return ik_flat(x, y, z, c.knee_sign).reshape(n, 4, 3)
+
+
+@dataclass(frozen=True)
+class _LegConstants:
+    offsets: np.ndarray
+    rx: np.ndarray
+    ry: np.ndarray
+    nom_hip_x: np.ndarray
+    nom_hip_y: np.ndarray
+    nom_hip_z: np.ndarray
+    knee_sign: np.ndarray
+    ry_ts: np.ndarray
+    mrx_ts: np.ndarray
+    t_stance: float
+    k: float
+    two_pi: float = 2 * math.pi
+
+
+@functools.lru_cache(maxsize=64)
+def _leg_constants(n: int, duty: float, frequency: float) -> _LegConstants:
+    """Per-leg constants tiled for n robots (flat arrays of 4 n)."""
+    t = duty / frequency
+    rx, ry = np.tile(NOMINAL_FOOT[:, 0], n), np.tile(NOMINAL_FOOT[:, 1], n)
+    rel = np.tile(NOMINAL_FOOT - HIP_POS, (n, 1))
+    return _LegConstants(np.tile(TROT_OFFSETS, n), rx, ry, rel[:, 0].copy(), rel[:, 1].copy(),
+                         rel[:, 2].copy(), np.tile(KNEE_SIGN, n), ry * t, -rx * t, t,
+                         (1.0 - duty) / duty)
+
+
+_ALL_PLANTED = np.ones(4, dtype=bool)
+_ALL_PLANTED.flags.writeable = False

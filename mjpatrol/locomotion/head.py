@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .scalar import clip
+
 PAN_LIMIT = 1.55  # rad, the head_pan joint range in aibo.xml
 TILT_RANGE = (-0.3, 0.8)  # rad, head_tilt joint range
 NECK_RANGE = (-0.1, 1.4)
@@ -30,7 +32,7 @@ def scan_pattern(t: float, amplitude: float, period: float) -> float:
 def gaze_pan(bearing_world: float, body_yaw: float, limit: float = PAN_LIMIT) -> float:
     """Pan angle that points the head at a world bearing, clipped to the joint range."""
     rel = (bearing_world - body_yaw + math.pi) % (2 * math.pi) - math.pi
-    return float(np.clip(rel, -limit, limit))
+    return clip(rel, -limit, limit)
 
 
 @dataclass
@@ -68,8 +70,5 @@ class HeadController:
             pan = gaze_pan(self.bearing, body_yaw)
         else:
             pan = self.pan
-        return np.array([
-            float(np.clip(self.neck, *NECK_RANGE)),
-            float(np.clip(pan, -PAN_LIMIT, PAN_LIMIT)),
-            float(np.clip(self.tilt, *TILT_RANGE)),
-        ])
+        return np.array([clip(self.neck, *NECK_RANGE), clip(pan, -PAN_LIMIT, PAN_LIMIT),
+                         clip(self.tilt, *TILT_RANGE)])

@@ -35,36 +35,58 @@ NOMINAL_FOOT = HIP_POS + np.array([0.0, 0.0, -(STAND_HEIGHT + HIP_POS[0, 2] - FO
 
 
 def leg_fk(q: np.ndarray) -> np.ndarray:
-    """Foot-centre positions in each hip frame, shape (4, 3), from joint angles (4, 3)."""
-    q = np.asarray(q, dtype=float).reshape(4, 3)
-    a, q1, q2 = q[:, 0], q[:, 1], q[:, 2]
+    """Foot-centre positions in each hip frame from joint angles.
+
+    ``q`` is (4, 3) for one robot or (n, 4, 3) for n robots (any leading axes); the result
+    has the same shape. (n, 12) rows, the MuJoCo joint order, are read as (n, 4, 3).
+    """
+    q = np.asarray(q, dtype=float)
+    q = q.reshape(q.shape[:-1] + (4, 3)) if q.shape[-1] == 12 else q.reshape(q.shape[:-2] + (4, 3))
+    a, q1, q2 = q[..., 0], q[..., 1], q[..., 2]
     s = -L1 * np.sin(q1) - L2 * np.sin(q1 + q2)
     h = -L1 * np.cos(q1) - L2 * np.cos(q1 + q2)
-    return np.stack([s, -np.sin(a) * h, np.cos(a) * h], axis=1)
+    out = np.empty(q.shape)
+    out[..., 0] = s
+    out[..., 1] = -np.sin(a) * h
+    out[..., 2] = np.cos(a) * h
+    return out
+
+
+_R_MIN, _R_MAX = abs(L1 - L2) + 1e-4, (L1 + L2) * 0.995
 
 
 def leg_ik(foot: np.ndarray) -> np.ndarray:
-    """Joint angles (4, 3) placing each foot centre at ``foot`` (4, 3) in its hip frame.
+    """Joint angles placing each foot centre at ``foot`` in its hip frame.
 
-    Defined for the working space, feet below the hip (z < 0); above it the abduction
-    would flip by π.
+    ``foot`` is (4, 3) for one robot or (n, 4, 3) for n robots (any leading axes): one
+    vectorized pass for a whole team. Defined for the working space, feet below the hip
+    (z < 0); above it the abduction would flip by π.
 
     Out-of-reach targets are pulled onto the reachable shell (legs never hyperextend).
     """
-    foot = np.asarray(foot, dtype=float).reshape(4, 3)
-    x, y, z = foot[:, 0], foot[:, 1], foot[:, 2]
-    a = np.arctan2(y, -z)
+    foot = np.asarray(foot, dtype=float)
+    foot = foot.reshape(foot.shape[:-2] + (4, 3)) if foot.ndim >= 2 else foot.reshape(4, 3)
+    flat = foot.reshape(-1, 3)
+    sign = np.tile(KNEE_SIGN, len(flat) // 4)
+    return ik_flat(flat[:, 0], flat[:, 1], flat[:, 2], sign).reshape(foot.shape)
+
+
+def ik_flat(x: np.ndarray, y: np.ndarray, z: np.ndarray, knee_sign: np.ndarray) -> np.ndarray:
+    """:func:`leg_ik` on flat same-shape arrays (m,) of foot coordinates and knee signs,
+    returning (m, 3): the form the control loop calls (no reshapes, no broadcasting)."""
+    out = np.empty((len(x), 3))
+    out[:, 0] = np.arctan2(y, -z)
     h = -np.hypot(y, z)  # sagittal height after undoing abduction
-    r = np.clip(np.hypot(x, h), abs(L1 - L2) + 1e-4, (L1 + L2) * 0.995)
-    c2 = np.clip((r**2 - L1**2 - L2**2) / (2 * L1 * L2), -1.0, 1.0)
-    q2 = KNEE_SIGN * np.arccos(c2)
-    phi = np.arctan2(-x, -h)
-    q1 = phi - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
-    return np.stack([a, q1, q2], axis=1)
+    r = np.minimum(np.maximum(np.hypot(x, h), _R_MIN), _R_MAX)
+    c2 = np.minimum(np.maximum((r * r - (L1**2 + L2**2)) * (1.0 / (2 * L1 * L2)), -1.0), 1.0)
+    q2 = knee_sign * np.arccos(c2)
+    out[:, 2] = q2
+    out[:, 1] = np.arctan2(-x, -h) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+    return out
 
 
 def foot_in_body(q: np.ndarray) -> np.ndarray:
-    """Foot-centre positions in the torso frame, (4, 3)."""
+    """Foot-centre positions in the torso frame, (4, 3) or (n, 4, 3) like :func:`leg_fk`."""
     return HIP_POS + leg_fk(q)
 
 

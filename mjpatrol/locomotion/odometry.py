@@ -28,7 +28,8 @@ from collections import deque
 
 import numpy as np
 
-from .legs import foot_in_body
+from .legs import HIP_POS, L1, L2
+from .scalar import interp
 
 
 def planar_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -80,6 +81,7 @@ class Odometry:
         # (speed, true / kinematic distance): the feet slip back a little in every stance
         # that leg kinematics cannot see; measured by `mjpatrol bench quadruped --calibrate`.
         self.slip_table = (np.array([v for v, _ in slip]), np.array([r for _, r in slip]))
+        self._slip = (self.slip_table[0].tolist(), self.slip_table[1].tolist())
         self._feet: np.ndarray | None = None
         self._stance: np.ndarray | None = None
         self._hist: deque[tuple[float, float, float]] = deque()
@@ -105,32 +107,35 @@ class Odometry:
         pivot and slip in yaw, so their rotation is far worse than a gyro's. ``tilt``
         (IMU roll, pitch) levels the feet before projecting them on the ground plane: a
         rolling torso otherwise looks like a sideways step (0.12 m × roll).
+        A team updates in one vectorized pass with :func:`update_all`.
         """
-        d, dth = np.array([twist[0] * dt, 0.0]), twist[1] * dt
-        if self.source == "kinematic":
-            feet = level(foot_in_body(leg_angles), *tilt)[:, :2]
-            if self._feet is not None:
-                both = stance & self._stance
-                if both.sum() >= 2:
-                    d, dth = planar_motion(self._feet[both], feet[both])
-            self._feet, self._stance = feet, np.asarray(stance, bool).copy()
-        d = d * float(np.interp(abs(twist[0]), *self.slip_table))
+        update_all([self], dt, np.asarray(leg_angles)[None], np.asarray(stance)[None],
+                   [twist], [yaw_rate], [tilt])
+
+    def _integrate(self, dt: float, dx: float, dy: float, dth: float,
+                   twist: tuple[float, float], yaw_rate: float | None) -> None:
+        """Add one step's body motion (dx, dy, dθ), slip- and noise-scaled, to the pose."""
+        k = interp(abs(twist[0]), *self._slip) * self._scale[0]
+        dx, dy = dx * k, dy * k
         if yaw_rate is not None:
             dth = yaw_rate * dt
-        d = d * self._scale[0]
         dth *= self._scale[1]
-        x, y, th = self.pose
+        pose = self.pose
+        th = float(pose[2])
         c, s = math.cos(th), math.sin(th)
-        self.pose = np.array([x + c * d[0] - s * d[1], y + s * d[0] + c * d[1],
-                              (th + dth + math.pi) % (2 * math.pi) - math.pi])
-        step = (dt, float(d[0]), float(d[1]))
-        self._hist.append(step)
-        for i in range(3):
-            self._hist_sum[i] += step[i]
-        while self._hist_sum[0] - self._hist[0][0] >= self.window:
-            old = self._hist.popleft()
-            for i in range(3):
-                self._hist_sum[i] -= old[i]
+        pose[0] += c * dx - s * dy
+        pose[1] += s * dx + c * dy
+        pose[2] = (th + dth + math.pi) % (2 * math.pi) - math.pi
+        hist, acc = self._hist, self._hist_sum
+        hist.append((dt, dx, dy))
+        acc[0] += dt
+        acc[1] += dx
+        acc[2] += dy
+        while acc[0] - hist[0][0] >= self.window:
+            old = hist.popleft()
+            acc[0] -= old[0]
+            acc[1] -= old[1]
+            acc[2] -= old[2]
 
     @property
     def forward_speed(self) -> float:
@@ -143,3 +148,97 @@ class Odometry:
         """Sideways speed (m/s, + left) averaged like :attr:`forward_speed`."""
         t, _, dy = self._hist_sum
         return dy / t if t >= 0.99 * self.window else float("nan")
+
+
+def ground_feet(leg_angles: np.ndarray, tilts: list[tuple[float, float]]) -> np.ndarray:
+    """Feet (2, 4 n) of n robots in their yaw-only frames (x row, y row), from leg angles
+    (n, 4, 3) and IMU (roll, pitch) per robot: :func:`level` of
+    :func:`~mjpatrol.locomotion.legs.foot_in_body`, on flat arrays."""
+    q = np.asarray(leg_angles, dtype=float).reshape(-1, 3)
+    n = len(q) // 4
+    a, q1, q2 = q[:, 0], q[:, 1], q[:, 2]
+    q12 = q1 + q2
+    h = -L1 * np.cos(q1) - L2 * np.cos(q12)
+    x = _HIP_X[n] - L1 * np.sin(q1) - L2 * np.sin(q12)
+    y = _HIP_Y[n] - np.sin(a) * h
+    z = _HIP_Z[n] + np.cos(a) * h
+    # Ry(pitch) Rx(roll) p, rows x and y: x' = cp x + sp sr y + sp cr z, y' = cr y - sr z
+    coef = []
+    for roll, pitch in tilts:
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        coef.append((cp, sp * sr, sp * cr, cr, -sr))
+    k = np.repeat(np.array(coef).T, 4, axis=1)
+    out = np.empty((2, 4 * n))
+    out[0] = k[0] * x + k[1] * y + k[2] * z
+    out[1] = k[3] * y + k[4] * z
+    return out
+
+
+class _Tiled(dict):
+    """Hip coordinates tiled for n robots, built on first use."""
+
+    def __init__(self, column: np.ndarray) -> None:
+        super().__init__()
+        self.column = column
+
+    def __missing__(self, n: int) -> np.ndarray:
+        self[n] = v = np.tile(self.column, n)
+        return v
+
+
+_HIP_X, _HIP_Y, _HIP_Z = (_Tiled(HIP_POS[:, i].copy()) for i in range(3))
+
+
+def planar_motions(a: np.ndarray, b: np.ndarray, w: np.ndarray
+                   ) -> list[tuple[float, float, float] | None]:
+    """:func:`planar_motion` for n robots at once, each over its masked feet.
+
+    ``a``, ``b``: (2, 4 n) ground points (x row, y row) before and after; ``w``: (4 n,)
+    bool, the feet that count. Returns (dx, dy, dθ) per robot, or None where fewer than
+    two feet count. One reduction gives every robot's weighted sums; the centred sums
+    follow from Σ w (b - b̄) × (a - ā) = Σ w b × a - N b̄ × ā (and the same for ·).
+    """
+    n = len(w) // 4
+    wf = w.astype(float)
+    ax, ay, bx, by = a[0], a[1], b[0], b[1]
+    sums = np.stack([wf, wf * ax, wf * ay, wf * bx, wf * by,
+                     wf * (bx * ay - by * ax), wf * (bx * ax + by * ay)])
+    out: list[tuple[float, float, float] | None] = []
+    for cnt, sax, say, sbx, sby, scr, sdot in sums.reshape(7, n, 4).sum(axis=2).T.tolist():
+        if cnt < 2:
+            out.append(None)
+            continue
+        amx, amy, bmx, bmy = sax / cnt, say / cnt, sbx / cnt, sby / cnt
+        dth = math.atan2(scr - cnt * (bmx * amy - bmy * amx), sdot - cnt * (bmx * amx + bmy * amy))
+        c, s = math.cos(dth), math.sin(dth)
+        out.append((amx - (c * bmx - s * bmy), amy - (s * bmx + c * bmy), dth))
+    return out
+
+
+def update_all(odometries: list[Odometry], dt: float, leg_angles: np.ndarray,
+               stance: list[np.ndarray], twists: list[tuple[float, float]],
+               yaw_rates: list[float | None], tilts: list[tuple[float, float]]) -> None:
+    """:meth:`Odometry.update` for a team in one pass: leg angles (n, 4, 3), planted masks
+    (n of (4,)); the feet kinematics and the 2-D Kabsch fits run vectorized over robots."""
+    n = len(odometries)
+    motion: list[tuple[float, float, float] | None] = [None] * n
+    kin = [i for i, o in enumerate(odometries) if o.source == "kinematic"]
+    if kin:
+        ang = np.asarray(leg_angles, dtype=float).reshape(n, 4, 3)
+        if len(kin) < n:
+            ang = ang[kin]
+        feet = ground_feet(ang, [tilts[i] for i in kin])
+        mask = np.concatenate([stance[i] for i in kin]).astype(bool)
+        prev = [odometries[i]._feet for i in kin]
+        if all(f is not None for f in prev):
+            before = np.concatenate(prev, axis=1)
+            both = mask & np.concatenate([odometries[i]._stance for i in kin])
+            for i, mo in zip(kin, planar_motions(before, feet, both), strict=True):
+                motion[i] = mo
+        for j, i in enumerate(kin):
+            odometries[i]._feet = feet[:, 4 * j:4 * j + 4]
+            odometries[i]._stance = mask[4 * j:4 * j + 4]
+    for i, odo in enumerate(odometries):
+        tw = twists[i]
+        dx, dy, dth = motion[i] or (tw[0] * dt, 0.0, tw[1] * dt)
+        odo._integrate(dt, dx, dy, dth, tw, yaw_rates[i])

@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 
 from mjpatrol.errors import UserError
-from mjpatrol.locomotion.gait import GaitParams, TrotController
+from mjpatrol.locomotion.gait import GaitParams, TrotController, trot_joint_targets
 from mjpatrol.locomotion.head import HeadController
-from mjpatrol.locomotion.odometry import Odometry
+from mjpatrol.locomotion.odometry import Odometry, update_all
 
 from .aibo import AiboHandles
 
@@ -32,14 +32,17 @@ class LocomotionConfig:
     """How a quadruped is driven. ``mode`` is "physics" (default) or "assisted"."""
 
     mode: str = "physics"
-    control_dt: float = 0.004  # s, gait update (every 2 physics steps of 2 ms)
+    # s, gait update: every 4 physics steps of 2 ms, the ERS-7's own joint-command frame
+    # (8 ms); docs/quadruped.md measures the gait from 4 to 20 ms
+    control_dt: float = 0.008
     odometry_source: str = "kinematic"
     noise_level: float = 0.0  # percent, Chapter 9.3.2 motion noise on odometry
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
+    # (re-measured at the 8 ms control tick; at 4 ms it read 1.084 ... 1.123)
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 1.084), (0.05, 1.084), (0.1, 1.122), (0.15, 1.138), (0.2, 1.134), (0.25, 1.126),
-        (0.3, 1.123))
+        (0.0, 1.065), (0.05, 1.065), (0.1, 1.123), (0.15, 1.153), (0.2, 1.149), (0.25, 1.142),
+        (0.3, 1.137))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
@@ -69,6 +72,7 @@ class AiboDriver:
                                  rng=np.random.default_rng(seed),
                                  slip=self.config.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
+        self.gyro_noise = 0.005  # rad/s, gyro white noise (the imu_gyro sensor's noise)
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
@@ -84,17 +88,8 @@ class AiboDriver:
 
     # --- one control tick ----------------------------------------------------------
     def control(self) -> None:
-        ph, h, dt = self.physics, self.h, self.config.control_dt
-        yaw, roll, pitch = h.imu_attitude(ph)
-        v_odo = self.odometry.forward_speed if self._speed_feedback else float("nan")
-        q = self.gait.step(dt, yaw, v_odo, roll, pitch)
-        h.set_leg_targets(ph, q)
-        gyro_z = float(h.imu_gyro(ph, self._rng)[2])
-        self.odometry.update(dt, h.leg_angles(ph), self.gait.state.planted,
-                             self.gait.state.twist, yaw_rate=gyro_z, tilt=(roll, pitch))
-        h.set_head_targets(ph, self.head.step(dt, yaw))
-        if self.config.mode == "assisted":
-            self._assist(yaw)
+        """One control tick of this robot alone (:class:`Team` ticks several at once)."""
+        Team(self.physics, [self]).tick()
 
     def _assist(self, yaw: float) -> None:
         d = self.physics.data.ptr
@@ -112,23 +107,87 @@ class AiboDriver:
         d.xfrc_applied[self.h.torso_body] = f
 
 
-def run(physics, drivers: Sequence[AiboDriver], seconds: float,
+class Team:
+    """Drivers of one physics ticked together: sensors read and targets written with one
+    fancy index each, the trot's leg layer and the leg odometry vectorized over robots.
+
+    Per tick and robot only the scalar feedback loops (heading, speed, attitude, head)
+    run in Python (``mjpatrol bench quadruped`` prints the real-time factor).
+    """
+
+    def __init__(self, physics, drivers: Sequence[AiboDriver]) -> None:
+        self.physics = physics
+        self.drivers = list(drivers)
+        hs = [drv.h for drv in self.drivers]
+        quat = np.array([h.sensor_adr["imu_quat"] for h in hs])
+        gyro = np.array([h.sensor_adr["imu_gyro"] for h in hs])
+        self._quat = quat[:, None] + np.arange(4)
+        self._gyro_z = gyro + 2
+        self._leg_q = np.concatenate([h.leg_qpos for h in hs])
+        self._leg_ctrl = np.concatenate([h.leg_ctrl for h in hs])
+        self._head_ctrl = np.concatenate([h.head_ctrl for h in hs])
+        # robots with the same gait parameters share one vectorized leg pass
+        groups: dict[GaitParams, list[int]] = {}
+        for i, drv in enumerate(self.drivers):
+            groups.setdefault(drv.gait.params, []).append(i)
+        self._groups = [(idx, [self.drivers[i].gait for i in idx]) for idx in groups.values()]
+        self._odos = [drv.odometry for drv in self.drivers]
+        self._assisted = [drv for drv in self.drivers if drv.config.mode == "assisted"]
+
+    def tick(self) -> None:
+        """Read the IMUs and encoders, step gaits, odometry and heads, write the targets."""
+        d = self.physics.data.ptr
+        n = len(self.drivers)
+        quats = d.sensordata[self._quat].tolist()
+        gyro_z = d.sensordata[self._gyro_z].tolist()
+        yaws, tilts, rates = [], [], []
+        for drv, (w, x, y, z), gz in zip(self.drivers, quats, gyro_z, strict=True):
+            yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+            pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+            dt = drv.config.control_dt
+            v_odo = drv.odometry.forward_speed if drv._speed_feedback else float("nan")
+            drv.gait.plan(dt, yaw, v_odo, roll, pitch)
+            yaws.append(yaw)
+            tilts.append((roll, pitch))
+            rates.append(gz + drv._rng.normal(0.0, drv.gyro_noise))
+        q = np.empty((n, 4, 3))
+        for idx, gaits in self._groups:
+            q[idx] = trot_joint_targets(gaits)
+        d.ctrl[self._leg_ctrl] = q.reshape(-1)
+        legs = d.qpos[self._leg_q].reshape(n, 4, 3)
+        dt = self.drivers[0].config.control_dt
+        update_all(self._odos, dt, legs, [drv.gait.state.planted for drv in self.drivers],
+                   [drv.gait.state.twist for drv in self.drivers], rates, tilts)
+        d.ctrl[self._head_ctrl] = [v for drv, yaw in zip(self.drivers, yaws, strict=True)
+                                   for v in drv.head.step(dt, yaw)]
+        for drv in self._assisted:
+            drv._assist(yaws[self.drivers.index(drv)])
+
+
+def run(physics, drivers: Sequence[AiboDriver] | Team, seconds: float,
         on_tick: Callable[[float], None] | None = None) -> None:
     """Advance ``physics`` by ``seconds``, ticking every driver at its control rate.
 
+    ``drivers``: the robots (or a prebuilt :class:`Team` of them, reused across calls).
     ``on_tick(t)`` is called after each control tick (logging, cameras, new commands).
     """
-    if not drivers:
-        raise UserError("no robots to run", "attach at least one Aibo and make its driver")
+    team = drivers if isinstance(drivers, Team) else None
+    if team is None:
+        if not drivers:
+            raise UserError("no robots to run", "attach at least one Aibo and make its driver")
+        team = Team(physics, drivers)
     m, d = physics.model.ptr, physics.data.ptr
-    cdt = drivers[0].config.control_dt
+    cdt = team.drivers[0].config.control_dt
+    if any(drv.config.control_dt != cdt for drv in team.drivers):
+        raise UserError("robots with different control rates in one run",
+                        "give every robot the same LocomotionConfig.control_dt")
     nsub = max(1, round(cdt / m.opt.timestep))
     ticks = int(round(seconds / cdt))
     if seconds > 0:
         ticks = max(ticks, 1)  # never a silent no-op (callers loop on physics time)
     for _ in range(ticks):
-        for drv in drivers:
-            drv.control()
+        team.tick()
         mujoco.mj_step(m, d, nstep=nsub)
         if not np.isfinite(d.qacc).all():
             from mjpatrol.errors import SimulationError
