@@ -72,7 +72,10 @@ class AiboDriver:
                                  rng=np.random.default_rng(seed),
                                  slip=self.config.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
-        self.gyro_noise = 0.005  # rad/s, gyro white noise (the imu_gyro sensor's noise)
+        # Gyro white noise as an angle random walk (rad/√s): the rate averaged over a tick
+        # of dt s has std arw/√dt, so the heading's random walk does not depend on the
+        # control rate (0.005 rad/s per 4 ms sample before, the imu_gyro sensor's noise).
+        self.gyro_arw = 0.005 * math.sqrt(0.004)
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
@@ -133,13 +136,32 @@ class Team:
         self._groups = [(idx, [self.drivers[i].gait for i in idx]) for idx in groups.values()]
         self._odos = [drv.odometry for drv in self.drivers]
         self._assisted = [drv for drv in self.drivers if drv.config.mode == "assisted"]
+        self._gyro_sum = np.zeros(len(self.drivers))
+        self._gyro_steps = 0
+
+    def step_physics(self, nsub: int) -> None:
+        """``nsub`` physics steps, summing the gyros' z rates for the next tick."""
+        m, d = self.physics.model.ptr, self.physics.data.ptr
+        idx, acc = self._gyro_z, self._gyro_sum
+        for _ in range(nsub):
+            mujoco.mj_step(m, d)
+            acc += d.sensordata[idx]
+        self._gyro_steps += nsub
 
     def tick(self) -> None:
         """Read the IMUs and encoders, step gaits, odometry and heads, write the targets."""
         d = self.physics.data.ptr
         n = len(self.drivers)
         quats = d.sensordata[self._quat].tolist()
-        gyro_z = d.sensordata[self._gyro_z].tolist()
+        # the gyro's z rate averaged over the physics steps since the last tick (a
+        # rate-integrating gyro): sampling it once per 8 ms tick aliased the footfall
+        # spikes into a heading bias of ~3° per 20 s, phase-locked to the gait
+        if self._gyro_steps:
+            gyro_z = (self._gyro_sum / self._gyro_steps).tolist()
+        else:
+            gyro_z = d.sensordata[self._gyro_z].tolist()
+        self._gyro_sum[:] = 0.0
+        self._gyro_steps = 0
         yaws, tilts, rates = [], [], []
         for drv, (w, x, y, z), gz in zip(self.drivers, quats, gyro_z, strict=True):
             yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -150,7 +172,7 @@ class Team:
             drv.gait.plan(dt, yaw, v_odo, roll, pitch)
             yaws.append(yaw)
             tilts.append((roll, pitch))
-            rates.append(gz + drv._rng.normal(0.0, drv.gyro_noise))
+            rates.append(gz + drv._rng.normal(0.0, drv.gyro_arw / math.sqrt(dt)))
         q = np.empty((n, 4, 3))
         for idx, gaits in self._groups:
             q[idx] = trot_joint_targets(gaits)
@@ -188,7 +210,7 @@ def run(physics, drivers: Sequence[AiboDriver] | Team, seconds: float,
         ticks = max(ticks, 1)  # never a silent no-op (callers loop on physics time)
     for _ in range(ticks):
         team.tick()
-        mujoco.mj_step(m, d, nstep=nsub)
+        team.step_physics(nsub)
         if not np.isfinite(d.qacc).all():
             from mjpatrol.errors import SimulationError
 
