@@ -149,8 +149,8 @@ class GaitParams:
     # Forward speed the body actually reaches per commanded speed (open loop), measured
     # by `mjpatrol bench quadruped --calibrate`; the controller divides by it.
     calibration: tuple[tuple[float, float], ...] = (
-        (0.0, 1.15), (0.05, 1.15), (0.1, 1.138), (0.15, 1.135), (0.2, 1.14), (0.25, 1.139),
-        (0.3, 1.137))
+        (0.0, 1.148), (0.05, 1.148), (0.1, 1.141), (0.15, 1.137), (0.2, 1.141), (0.25, 1.139),
+        (0.3, 1.138))
 
 
 @dataclass

@@ -32,17 +32,17 @@ class LocomotionConfig:
     """How a quadruped is driven. ``mode`` is "physics" (default) or "assisted"."""
 
     mode: str = "physics"
-    # s, gait update: every 4 physics steps of 2 ms, the ERS-7's own joint-command frame
-    # (8 ms); docs/quadruped.md measures the gait from 4 to 20 ms
-    control_dt: float = 0.008
+    # s, gait update: every 5 physics steps of 2 ms, ten ticks per 10 Hz camera frame
+    # (the ERS-7 sent joint frames every 8 ms); docs/quadruped.md measures 4 to 20 ms
+    control_dt: float = 0.010
     odometry_source: str = "kinematic"
     noise_level: float = 0.0  # percent, Chapter 9.3.2 motion noise on odometry
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
-    # (re-measured at the 8 ms control tick; at 4 ms it read 1.084 ... 1.123)
+    # (re-measured at the 10 ms control tick; at 4 ms it read 1.084 ... 1.123)
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 1.065), (0.05, 1.065), (0.1, 1.123), (0.15, 1.153), (0.2, 1.149), (0.25, 1.142),
-        (0.3, 1.137))
+        (0.0, 1.073), (0.05, 1.073), (0.1, 1.126), (0.15, 1.157), (0.2, 1.152), (0.25, 1.145),
+        (0.3, 1.14))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
