@@ -80,3 +80,27 @@ def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
     assert abs(math.degrees(math.atan2(view[1], view[0]))) < 3.0
     assert abs(math.degrees(rig.handles.head_angles(rig.physics)[1]) + 60) < 6.0
     assert np.isfinite(rig.handles.imu_gyro(rig.physics)).all()
+
+
+def test_run_ticks_each_driver_at_its_own_control_rate():
+    """run() used the first driver's control_dt for every robot (defect 1f)."""
+    from mjpatrol.sim.mujoco.robots.aibo_control import AiboDriver, run
+    from mjpatrol.sim.mujoco.robots.aibo_media import leader_follower
+
+    physics, (a, b) = leader_follower()
+    fast = AiboDriver(physics, a.h, LocomotionConfig(control_dt=0.004), seed=0)
+    slow = AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.01), seed=1)
+    counts = {"fast": 0, "slow": 0}
+
+    def count(name, f):  # a tick plans the gait once (Team ticks robots in one pass)
+        def g(*args, **kw):
+            counts[name] += 1
+            return f(*args, **kw)
+        return g
+
+    fast.gait.plan = count("fast", fast.gait.plan)
+    slow.gait.plan = count("slow", slow.gait.plan)
+    run(physics, [fast, slow], 1.0)
+    assert counts == {"fast": 250, "slow": 100}
+    with pytest.raises(UserError):
+        run(physics, [AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.003))], 0.1)

@@ -20,6 +20,7 @@ import numpy as np
 from mjpatrol.errors import UserError
 from mjpatrol.locomotion.gait import GaitParams, TrotController, trot_joint_targets
 from mjpatrol.locomotion.head import HeadController
+from mjpatrol.locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from mjpatrol.locomotion.odometry import Odometry, update_all
 
 from .aibo import AiboHandles
@@ -36,7 +37,14 @@ class LocomotionConfig:
     # (the ERS-7 sent joint frames every 8 ms); docs/quadruped.md measures 4 to 20 ms
     control_dt: float = 0.010
     odometry_source: str = "kinematic"
-    noise_level: float = 0.0  # percent, Chapter 9.3.2 motion noise on odometry
+    noise_level: float = 0.0  # percent, Chapter 9.3.2 executed-motion noise (MotionNoise)
+    noise_correlation_time: float = DEFAULT_CORRELATION_TIME  # s, its time grid
+    # Yaw-rate sensor the heading estimate integrates: per-robot constant bias (drawn from
+    # the seed with this std) plus white noise per read. The ERS-7 had none; docs say why.
+    gyro_bias_std: float = 0.002  # rad/s (0.11°/s: ~2° of heading drift in 20 s)
+    # rad/s: white noise of a rate read over 4 ms; reads over other ticks scale as an angle
+    # random walk (std ∝ 1/√dt), so the heading's random walk is rate independent
+    gyro_noise: float = 0.005
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
     # (re-measured at the 10 ms control tick; at 4 ms it read 1.084 ... 1.123)
@@ -53,6 +61,28 @@ class LocomotionConfig:
                             f"use one of {', '.join(MODES)} (physics is the realistic default)")
 
 
+HEAD_LEAD_FRACTION = 0.7  # of (kv + damping)/kp: 1.0 overshot 7% on 0.1 rad steps (4 ms ZOH)
+
+
+def head_feedforward(physics, handles: AiboHandles) -> dict[str, np.ndarray]:
+    """Head servo feed-forward gains from the compiled model (the robot's servo spec).
+
+    A position servo gives torque kp (u - q) - kv q̇ - b q̇; with u = r + lead ṙ + ff r̈ and
+    lead = (kv + b)/kp, ff = I/kp it tracks r exactly (I: the joint's inertia at home).
+    """
+    m, d = physics.model.ptr, physics.data.ptr
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_forward(m, d)  # derived quantities only (the mass matrix); state untouched
+    mujoco.mj_fullM(m, d, full)
+    lead, ff = np.zeros(3), np.zeros(3)
+    for i, a in enumerate(handles.head_ctrl):
+        kp, kv = m.actuator_gainprm[a, 0], -m.actuator_biasprm[a, 2]
+        dof = int(m.jnt_dofadr[m.actuator_trnid[a, 0]])
+        lead[i] = HEAD_LEAD_FRACTION * (kv + m.dof_damping[dof]) / kp
+        ff[i] = full[dof, dof] / kp
+    return {"lead": lead, "accel_ff": ff}
+
+
 class AiboDriver:
     """One robot's controllers, bound to its handles in a compiled physics."""
 
@@ -65,34 +95,44 @@ class AiboDriver:
         # speed loop that would fight the servo
         self._speed_feedback = self.config.speed_feedback and self.config.mode == "physics"
         self.gait = TrotController(self.config.gait)
-        self.head = HeadController()
+        self.head = HeadController(**head_feedforward(physics, handles))
+        self.head.reset(handles.head_angles(physics))
+        # the start pose is given to the robot (where it was put), then it is on its own
         x, y, yaw = handles.pose2d(physics)
-        self.odometry = Odometry(x, y, yaw, source=self.config.odometry_source,
-                                 noise_level=self.config.noise_level,
-                                 rng=np.random.default_rng(seed),
-                                 slip=self.config.odometry_slip)
+        cfg = self.config
+        self.noise = MotionNoise(cfg.noise_level, np.random.default_rng(seed),
+                                 cfg.noise_correlation_time)
+        self.odometry = Odometry(x, y, yaw, source=cfg.odometry_source, noise=self.noise,
+                                 slip=cfg.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
-        # Gyro white noise as an angle random walk (rad/√s): the rate averaged over a tick
-        # of dt s has std arw/√dt, so the heading's random walk does not depend on the
-        # control rate (0.005 rad/s per 4 ms sample before, the imu_gyro sensor's noise).
-        self.gyro_arw = 0.005 * math.sqrt(0.004)
+        self.gyro_bias = float(self._rng.normal(0.0, cfg.gyro_bias_std))
+        self._gyro = (0.0, 0)  # z rate summed over physics steps since the last tick, steps
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
 
     # --- commands ------------------------------------------------------------------
     def command(self, vx: float, wz: float = 0.0) -> None:
+        """Walk at ``vx`` m/s turning at ``wz`` rad/s; streaming it at any rate is the same."""
         self.gait.command(vx, wz)
-        self.odometry.new_segment()
 
     def turn_by(self, angle: float) -> None:
-        self.gait.turn_by(angle, self.h.imu_yaw(self.physics))
-        self.odometry.new_segment()
+        """Turn in place by ``angle`` (rad) as the robot's own heading estimate measures it."""
+        self.gait.turn_by(angle, self.odometry.yaw)
+
+    @property
+    def yaw_estimate(self) -> float:
+        return self.odometry.yaw
 
     # --- one control tick ----------------------------------------------------------
     def control(self) -> None:
         """One control tick of this robot alone (:class:`Team` ticks several at once)."""
         Team(self.physics, [self]).tick()
+
+    def _true_yaw(self) -> float:
+        # the assisted servo is a force from the world (not the robot's control): it may
+        # use the world's state
+        return self.h.pose2d(self.physics)[2]
 
     def _assist(self, yaw: float) -> None:
         d = self.physics.data.ptr
@@ -115,84 +155,129 @@ class Team:
     fancy index each, the trot's leg layer and the leg odometry vectorized over robots.
 
     Per tick and robot only the scalar feedback loops (heading, speed, attitude, head)
-    run in Python (``mjpatrol bench quadruped`` prints the real-time factor).
+    run in Python (``mjpatrol bench quadruped`` prints the real-time factor). The gyro is
+    rate-integrating: :meth:`step_physics` sums its z rate over every physics step, and a
+    tick reads the average since that robot's previous tick (one sample per 8-10 ms tick
+    aliased the footfall spikes into a heading bias of ~3° per 20 s, phase-locked to the
+    gait).
     """
 
     def __init__(self, physics, drivers: Sequence[AiboDriver]) -> None:
         self.physics = physics
         self.drivers = list(drivers)
-        hs = [drv.h for drv in self.drivers]
-        quat = np.array([h.sensor_adr["imu_quat"] for h in hs])
-        gyro = np.array([h.sensor_adr["imu_gyro"] for h in hs])
-        self._quat = quat[:, None] + np.arange(4)
-        self._gyro_z = gyro + 2
-        self._leg_q = np.concatenate([h.leg_qpos for h in hs])
-        self._leg_ctrl = np.concatenate([h.leg_ctrl for h in hs])
-        self._head_ctrl = np.concatenate([h.head_ctrl for h in hs])
-        # robots with the same gait parameters share one vectorized leg pass
-        groups: dict[GaitParams, list[int]] = {}
-        for i, drv in enumerate(self.drivers):
-            groups.setdefault(drv.gait.params, []).append(i)
-        self._groups = [(idx, [self.drivers[i].gait for i in idx]) for idx in groups.values()]
-        self._odos = [drv.odometry for drv in self.drivers]
-        self._assisted = [drv for drv in self.drivers if drv.config.mode == "assisted"]
-        self._gyro_sum = np.zeros(len(self.drivers))
-        self._gyro_steps = 0
+        self._gyro_z = np.array([drv.h.sensor_adr["imu_gyro"] + 2 for drv in self.drivers])
+        # the gyro sums live on the drivers between calls (a new Team picks them up), so
+        # running in pieces is the same as running at once
+        self._gyro_sum = np.array([drv._gyro[0] for drv in self.drivers], dtype=float)
+        self._gyro_steps = np.array([drv._gyro[1] for drv in self.drivers], dtype=int)
+        self._subsets: dict[tuple[int, ...], list[_Subset]] = {}
+
+    def _batches(self, idx: tuple[int, ...]) -> list[_Subset]:
+        """The drivers ``idx`` in batches of one control rate each (cached)."""
+        subs = self._subsets.get(idx)
+        if subs is None:
+            rates: dict[float, list[int]] = {}
+            for i in idx:
+                rates.setdefault(self.drivers[i].config.control_dt, []).append(i)
+            subs = self._subsets[idx] = [_Subset(self.drivers, tuple(r))
+                                         for r in rates.values()]
+        return subs
 
     def step_physics(self, nsub: int) -> None:
-        """``nsub`` physics steps, summing the gyros' z rates for the next tick."""
+        """``nsub`` physics steps, summing the gyros' z rates for the next ticks."""
         m, d = self.physics.model.ptr, self.physics.data.ptr
         idx, acc = self._gyro_z, self._gyro_sum
         for _ in range(nsub):
             mujoco.mj_step(m, d)
             acc += d.sensordata[idx]
         self._gyro_steps += nsub
+        for drv, a, k in zip(self.drivers, acc.tolist(), self._gyro_steps.tolist(),
+                             strict=True):
+            drv._gyro = (a, k)
 
-    def tick(self) -> None:
-        """Read the IMUs and encoders, step gaits, odometry and heads, write the targets."""
+    def tick(self, due: tuple[int, ...] | None = None) -> None:
+        """One control tick of the drivers ``due`` (default all): read the IMUs and
+        encoders, step gaits, odometry and heads, write the joint targets."""
+        for sub in self._batches(tuple(range(len(self.drivers))) if due is None else due):
+            self._tick(sub)
+
+    def _tick(self, sub: _Subset) -> None:
         d = self.physics.data.ptr
-        n = len(self.drivers)
-        quats = d.sensordata[self._quat].tolist()
-        # the gyro's z rate averaged over the physics steps since the last tick (a
-        # rate-integrating gyro): sampling it once per 8 ms tick aliased the footfall
-        # spikes into a heading bias of ~3° per 20 s, phase-locked to the gait
-        if self._gyro_steps:
-            gyro_z = (self._gyro_sum / self._gyro_steps).tolist()
-        else:
-            gyro_z = d.sensordata[self._gyro_z].tolist()
-        self._gyro_sum[:] = 0.0
-        self._gyro_steps = 0
-        yaws, tilts, rates = [], [], []
-        for drv, (w, x, y, z), gz in zip(self.drivers, quats, gyro_z, strict=True):
-            yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        t = float(d.time)
+        quats = d.sensordata[sub.quat].tolist()
+        idx = sub.idx_array
+        steps = self._gyro_steps[idx]
+        raw = np.where(steps > 0, self._gyro_sum[idx] / np.maximum(steps, 1),
+                       d.sensordata[self._gyro_z[idx]]).tolist()
+        self._gyro_sum[idx] = 0.0
+        self._gyro_steps[idx] = 0
+        for drv in sub.drivers:
+            drv._gyro = (0.0, 0)
+        tilts, rates = [], []
+        for drv, (w, x, y, z), gz in zip(sub.drivers, quats, raw, strict=True):
             roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
             pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-            dt = drv.config.control_dt
+            cfg = drv.config
+            dt = cfg.control_dt
             v_odo = drv.odometry.forward_speed if drv._speed_feedback else float("nan")
-            drv.gait.plan(dt, yaw, v_odo, roll, pitch)
-            yaws.append(yaw)
+            # heading on the robot's own estimate; legs driven with the world's noise factors
+            drv.gait.plan(dt, drv.odometry.yaw, v_odo, roll, pitch, drv.noise.factors(t))
             tilts.append((roll, pitch))
-            rates.append(gz + drv._rng.normal(0.0, drv.gyro_arw / math.sqrt(dt)))
+            # white rate noise of a 4 ms read, as an angle random walk: std ∝ 1/√dt, so
+            # the heading's random walk does not depend on the tick
+            noise = cfg.gyro_noise * math.sqrt(GYRO_NOISE_DT / dt)
+            rates.append(gz + drv._rng.normal(0.0, noise) + drv.gyro_bias)
+        n = len(sub.drivers)
         q = np.empty((n, 4, 3))
-        for idx, gaits in self._groups:
-            q[idx] = trot_joint_targets(gaits)
-        d.ctrl[self._leg_ctrl] = q.reshape(-1)
-        legs = d.qpos[self._leg_q].reshape(n, 4, 3)
-        dt = self.drivers[0].config.control_dt
-        update_all(self._odos, dt, legs, [drv.gait.state.planted for drv in self.drivers],
-                   [drv.gait.state.twist for drv in self.drivers], rates, tilts)
-        d.ctrl[self._head_ctrl] = [v for drv, yaw in zip(self.drivers, yaws, strict=True)
-                                   for v in drv.head.step(dt, yaw)]
-        for drv in self._assisted:
-            drv._assist(yaws[self.drivers.index(drv)])
+        for rows, gaits in sub.groups:
+            q[rows] = trot_joint_targets(gaits)
+        d.ctrl[sub.leg_ctrl] = q.reshape(-1)
+        legs = d.qpos[sub.leg_q].reshape(n, 4, 3)
+        dt = sub.drivers[0].config.control_dt
+        update_all(sub.odos, dt, legs, [drv.gait.state.planted for drv in sub.drivers],
+                   [drv.gait.state.twist for drv in sub.drivers], rates, tilts, [t] * n)
+        d.ctrl[sub.head_ctrl] = [v for drv in sub.drivers
+                                 for v in drv.head.step(drv.config.control_dt,
+                                                        drv.odometry.yaw)]
+        for drv in sub.assisted:
+            drv._assist(drv._true_yaw())
+
+
+GYRO_NOISE_DT = 0.004  # s: the read interval LocomotionConfig.gyro_noise is quoted for
+
+
+class _Subset:
+    """Stacked indices of some of a team's drivers (all of them, or those due)."""
+
+    def __init__(self, drivers: list[AiboDriver], idx: tuple[int, ...]) -> None:
+        self.idx_array = np.array(idx, dtype=int)
+        self.drivers = [drivers[i] for i in idx]
+        if len({drv.config.control_dt for drv in self.drivers}) > 1:
+            raise UserError("robots ticked together need one control_dt",
+                            "tick robots with different rates separately (run does)")
+        hs = [drv.h for drv in self.drivers]
+        self.quat = np.array([h.sensor_adr["imu_quat"] for h in hs])[:, None] + np.arange(4)
+        self.leg_q = np.concatenate([h.leg_qpos for h in hs])
+        self.leg_ctrl = np.concatenate([h.leg_ctrl for h in hs])
+        self.head_ctrl = np.concatenate([h.head_ctrl for h in hs])
+        # robots with the same gait parameters share one vectorized leg pass
+        groups: dict[GaitParams, list[int]] = {}
+        for i, drv in enumerate(self.drivers):
+            groups.setdefault(drv.gait.params, []).append(i)
+        self.groups = [(rows, [self.drivers[i].gait for i in rows]) for rows in groups.values()]
+        self.odos = [drv.odometry for drv in self.drivers]
+        self.assisted = [drv for drv in self.drivers if drv.config.mode == "assisted"]
 
 
 def run(physics, drivers: Sequence[AiboDriver] | Team, seconds: float,
         on_tick: Callable[[float], None] | None = None) -> None:
-    """Advance ``physics`` by ``seconds``, ticking every driver at its control rate.
+    """Advance ``physics`` by ``seconds``, ticking every driver at its own control rate.
 
-    ``drivers``: the robots (or a prebuilt :class:`Team` of them, reused across calls).
-    ``on_tick(t)`` is called after each control tick (logging, cameras, new commands).
+    ``drivers``: the robots, or a prebuilt :class:`Team` of them (reused across calls).
+    Each driver's ``control_dt`` must be a whole number of physics steps; the loop steps
+    physics in chunks of the greatest common divisor and ticks a driver whenever its
+    period has elapsed (so a 4 ms and a 10 ms driver each run at their own rate).
+    ``on_tick(t)`` is called after each chunk (logging, cameras, new commands).
     """
     team = drivers if isinstance(drivers, Team) else None
     if team is None:
@@ -200,17 +285,28 @@ def run(physics, drivers: Sequence[AiboDriver] | Team, seconds: float,
             raise UserError("no robots to run", "attach at least one Aibo and make its driver")
         team = Team(physics, drivers)
     m, d = physics.model.ptr, physics.data.ptr
-    cdt = team.drivers[0].config.control_dt
-    if any(drv.config.control_dt != cdt for drv in team.drivers):
-        raise UserError("robots with different control rates in one run",
-                        "give every robot the same LocomotionConfig.control_dt")
-    nsub = max(1, round(cdt / m.opt.timestep))
-    ticks = int(round(seconds / cdt))
+    nsubs = []
+    for drv in team.drivers:
+        n = drv.config.control_dt / m.opt.timestep
+        if round(n) < 1 or abs(n - round(n)) > 1e-6:
+            raise UserError(f"control_dt {drv.config.control_dt} s is not a whole number of "
+                            f"{m.opt.timestep} s physics steps",
+                            "choose control_dt as a multiple of the model timestep")
+        nsubs.append(int(round(n)))
+    chunk = math.gcd(*nsubs)
+    chunks = int(round(seconds / (chunk * m.opt.timestep)))
     if seconds > 0:
-        ticks = max(ticks, 1)  # never a silent no-op (callers loop on physics time)
-    for _ in range(ticks):
-        team.tick()
-        team.step_physics(nsub)
+        chunks = max(chunks, 1)  # never a silent no-op (callers loop on physics time)
+    same = len(set(nsubs)) == 1
+    for _ in range(chunks):
+        if same:
+            team.tick()
+        else:
+            k = int(round(d.time / (chunk * m.opt.timestep)))  # chunk index, world clock
+            due = tuple(i for i, n in enumerate(nsubs) if (k * chunk) % n == 0)
+            if due:
+                team.tick(due)
+        team.step_physics(chunk)
         if not np.isfinite(d.qacc).all():
             from mjpatrol.errors import SimulationError
 
