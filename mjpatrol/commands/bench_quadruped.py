@@ -138,43 +138,48 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _speed(seconds: float, config, seed: int) -> tuple[float, float, float]:
-    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera."""
+def _speed(seconds: float, config, seed: int, rounds: int = 3) -> tuple[float, float, float]:
+    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera.
+
+    The three are measured in turn, ``rounds`` times, and each keeps its best round: on a
+    shared machine another process's burst otherwise lands on one of them and skews the
+    ratio (best-of-n, as timeit does)."""
     import mujoco
 
     from mjpatrol.sim.mujoco.robots import aibo_trials as trials
     from mjpatrol.sim.mujoco.robots.aibo_camera import HeadCamera
     from mjpatrol.sim.mujoco.robots.aibo_control import run
 
-    rig = trials.make_rig(config, seed)
-    m, d = rig.physics.model.ptr, rig.physics.data.ptr
-    n = int(seconds / m.opt.timestep)
-    t = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=n)
-    bare = seconds / (time.perf_counter() - t)
+    def bare_rtf() -> float:
+        rig = trials.make_rig(config, seed)
+        m, d = rig.physics.model.ptr, rig.physics.data.ptr
+        t = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep))
+        return seconds / (time.perf_counter() - t)
 
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    t = time.perf_counter()
-    run(rig.physics, [rig.driver], seconds)
-    loop = seconds / (time.perf_counter() - t)
-
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    frames = [0]
-    with HeadCamera(rig.physics, 160, 120, quality="sensor") as camera:
+    def loop_rtf(camera: bool) -> float:
+        rig = trials.make_rig(config, seed)
+        rig.driver.command(0.2, 0.3)
+        cam = HeadCamera(rig.physics, 160, 120, quality="sensor") if camera else None
         next_frame = [0.0]
 
         def shoot(now: float) -> None:
             if now >= next_frame[0]:
-                camera.render(rig.handles, copy=False)
-                frames[0] += 1
+                cam.render(rig.handles, copy=False)
                 next_frame[0] += 0.1
 
         t = time.perf_counter()
-        run(rig.physics, [rig.driver], seconds, shoot)
-        cam = seconds / (time.perf_counter() - t)
-    return bare, loop, cam
+        run(rig.physics, [rig.driver], seconds, shoot if camera else None)
+        rtf = seconds / (time.perf_counter() - t)
+        if cam is not None:
+            cam.close()
+        return rtf
+
+    best = [0.0, 0.0, 0.0]
+    for _ in range(rounds):
+        for i, f in enumerate((bare_rtf, lambda: loop_rtf(False), lambda: loop_rtf(True))):
+            best[i] = max(best[i], f())
+    return best[0], best[1], best[2]
 
 
 def _calibrate(args: argparse.Namespace) -> int:

@@ -8,7 +8,7 @@ so a follower's tracker keeps its anchor's patch apart from a neighbour's).
 
 Obstacles (circles and rectangles of :mod:`mjpatrol.formation.course`, or anything with
 their fields) become static cylinders and boxes named ``obstacle_<i>``, all in geom group
-:data:`OBSTACLE_GROUP`, so IR events, renders and the obstacle courses of issue #12 find
+``OBSTACLE_GROUP`` (1), so IR events, renders and the obstacle courses of issue #12 find
 them by group or name. They collide with the robots and the head cameras and IR rangers
 see them.
 
@@ -30,6 +30,7 @@ import numpy as np
 from ....formation.geometry import Pose
 from ....formation.shape import Formation
 from ..robots.aibo import Aibo, AiboHandles, attach, make_arena
+from ..robots.aibo_ir import OBSTACLE_GROUP, add_obstacle
 
 #: Rear-patch colours (RGBA, emission 1) by robot id: orange (the leader of Fig 9.1),
 #: blue, green, magenta, yellow, cyan; HSV hues 20°, 220°, 130°, 300°, 55°, 185°.
@@ -37,8 +38,10 @@ PATCH_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (1.0, 0.35, 0.0, 1.0), (0.1, 0.4, 1.0, 1.0), (0.1, 0.85, 0.2, 1.0),
     (0.9, 0.1, 0.8, 1.0), (1.0, 0.9, 0.1, 1.0), (0.1, 0.9, 0.9, 1.0))
 
-#: Geom group of obstacles (robots use 2 for visuals, 3 for collision; the floor 0).
-OBSTACLE_GROUP = 1
+#: Obstacles are in geom group OBSTACLE_GROUP (1; robots use 2 for visuals, 3 for
+#: collision, the floor 0), named ``obstacle_<i>`` (robots.aibo_ir, whose IrMonitor
+#: names the obstacle an IR ray hit).
+__all__ = ["OBSTACLE_GROUP", "PATCH_COLOURS", "FormationScene", "build_formation_scene"]
 OBSTACLE_HEIGHT = 0.25  # m: above the head IR rangers (~0.2 m) so both see an obstacle
 OBSTACLE_RGBA = (0.55, 0.5, 0.45, 1.0)  # grey-brown, saturation 0.18: never a patch colour
 
@@ -128,29 +131,27 @@ def build_formation_scene(formation: Formation, leader_pose: Pose = (0.0, 0.0, 0
 
 
 def _add_obstacles(arena, obstacles: Sequence, height: float) -> list[str]:
+    """Circles and rectangles as tagged obstacles (:func:`..robots.aibo_ir.add_obstacle`);
+    returns their geom names."""
     from ....errors import UserError
 
     names = []
     for i, ob in enumerate(obstacles):
-        name = f"obstacle_{i}"
-        common = dict(name=name, group=OBSTACLE_GROUP, rgba=OBSTACLE_RGBA,
-                      contype=1, conaffinity=1)
         if hasattr(ob, "r"):
             if not ob.r > 0:
                 raise UserError(f"obstacle {i}: radius {ob.r} m", "give a radius > 0")
-            arena.worldbody.add("geom", type="cylinder", size=(ob.r, height / 2),
-                                pos=(ob.x, ob.y, height / 2), **common)
+            geom = add_obstacle(arena, str(i), (ob.x, ob.y), (ob.r, height / 2),
+                                OBSTACLE_RGBA, kind="cylinder")
         elif hasattr(ob, "hx"):
             if not (ob.hx > 0 and ob.hy > 0):
                 raise UserError(f"obstacle {i}: half sizes {ob.hx}, {ob.hy} m",
                                 "give half sizes > 0")
+            geom = add_obstacle(arena, str(i), (ob.cx, ob.cy), (ob.hx, ob.hy, height / 2),
+                                OBSTACLE_RGBA, kind="box")
             yaw = getattr(ob, "yaw", 0.0)
-            arena.worldbody.add("geom", type="box", size=(ob.hx, ob.hy, height / 2),
-                                pos=(ob.cx, ob.cy, height / 2),
-                                quat=(math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)),
-                                **common)
+            geom.quat = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         else:
             raise UserError(f"obstacle {i} is neither a circle nor a rectangle: {ob!r}",
                             "use mjpatrol.formation.course.Circle or Rect")
-        names.append(name)
+        names.append(geom.name)
     return names
