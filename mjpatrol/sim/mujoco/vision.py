@@ -1,0 +1,129 @@
+"""Followers' eyes in the physics formation: head-camera frames -> PatchEstimate.
+
+The MuJoCo glue around the pure perception of :mod:`mjpatrol.vision`: one reused
+:class:`~mjpatrol.sim.mujoco.robots.aibo_camera.HeadCamera` (sensor quality) renders each
+follower's head camera; :func:`mjpatrol.vision.detector.detect_patch` finds its anchor's
+patch blob; :func:`mjpatrol.vision.range_bearing.estimate_patch` turns it into range and
+bearing from the head encoders (forward kinematics of the compiled model) and the IMU
+attitude; a :class:`mjpatrol.vision.tracker.PatchTracker` per follower filters it.
+
+Colour models: each anchor's patch colour is calibrated once per scene on rendered
+frames, as the CMVision threshold files were made from camera images: a scratch copy of
+the start state points the follower's head at the patch and a segmentation render gives
+the patch pixels (:func:`mjpatrol.vision.detector.calibrate_patch_colour`). That uses
+the model's ground truth offline, before the run; the run itself never does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .robots.aibo_camera import HeadCamera
+
+
+class FollowerEyes:
+    """Every follower's camera and tracker of its anchor's patch.
+
+    ``anchor``: {follower id: anchor id}. ``timing``: a
+    :class:`~mjpatrol.sim.mujoco.formation.Timing` charged with render and vision time.
+    """
+
+    def __init__(self, scene, anchor: dict[int, int], size: tuple[int, int], timing) -> None:
+        from mjpatrol.vision.tracker import PatchTracker
+
+        from .robots.aibo_camera import camera_intrinsics, head_kinematics
+
+        self.scene = scene
+        self.anchor = dict(anchor)
+        self.timing = timing
+        self.camera = HeadCamera(scene.physics, *size, quality="sensor")
+        h0 = scene.handles[0]
+        self.intrinsics = camera_intrinsics(scene.physics, h0, *size)
+        self.kinematics = {i: head_kinematics(scene.physics, scene.handles[i])
+                           for i in self.anchor}
+        self.trackers = {i: PatchTracker() for i in self.anchor}
+        self.colours = {i: patch_colour(scene, self.camera, i, a)
+                        for i, a in self.anchor.items()}
+        self.frames = 0
+        self.last_frame: dict[int, np.ndarray] = {}
+        self.last_blob: dict[int, object] = {}
+        self.blob_log: list[tuple[float, int, object]] = []
+
+    def tilt(self, robot: int) -> float:
+        """Head tilt (rad, + down) of a follower: level. The patch centre sits ~0.1 m
+        below the camera, 11° down at 0.5 m, inside the 22.6° half field of view."""
+        return 0.0
+
+    def look(self, t: float) -> dict[int, object]:
+        """Render every follower's frame and return {follower: filtered PatchEstimate} for
+        those that see their anchor's patch now."""
+        from mjpatrol.vision.detector import detect_patch
+        from mjpatrol.vision.range_bearing import estimate_patch
+
+        scene, out = self.scene, {}
+        d = scene.data
+        for i in self.anchor:
+            h = scene.handles[i]
+            t0 = time.perf_counter()
+            frame = self.camera.render(h, copy=False)
+            t1 = time.perf_counter()
+            blob = detect_patch(frame, self.colours[i])
+            if blob is not None:
+                w, x, y, z = d.sensordata[h.sensor_adr["imu_quat"]:h.sensor_adr["imu_quat"] + 4]
+                roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+                pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+                rot, pos = self.kinematics[i].camera_pose(h.head_angles(scene.physics))
+                est = estimate_patch(blob, t, self.intrinsics, rot, pos, roll, pitch)
+                out[i] = self.trackers[i].update(est)
+            self.last_frame[i] = frame
+            self.last_blob[i] = blob
+            self.blob_log.append((t, i, blob))
+            self.frames += 1
+            self.timing.render += t1 - t0
+            self.timing.vision += time.perf_counter() - t1
+        return out
+
+    def close(self) -> None:
+        self.camera.close()
+
+
+def patch_colour(scene, camera: HeadCamera, follower: int, anchor: int):
+    """The HSV colour model of ``anchor``'s patch as ``follower``'s camera renders it
+    (calibrated on a scratch copy of the start state, head pointed at the patch)."""
+    import mujoco
+
+    from mjpatrol.vision.detector import calibrate_patch_colour
+
+    m = scene.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = scene.data.qpos
+    d.qvel[:] = 0.0
+    h, ha = scene.handles[follower], scene.handles[anchor]
+    patch = scene.physics.model.name2id(f"{ha.name}/rear_patch", "geom")
+    mujoco.mj_forward(m, d)
+    frames, masks = [], []
+    for offset in (0.0, 0.08, -0.08):  # patch at the centre and off it: vignetting-free
+        px, py = d.geom_xpos[patch][:2]
+        x, y, yaw = h.pose2d(scene.physics)
+        bearing = math.atan2(py - y, px - x) - yaw + offset
+        d.qpos[h.head_qpos[1]] = (bearing + math.pi) % (2 * math.pi) - math.pi
+        mujoco.mj_forward(m, d)
+        r = camera.renderer
+        r.update_scene(d, camera=h.camera, scene_option=camera.option)
+        frames.append(r.render().copy())
+        r.enable_segmentation_rendering()
+        try:
+            r.update_scene(d, camera=h.camera, scene_option=camera.option)
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        masks.append((seg[..., 0] == patch) & (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)))
+    if not any(mk.any() for mk in masks):
+        from ...errors import UserError
+
+        raise UserError(f"robot {follower} cannot see robot {anchor}'s patch from its slot",
+                        "put followers behind their anchors (|bearing| < 88° + 29°)")
+    return calibrate_patch_colour(frames, masks)
