@@ -1,0 +1,51 @@
+"""The formation in MuJoCo physics (mjpatrol.sim.mujoco.formation): three AIBO-like
+quadrupeds, followers on the OpenCV patch tracker of their head cameras, the same
+controllers and metrics as the kinematic engine. Short runs (tens of seconds each).
+
+Bound on the mean error (straight walk, visual control, window 5-20 s): 5 cm. The error
+budget at the 0.6 m triangle slot: the patch (0.07 m tall) seen 0.51 m away is ~20 px
+tall, so one pixel-quantisation sigma (0.35 px) is 1.8 % of range, 9 mm; three sigma
+27 mm. The trot moves the torso ±1 cm per stride (3 cm strides at 0.15 m/s, body sway of
+the diagonal pairs) and the gait's speed loop settles within ~1 % of its command. 27 + 10
++ a few mm of lag: about 4-5 cm. Measured: ~2 cm (docs/formations.md).
+"""
+
+import numpy as np
+import pytest
+
+from mjpatrol.formation.course import parse_course
+from mjpatrol.formation.metrics import formation_summary
+from mjpatrol.formation.shape import triangle
+from mjpatrol.sim.mujoco.formation import run_formation
+
+pytestmark = pytest.mark.physics
+MEAN_ERROR_BOUND = 0.05  # m, derived in the module docstring
+
+
+def test_three_aibos_hold_the_triangle_on_a_straight_walk_under_visual_control():
+    log = run_formation(triangle(), parse_course("straight"), "visual", 20.0, seed=0)
+    doc = formation_summary(log, engine="mujoco", seed=0)
+    assert doc["window"] == [5.0, 20.0]
+    # the leader walked the course: ~0.15 m/s straight ahead (ground truth)
+    lead = log.true[0]
+    assert 2.5 < lead[-1, 0] - lead[0, 0] < 3.5 and abs(lead[-1, 1]) < 0.2
+    for f in doc["followers"]:
+        assert f["mean_abs_error"] < MEAN_ERROR_BOUND, f
+        assert f["max_error"] < 2 * MEAN_ERROR_BOUND, f
+        # the patch was tracked in >= 95 % of the visual-mode frames
+        assert f["patch_visible"] >= 0.95, f
+        assert any(m["mode"] == "visual" for m in f["modes"])
+    # the followers walked too (not a standing triangle): same distance as the leader
+    for i in (1, 2):
+        assert abs((log.true[i, -1, 0] - log.true[i, 0, 0]) - (lead[-1, 0] - lead[0, 0])) < 0.1
+
+
+def test_same_seed_same_numbers():
+    course = parse_course("turn:30")
+    runs = [run_formation(triangle(), course, "multiplexing", 3.0, seed=s, noise=20.0)
+            for s in (4, 4, 5)]
+    a, b, c = runs
+    for name in ("true", "odom", "cmd", "seen"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.modes == b.modes and a.heads == b.heads
+    assert not np.array_equal(a.true, c.true)  # the seed does reach the physics
