@@ -40,6 +40,9 @@ def avoid_offset(points: list[tuple[float, float]], clearance: float) -> float:
     return 0.0
 
 
+TURN_TOLERANCE = math.radians(1.0)  # rad: a turn in place ends inside this band
+
+
 class LeaderController:
     """Leader of the formation (mode label ``leader``); :attr:`leg_ends` logs when each
     leg finished, by the leader's clock."""
@@ -137,7 +140,10 @@ class LeaderController:
                 v, w = self._follow_line(obs)
             elif kind == "turn":
                 err = wrap(self._goal - obs.pose[2])
-                if abs(err) < 0.005 and abs(obs.twist[1]) < 0.05:
+                # done inside the gait's own turn band (GaitParams.turn_tolerance, 1°): the
+                # physics trot's heading estimate ripples ±0.7° in place, so a tighter
+                # band (0.3° and 0.05 rad/s) never closed there
+                if abs(err) < TURN_TOLERANCE and abs(obs.twist[1]) < 0.15:
                     self._heading = self._goal
                     self._end_leg(t)
                     self._start_leg(t, obs)
