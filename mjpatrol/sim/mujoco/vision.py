@@ -78,7 +78,7 @@ class FollowerEyes:
                 rot, pos = self.kinematics[i].camera_pose(h.head_angles(scene.physics))
                 est = estimate_patch(blob, t, self.intrinsics, rot, pos, roll, pitch)
                 out[i] = self.trackers[i].update(est)
-            self.last_frame[i] = frame
+            self.last_frame[i] = frame.copy()  # the renderer reuses its buffer
             self.last_blob[i] = blob
             self.blob_log.append((t, i, blob))
             self.frames += 1
