@@ -10,8 +10,17 @@ Kinematic section (:func:`kinematic_section`, measured in this run):
 - baseline: the bare motion of the same 3 unicycles (first-order lag + exact arcs, true
   pose and odometry, no sensing, no control), the least any step can cost in Python.
 
-A physics section (3 AIBOs, head cameras, OpenCV, gait) is a second function in
-:data:`SECTIONS`, added by the MuJoCo half of issue 11.
+Physics section (:func:`physics_section`):
+
+- the triangle of three AIBO-like quadrupeds in MuJoCo, both followers' head cameras
+  rendered at 10 Hz (160 × 120, sensor quality) and run through the OpenCV tracker, the
+  physics trot, visual control; simulated seconds per wall second and per CPU second of
+  this process (the renderer's threads included). Target: >= 6x real time on one core.
+- breakdown of the loop's wall time into physics (mj_step), gait control (trot, leg
+  odometry, head servos), render, vision (detector, range/bearing, filter) and formation
+  control (observations, controllers, bus, log).
+- baseline: bare ``mj_step`` of the same scene plus the same head-camera renders, the
+  least the loop can cost; the ratio says what the Python around it adds.
 """
 
 from __future__ import annotations
@@ -21,7 +30,8 @@ import math
 import os
 import time
 
-HELP = "benchmark formation engines (kinematic: 3 robots with the synthetic camera)"
+HELP = ("benchmark formation engines (kinematic: 3 robots with the synthetic camera; "
+        "physics: 3 AIBOs, head cameras, OpenCV)")
 KINEMATIC_TARGET = 5000.0
 
 
@@ -30,6 +40,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=300.0,
                         help="simulated seconds per kinematic run (300)")
     parser.add_argument("--repeat", type=int, default=3, help="best of N timings (3)")
+    parser.add_argument("--physics-duration", type=float, default=20.0,
+                        help="simulated seconds of the physics run (20)")
 
 
 def _best2(fn, repeat: int) -> tuple[float, float]:
@@ -108,15 +120,105 @@ def kinematic_section(args: argparse.Namespace) -> bool:
     return ok
 
 
-SECTIONS = {"kinematic": kinematic_section}
+PHYSICS_TARGET = 6.0
+
+
+def bare_physics(seconds: float, frames_per_step: int, dt: float = 0.1) -> tuple[float, float]:
+    """(wall, CPU) seconds of bare mj_step on the formation scene plus the same number of
+    head-camera renders (``frames_per_step`` every ``dt``), nothing else."""
+    import mujoco
+
+    from ..formation.shape import triangle
+    from ..sim.mujoco.robots.aibo_camera import SENSOR_SIZE, HeadCamera
+    from ..sim.mujoco.scenes.formation import build_formation_scene
+
+    scene = build_formation_scene(triangle())
+    m, d = scene.model, scene.data
+    per = int(round(dt / m.opt.timestep))
+    followers = scene.handles[1:1 + frames_per_step]
+    with HeadCamera(scene.physics, *SENSOR_SIZE, quality="sensor") as cam:
+        for h in followers:  # warm the GL context up
+            cam.render(h, copy=False)
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(int(round(seconds / dt))):
+            for h in followers:
+                cam.render(h, copy=False)
+            mujoco.mj_step(m, d, nstep=per)
+        return time.perf_counter() - t0, time.process_time() - c0
+
+
+def physics_section(args: argparse.Namespace) -> bool:
+    """Print the physics rows; True when the real-time target passed (CPU time)."""
+    from ..formation.course import parse_course
+    from ..formation.shape import triangle
+    from ..sim.mujoco.formation import TIMING_PARTS, run_formation
+
+    T = args.physics_duration
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"physics formation: triangle of 3 AIBOs in MuJoCo, 2 head cameras 160x120 at "
+          f"10 Hz + OpenCV tracker, visual control, course straight, {T:g} s simulated, "
+          f"best of {args.repeat} (load average {load:.1f} on {os.cpu_count()} cores)")
+    print(_row("row", "sim/wall", "ratio to bare", "target", None))
+    best = None
+    for _ in range(args.repeat):
+        r = run_formation(triangle(), parse_course("straight"), "visual", T, seed=0,
+                          details=True)
+        if best is None or r.timing.wall < best.timing.wall:
+            best = r
+    r = best
+    tm = r.timing
+    cpu = tm.cpu
+    w_bare, c_bare = math.inf, math.inf
+    for _ in range(args.repeat):
+        w, c = bare_physics(T, 2)
+        w_bare, c_bare = min(w_bare, w), min(c_bare, c)
+    print(_row("bare mj_step + 2 renders/0.1 s (baseline), wall", f"{T / w_bare:.1f}x",
+               "1.00x", "-", None))
+    print(_row("bare mj_step + 2 renders/0.1 s (baseline), CPU", f"{T / c_bare:.1f}x",
+               "1.00x", "-", None))
+    print(_row("3 AIBOs + 2 cameras + OpenCV + control, wall", f"{T / tm.wall:.1f}x",
+               f"{tm.wall / w_bare:.2f}x slower", f">= {PHYSICS_TARGET:g}x",
+               T / tm.wall >= PHYSICS_TARGET))
+    passed = T / cpu >= PHYSICS_TARGET
+    print(_row("3 AIBOs + 2 cameras + OpenCV + control, CPU", f"{T / cpu:.1f}x",
+               f"{cpu / c_bare:.2f}x slower", f">= {PHYSICS_TARGET:g}x", passed))
+    shares = tm.shares()
+    total = sum(getattr(tm, k) for k in TIMING_PARTS)
+    names = {"physics": "physics (mj_step)", "gait": "gait control (trot, odometry, head)",
+             "render": f"render ({tm.frames} head frames)",
+             "vision": "vision (detector, range/bearing, filter)",
+             "control": "formation control (obs, controllers, bus)"}
+    for k in TIMING_PARTS:
+        per = getattr(tm, k) / T * 1e3
+        print(_row(f"  share: {names[k]}", f"{100 * shares[k]:.1f} %", f"{per:.1f} ms/sim s",
+                   "-", None))
+    print(_row("  (accounted for / loop wall)", f"{100 * total / tm.wall:.1f} %", "", "-",
+               None))
+    err = max(f_["mean_abs_error"] for f_ in _followers(r.log))
+    print(_row("  formation: max follower mean |error|", f"{100 * err:.1f} cm", "", "-", None))
+    return passed
+
+
+def _followers(log) -> list[dict]:
+    from ..formation.metrics import formation_summary
+
+    return formation_summary(log, engine="mujoco", seed=0)["followers"]
+
+
+SECTIONS = {"kinematic": kinematic_section, "physics": physics_section}
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (math.isfinite(args.duration) and 1.0 <= args.duration <= 36000):
-        from ..errors import UserError
+    from ..errors import UserError
 
+    if not (math.isfinite(args.duration) and 1.0 <= args.duration <= 36000):
         raise UserError(f"--duration {args.duration!r} is out of range",
                         "give 1..36000 simulated seconds")
+    if not (math.isfinite(args.physics_duration) and 6.0 <= args.physics_duration <= 3600):
+        raise UserError(f"--physics-duration {args.physics_duration!r} is out of range",
+                        "give 6..3600 simulated seconds (the window starts at 5 s)")
+    if not 1 <= args.repeat <= 100:
+        raise UserError(f"--repeat {args.repeat} is out of range", "give 1..100")
     ok = True
     for name, fn in SECTIONS.items():
         if args.section in ("all", name):

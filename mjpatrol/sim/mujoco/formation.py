@@ -53,7 +53,8 @@ class Timing:
     control: float = 0.0  # observations, formation controllers, bus, commands, logging
     video: float = 0.0  # the --video follow camera and picture-in-picture (not a part)
     frames: int = 0  # head-camera frames rendered
-    wall: float = 0.0  # the whole run
+    wall: float = 0.0  # the whole loop (scene building and colour calibration excluded)
+    cpu: float = 0.0  # CPU seconds of this process over the loop (renderer threads too)
     sim: float = 0.0  # simulated seconds
 
     def shares(self) -> dict[str, float]:
@@ -155,7 +156,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
 
         bar = tqdm(total=steps, desc=f"formation {controller} (physics)", unit="step",
                    leave=False)
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(N):
         t0 = time.perf_counter()
         t = k * dt
@@ -219,6 +220,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     if bar is not None:
         bar.close()
     timing.wall = time.perf_counter() - wall0 - timing.video
+    timing.cpu = time.process_time() - cpu0 - timing.video  # (video: wall, ~CPU here)
     timing.sim = steps * dt
     timing.frames = eyes.frames
     out_video = None
