@@ -1,16 +1,18 @@
 """Followers' eyes in the physics formation: head-camera frames -> PatchEstimate.
 
-The MuJoCo glue around the pure perception of :mod:`mjpatrol.vision`: one reused
-:class:`~mjpatrol.sim.mujoco.robots.aibo_camera.HeadCamera` (sensor quality) renders each
-follower's head camera; :func:`mjpatrol.vision.detector.detect_patch` finds its anchor's
-patch blob; :func:`mjpatrol.vision.range_bearing.estimate_patch` turns it into range and
-bearing from the head encoders (forward kinematics of the compiled model) and the IMU
-attitude; a :class:`mjpatrol.vision.tracker.PatchTracker` per follower filters it.
+One reused :class:`~mjpatrol.sim.mujoco.robots.aibo_camera.HeadCamera` (sensor quality)
+renders each follower's head camera; its
+:class:`~mjpatrol.sim.mujoco.robots.aibo_vision.VisionSensor` detects the anchor's patch
+(:func:`mjpatrol.vision.detector.detect_patch`) and estimates range and bearing from the
+head encoders and the IMU attitude (:func:`mjpatrol.vision.range_bearing.estimate_patch`);
+a :class:`mjpatrol.vision.tracker.PatchTracker` per follower filters it.
 
 Colour models: each anchor's patch colour is calibrated once per scene on rendered
 frames, as the CMVision threshold files were made from camera images: a scratch copy of
 the start state points the follower's head at the patch and a segmentation render gives
-the patch pixels (:func:`mjpatrol.vision.detector.calibrate_patch_colour`). That uses
+the patch pixels (:func:`mjpatrol.vision.detector.calibrate_patch_colour`; the live
+scene's heads are not where they would need to be for
+:func:`~.robots.aibo_vision.calibrate`). That uses
 the model's ground truth offline, before the run; the run itself never does.
 """
 
@@ -27,26 +29,26 @@ from .robots.aibo_camera import HeadCamera
 class FollowerEyes:
     """Every follower's camera and tracker of its anchor's patch.
 
-    ``anchor``: {follower id: anchor id}. ``timing``: a
-    :class:`~mjpatrol.sim.mujoco.formation.Timing` charged with render and vision time.
+    One :class:`~.robots.aibo_vision.VisionSensor` per follower (the robot-side vision
+    glue), all sharing one renderer; this class adds the colour calibration per anchor,
+    the :class:`~mjpatrol.vision.tracker.PatchTracker` filter, and the render / vision
+    split of the timing. ``anchor``: {follower id: anchor id}. ``timing``: a
+    :class:`~mjpatrol.sim.mujoco.formation.Timing`.
     """
 
     def __init__(self, scene, anchor: dict[int, int], size: tuple[int, int], timing) -> None:
         from mjpatrol.vision.tracker import PatchTracker
 
-        from .robots.aibo_camera import camera_intrinsics, head_kinematics
+        from .robots.aibo_vision import VisionSensor
 
         self.scene = scene
         self.anchor = dict(anchor)
         self.timing = timing
         self.camera = HeadCamera(scene.physics, *size, quality="sensor")
-        h0 = scene.handles[0]
-        self.intrinsics = camera_intrinsics(scene.physics, h0, *size)
-        self.kinematics = {i: head_kinematics(scene.physics, scene.handles[i])
-                           for i in self.anchor}
-        self.trackers = {i: PatchTracker() for i in self.anchor}
-        self.colours = {i: patch_colour(scene, self.camera, i, a)
+        self.sensors = {i: VisionSensor(scene.physics, self.camera, scene.handles[i],
+                                        patch_colour(scene, self.camera, i, a))
                         for i, a in self.anchor.items()}
+        self.trackers = {i: PatchTracker() for i in self.anchor}
         self.frames = 0
         self.last_frame: dict[int, np.ndarray] = {}
         self.last_blob: dict[int, object] = {}
@@ -60,27 +62,23 @@ class FollowerEyes:
     def look(self, t: float) -> dict[int, object]:
         """Render every follower's frame and return {follower: filtered PatchEstimate} for
         those that see their anchor's patch now."""
-        from mjpatrol.vision.detector import detect_patch
-        from mjpatrol.vision.range_bearing import estimate_patch
-
         scene, out = self.scene, {}
         d = scene.data
-        for i in self.anchor:
+        for i, sensor in self.sensors.items():
             h = scene.handles[i]
             t0 = time.perf_counter()
-            frame = self.camera.render(h, copy=False)
+            frame = self.camera.render(h, copy=True)  # kept for the video: the buffer is reused
             t1 = time.perf_counter()
-            blob = detect_patch(frame, self.colours[i])
-            if blob is not None:
-                w, x, y, z = d.sensordata[h.sensor_adr["imu_quat"]:h.sensor_adr["imu_quat"] + 4]
-                roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-                pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-                rot, pos = self.kinematics[i].camera_pose(h.head_angles(scene.physics))
-                est = estimate_patch(blob, t, self.intrinsics, rot, pos, roll, pitch)
+            a = h.sensor_adr["imu_quat"]
+            w, x, y, z = d.sensordata[a:a + 4].tolist()
+            roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+            pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+            est = sensor.observe((roll, pitch), frame=frame)
+            if est is not None:
                 out[i] = self.trackers[i].update(est)
-            self.last_frame[i] = frame.copy()  # the renderer reuses its buffer
-            self.last_blob[i] = blob
-            self.blob_log.append((t, i, blob))
+            self.last_frame[i] = frame
+            self.last_blob[i] = sensor.last_blob
+            self.blob_log.append((t, i, sensor.last_blob))
             self.frames += 1
             self.timing.render += t1 - t0
             self.timing.vision += time.perf_counter() - t1
@@ -97,12 +95,14 @@ def patch_colour(scene, camera: HeadCamera, follower: int, anchor: int):
 
     from mjpatrol.vision.detector import calibrate_patch_colour
 
+    from .robots.aibo_vision import patch_geom
+
     m = scene.model
     d = mujoco.MjData(m)
     d.qpos[:] = scene.data.qpos
     d.qvel[:] = 0.0
     h, ha = scene.handles[follower], scene.handles[anchor]
-    patch = scene.physics.model.name2id(f"{ha.name}/rear_patch", "geom")
+    patch = patch_geom(scene.physics, ha)
     mujoco.mj_forward(m, d)
     frames, masks = [], []
     for offset in (0.0, 0.08, -0.08):  # patch at the centre and off it: vignetting-free
