@@ -88,18 +88,19 @@ def test_run_ticks_each_driver_at_its_own_control_rate():
     from mjpatrol.sim.mujoco.robots.aibo_media import leader_follower
 
     physics, (a, b) = leader_follower()
+    fast = AiboDriver(physics, a.h, LocomotionConfig(control_dt=0.004), seed=0)
     slow = AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.01), seed=1)
     counts = {"fast": 0, "slow": 0}
-    fast_control, slow_control = a.control, slow.control
 
-    def count(name, f):
-        def g():
+    def count(name, f):  # a tick plans the gait once (Team ticks robots in one pass)
+        def g(*args, **kw):
             counts[name] += 1
-            f()
+            return f(*args, **kw)
         return g
 
-    a.control, slow.control = count("fast", fast_control), count("slow", slow_control)
-    run(physics, [a, slow], 1.0)
+    fast.gait.plan = count("fast", fast.gait.plan)
+    slow.gait.plan = count("slow", slow.gait.plan)
+    run(physics, [fast, slow], 1.0)
     assert counts == {"fast": 250, "slow": 100}
     with pytest.raises(UserError):
         run(physics, [AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.003))], 0.1)

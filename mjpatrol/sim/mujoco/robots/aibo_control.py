@@ -18,10 +18,10 @@ import mujoco
 import numpy as np
 
 from mjpatrol.errors import UserError
-from mjpatrol.locomotion.gait import GaitParams, TrotController
+from mjpatrol.locomotion.gait import GaitParams, TrotController, trot_joint_targets
 from mjpatrol.locomotion.head import HeadController
 from mjpatrol.locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
-from mjpatrol.locomotion.odometry import Odometry
+from mjpatrol.locomotion.odometry import Odometry, update_all
 
 from .aibo import AiboHandles
 
@@ -33,19 +33,24 @@ class LocomotionConfig:
     """How a quadruped is driven. ``mode`` is "physics" (default) or "assisted"."""
 
     mode: str = "physics"
-    control_dt: float = 0.004  # s, gait update (every 2 physics steps of 2 ms)
+    # s, gait update: every 5 physics steps of 2 ms, ten ticks per 10 Hz camera frame
+    # (the ERS-7 sent joint frames every 8 ms); docs/quadruped.md measures 4 to 20 ms
+    control_dt: float = 0.010
     odometry_source: str = "kinematic"
     noise_level: float = 0.0  # percent, Chapter 9.3.2 executed-motion noise (MotionNoise)
     noise_correlation_time: float = DEFAULT_CORRELATION_TIME  # s, its time grid
     # Yaw-rate sensor the heading estimate integrates: per-robot constant bias (drawn from
     # the seed with this std) plus white noise per read. The ERS-7 had none; docs say why.
     gyro_bias_std: float = 0.002  # rad/s (0.11°/s: ~2° of heading drift in 20 s)
-    gyro_noise: float = 0.005  # rad/s per read
+    # rad/s: white noise of a rate read over 4 ms; reads over other ticks scale as an angle
+    # random walk (std ∝ 1/√dt), so the heading's random walk is rate independent
+    gyro_noise: float = 0.005
     speed_feedback: bool = True  # correct forward speed from odometry
     # (speed, true / kinematic distance), measured by `mjpatrol bench quadruped --calibrate`
+    # (re-measured at the 10 ms control tick; at 4 ms it read 1.084 ... 1.123)
     odometry_slip: tuple[tuple[float, float], ...] = (
-        (0.0, 1.084), (0.05, 1.084), (0.1, 1.122), (0.15, 1.138), (0.2, 1.134), (0.25, 1.126),
-        (0.3, 1.123))
+        (0.0, 1.073), (0.05, 1.073), (0.1, 1.126), (0.15, 1.157), (0.2, 1.152), (0.25, 1.145),
+        (0.3, 1.14))
     gait: GaitParams = field(default_factory=GaitParams)
     assist_gain: float = 40.0  # 1/s, assisted servo velocity gain
     assist_upright: float = 2.0  # N·m/rad, assisted roll/pitch stiffness
@@ -101,6 +106,7 @@ class AiboDriver:
                                  slip=cfg.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
         self.gyro_bias = float(self._rng.normal(0.0, cfg.gyro_bias_std))
+        self._gyro = (0.0, 0)  # z rate summed over physics steps since the last tick, steps
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
@@ -120,20 +126,8 @@ class AiboDriver:
 
     # --- one control tick ----------------------------------------------------------
     def control(self) -> None:
-        ph, h, dt = self.physics, self.h, self.config.control_dt
-        t = float(ph.data.time)
-        yaw = self.odometry.yaw  # own estimate: gyro (bias, noise) / motion-noise factor
-        _, roll, pitch = h.imu_attitude(ph)
-        v_odo = self.odometry.forward_speed if self._speed_feedback else float("nan")
-        scale = self.noise.factors(t)
-        q = self.gait.step(dt, yaw, v_odo, roll, pitch, scale=scale)
-        h.set_leg_targets(ph, q)
-        gyro_z = float(h.imu_gyro(ph, self._rng, self.config.gyro_noise)[2]) + self.gyro_bias
-        self.odometry.update(dt, h.leg_angles(ph), self.gait.state.planted,
-                             self.gait.state.twist, yaw_rate=gyro_z, tilt=(roll, pitch), t=t)
-        h.set_head_targets(ph, self.head.step(dt, self.odometry.yaw))
-        if self.config.mode == "assisted":
-            self._assist(self._true_yaw())
+        """One control tick of this robot alone (:class:`Team` ticks several at once)."""
+        Team(self.physics, [self]).tick()
 
     def _true_yaw(self) -> float:
         # the assisted servo is a force from the world (not the robot's control): it may
@@ -156,20 +150,143 @@ class AiboDriver:
         d.xfrc_applied[self.h.torso_body] = f
 
 
-def run(physics, drivers: Sequence[AiboDriver], seconds: float,
+class Team:
+    """Drivers of one physics ticked together: sensors read and targets written with one
+    fancy index each, the trot's leg layer and the leg odometry vectorized over robots.
+
+    Per tick and robot only the scalar feedback loops (heading, speed, attitude, head)
+    run in Python (``mjpatrol bench quadruped`` prints the real-time factor). The gyro is
+    rate-integrating: :meth:`step_physics` sums its z rate over every physics step, and a
+    tick reads the average since that robot's previous tick (one sample per 8-10 ms tick
+    aliased the footfall spikes into a heading bias of ~3° per 20 s, phase-locked to the
+    gait).
+    """
+
+    def __init__(self, physics, drivers: Sequence[AiboDriver]) -> None:
+        self.physics = physics
+        self.drivers = list(drivers)
+        self._gyro_z = np.array([drv.h.sensor_adr["imu_gyro"] + 2 for drv in self.drivers])
+        # the gyro sums live on the drivers between calls (a new Team picks them up), so
+        # running in pieces is the same as running at once
+        self._gyro_sum = np.array([drv._gyro[0] for drv in self.drivers], dtype=float)
+        self._gyro_steps = np.array([drv._gyro[1] for drv in self.drivers], dtype=int)
+        self._subsets: dict[tuple[int, ...], list[_Subset]] = {}
+
+    def _batches(self, idx: tuple[int, ...]) -> list[_Subset]:
+        """The drivers ``idx`` in batches of one control rate each (cached)."""
+        subs = self._subsets.get(idx)
+        if subs is None:
+            rates: dict[float, list[int]] = {}
+            for i in idx:
+                rates.setdefault(self.drivers[i].config.control_dt, []).append(i)
+            subs = self._subsets[idx] = [_Subset(self.drivers, tuple(r))
+                                         for r in rates.values()]
+        return subs
+
+    def step_physics(self, nsub: int) -> None:
+        """``nsub`` physics steps, summing the gyros' z rates for the next ticks."""
+        m, d = self.physics.model.ptr, self.physics.data.ptr
+        idx, acc = self._gyro_z, self._gyro_sum
+        for _ in range(nsub):
+            mujoco.mj_step(m, d)
+            acc += d.sensordata[idx]
+        self._gyro_steps += nsub
+        for drv, a, k in zip(self.drivers, acc.tolist(), self._gyro_steps.tolist(),
+                             strict=True):
+            drv._gyro = (a, k)
+
+    def tick(self, due: tuple[int, ...] | None = None) -> None:
+        """One control tick of the drivers ``due`` (default all): read the IMUs and
+        encoders, step gaits, odometry and heads, write the joint targets."""
+        for sub in self._batches(tuple(range(len(self.drivers))) if due is None else due):
+            self._tick(sub)
+
+    def _tick(self, sub: _Subset) -> None:
+        d = self.physics.data.ptr
+        t = float(d.time)
+        quats = d.sensordata[sub.quat].tolist()
+        idx = sub.idx_array
+        steps = self._gyro_steps[idx]
+        raw = np.where(steps > 0, self._gyro_sum[idx] / np.maximum(steps, 1),
+                       d.sensordata[self._gyro_z[idx]]).tolist()
+        self._gyro_sum[idx] = 0.0
+        self._gyro_steps[idx] = 0
+        for drv in sub.drivers:
+            drv._gyro = (0.0, 0)
+        tilts, rates = [], []
+        for drv, (w, x, y, z), gz in zip(sub.drivers, quats, raw, strict=True):
+            roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+            pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+            cfg = drv.config
+            dt = cfg.control_dt
+            v_odo = drv.odometry.forward_speed if drv._speed_feedback else float("nan")
+            # heading on the robot's own estimate; legs driven with the world's noise factors
+            drv.gait.plan(dt, drv.odometry.yaw, v_odo, roll, pitch, drv.noise.factors(t))
+            tilts.append((roll, pitch))
+            # white rate noise of a 4 ms read, as an angle random walk: std ∝ 1/√dt, so
+            # the heading's random walk does not depend on the tick
+            noise = cfg.gyro_noise * math.sqrt(GYRO_NOISE_DT / dt)
+            rates.append(gz + drv._rng.normal(0.0, noise) + drv.gyro_bias)
+        n = len(sub.drivers)
+        q = np.empty((n, 4, 3))
+        for rows, gaits in sub.groups:
+            q[rows] = trot_joint_targets(gaits)
+        d.ctrl[sub.leg_ctrl] = q.reshape(-1)
+        legs = d.qpos[sub.leg_q].reshape(n, 4, 3)
+        dt = sub.drivers[0].config.control_dt
+        update_all(sub.odos, dt, legs, [drv.gait.state.planted for drv in sub.drivers],
+                   [drv.gait.state.twist for drv in sub.drivers], rates, tilts, [t] * n)
+        d.ctrl[sub.head_ctrl] = [v for drv in sub.drivers
+                                 for v in drv.head.step(drv.config.control_dt,
+                                                        drv.odometry.yaw)]
+        for drv in sub.assisted:
+            drv._assist(drv._true_yaw())
+
+
+GYRO_NOISE_DT = 0.004  # s: the read interval LocomotionConfig.gyro_noise is quoted for
+
+
+class _Subset:
+    """Stacked indices of some of a team's drivers (all of them, or those due)."""
+
+    def __init__(self, drivers: list[AiboDriver], idx: tuple[int, ...]) -> None:
+        self.idx_array = np.array(idx, dtype=int)
+        self.drivers = [drivers[i] for i in idx]
+        if len({drv.config.control_dt for drv in self.drivers}) > 1:
+            raise UserError("robots ticked together need one control_dt",
+                            "tick robots with different rates separately (run does)")
+        hs = [drv.h for drv in self.drivers]
+        self.quat = np.array([h.sensor_adr["imu_quat"] for h in hs])[:, None] + np.arange(4)
+        self.leg_q = np.concatenate([h.leg_qpos for h in hs])
+        self.leg_ctrl = np.concatenate([h.leg_ctrl for h in hs])
+        self.head_ctrl = np.concatenate([h.head_ctrl for h in hs])
+        # robots with the same gait parameters share one vectorized leg pass
+        groups: dict[GaitParams, list[int]] = {}
+        for i, drv in enumerate(self.drivers):
+            groups.setdefault(drv.gait.params, []).append(i)
+        self.groups = [(rows, [self.drivers[i].gait for i in rows]) for rows in groups.values()]
+        self.odos = [drv.odometry for drv in self.drivers]
+        self.assisted = [drv for drv in self.drivers if drv.config.mode == "assisted"]
+
+
+def run(physics, drivers: Sequence[AiboDriver] | Team, seconds: float,
         on_tick: Callable[[float], None] | None = None) -> None:
     """Advance ``physics`` by ``seconds``, ticking every driver at its own control rate.
 
+    ``drivers``: the robots, or a prebuilt :class:`Team` of them (reused across calls).
     Each driver's ``control_dt`` must be a whole number of physics steps; the loop steps
     physics in chunks of the greatest common divisor and ticks a driver whenever its
     period has elapsed (so a 4 ms and a 10 ms driver each run at their own rate).
     ``on_tick(t)`` is called after each chunk (logging, cameras, new commands).
     """
-    if not drivers:
-        raise UserError("no robots to run", "attach at least one Aibo and make its driver")
+    team = drivers if isinstance(drivers, Team) else None
+    if team is None:
+        if not drivers:
+            raise UserError("no robots to run", "attach at least one Aibo and make its driver")
+        team = Team(physics, drivers)
     m, d = physics.model.ptr, physics.data.ptr
     nsubs = []
-    for drv in drivers:
+    for drv in team.drivers:
         n = drv.config.control_dt / m.opt.timestep
         if round(n) < 1 or abs(n - round(n)) > 1e-6:
             raise UserError(f"control_dt {drv.config.control_dt} s is not a whole number of "
@@ -180,12 +297,16 @@ def run(physics, drivers: Sequence[AiboDriver], seconds: float,
     chunks = int(round(seconds / (chunk * m.opt.timestep)))
     if seconds > 0:
         chunks = max(chunks, 1)  # never a silent no-op (callers loop on physics time)
+    same = len(set(nsubs)) == 1
     for _ in range(chunks):
-        k = int(round(d.time / (chunk * m.opt.timestep)))  # chunk index on the world clock
-        for drv, n in zip(drivers, nsubs, strict=True):
-            if (k * chunk) % n == 0:
-                drv.control()
-        mujoco.mj_step(m, d, nstep=chunk)
+        if same:
+            team.tick()
+        else:
+            k = int(round(d.time / (chunk * m.opt.timestep)))  # chunk index, world clock
+            due = tuple(i for i, n in enumerate(nsubs) if (k * chunk) % n == 0)
+            if due:
+                team.tick(due)
+        team.step_physics(chunk)
         if not np.isfinite(d.qacc).all():
             from mjpatrol.errors import SimulationError
 
