@@ -1,0 +1,122 @@
+"""A follower's step-around-and-rejoin behaviour (issue #12; the seed's followers must
+"recognise" obstacles in their path, §9.3.1, and the chapter's aim is to hit fewer).
+
+The follower acts only on what it senses: an IR range along a known head direction gives
+a hit point in its body frame, and its own odometry pose places that point in its odometry
+frame. Behaviour, as a small state machine that shifts the follower's formation slot
+sideways (the formation controller keeps driving to the shifted slot, so no second motion
+controller is needed):
+
+``follow``
+    No obstacle in the path: lateral offset 0.
+``avoid``
+    Entered when a hit lies *in the path*: ahead (0 < x < ``lookahead``) and within the
+    body's corridor (|y| < ``body_radius + clearance + half_width``, with ``half_width`` the
+    obstacle's assumed half extent beyond the single point a ray sees). Every hit in the
+    path widens the known blocked interval [y_lo, y_hi] across the heading of the first
+    detection. The follower steps to the side that needs the smaller shift (ties: away from
+    the leader, i.e. the slot's own side), far enough that its body clears the interval
+    widened by ``half_width`` by ``clearance``. The side is reconsidered with every hit
+    until the follower has moved ``commit_shift`` sideways, then kept (no dithering). The
+    offset is clipped to ``max_offset``.
+``rejoin``
+    Once the follower's forward progress along that heading has passed the farthest hit by
+    ``half_width * 2 + body_radius``, the offset returns to 0 and the controller drives
+    back into the slot; the state is ``follow`` again.
+
+The offset is returned in the follower's heading frame at the first detection (+ left),
+which in formation is the leader's frame up to the heading error: a controller adds it to
+the slot's lateral coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .course import BODY_RADIUS
+
+
+@dataclass(frozen=True)
+class StepAroundConfig:
+    body_radius: float = BODY_RADIUS
+    clearance: float = 0.06  # m between body and (assumed) obstacle edge
+    half_width: float = 0.10  # m the obstacle is assumed to extend beyond a hit point
+    lookahead: float = 0.6  # m: hits farther ahead are not yet in the path
+    max_offset: float = 0.45  # m
+    commit_shift: float = 0.04  # m moved sideways after which the chosen side is kept
+
+
+@dataclass
+class StepAround:
+    """State of one follower's avoidance. ``side_hint`` is +1 for a left follower (steps
+    left on ties), -1 for a right one."""
+
+    config: StepAroundConfig = StepAroundConfig()
+    side_hint: int = 1
+    state: str = "follow"
+    side: int = 0
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)  # pose at the first detection
+    y_lo: float = math.inf
+    y_hi: float = -math.inf
+    x_far: float = -math.inf
+    avoided: int = 0  # completed step-arounds
+
+    def _to_frame(self, px: float, py: float) -> tuple[float, float]:
+        ox, oy, oth = self.origin
+        c, s = math.cos(oth), math.sin(oth)
+        dx, dy = px - ox, py - oy
+        return dx * c + dy * s, -dx * s + dy * c
+
+    def observe(self, pose: tuple[float, float, float], hit_x: float, hit_y: float) -> bool:
+        """A ray hit at (hit_x, hit_y) in the body frame, pose = odometry (x, y, theta).
+        Returns True when the hit is in the path (and the follower avoids)."""
+        cfg = self.config
+        corridor = cfg.body_radius + cfg.clearance + cfg.half_width
+        if self.state == "follow":
+            if not (0.0 < hit_x < cfg.lookahead and abs(hit_y) < corridor):
+                return False
+            self.state, self.origin = "avoid", tuple(pose)
+            self.y_lo, self.y_hi, self.x_far = math.inf, -math.inf, -math.inf
+            self.side = 0
+        # the hit in the frame of the first detection
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        fx, fy = self._to_frame(x + c * hit_x - s * hit_y, y + s * hit_x + c * hit_y)
+        here_x, here_y = self._to_frame(x, y)
+        if not (fx - here_x < cfg.lookahead and abs(fy) < corridor):
+            return False  # not in the corridor of the original path
+        self.y_lo, self.y_hi = min(self.y_lo, fy), max(self.y_hi, fy)
+        self.x_far = max(self.x_far, fx)
+        if abs(here_y) < cfg.commit_shift:  # still on its line: the side may change
+            reach = cfg.half_width + cfg.body_radius + cfg.clearance
+            shift_left = self.y_hi + reach  # centre here clears the interval on its left
+            shift_right = reach - self.y_lo
+            if abs(shift_left - shift_right) < 1e-9:
+                self.side = 1 if self.side_hint >= 0 else -1
+            else:
+                self.side = 1 if shift_left < shift_right else -1
+        return True
+
+    def offset(self) -> float:
+        """The lateral slot offset now (m, + left in the frame of the first detection)."""
+        if self.state != "avoid":
+            return 0.0
+        cfg = self.config
+        if self.side > 0:
+            off = self.y_hi + cfg.half_width + cfg.body_radius + cfg.clearance
+        else:
+            off = self.y_lo - cfg.half_width - cfg.body_radius - cfg.clearance
+        off = max(0.0, off) if self.side > 0 else min(0.0, off)
+        return float(min(max(off, -cfg.max_offset), cfg.max_offset))
+
+    def update(self, pose: tuple[float, float, float]) -> float:
+        """Advance with the odometry pose; return the offset to apply now."""
+        if self.state == "avoid":
+            here_x, _ = self._to_frame(pose[0], pose[1])
+            cfg = self.config
+            if here_x > self.x_far + 2 * cfg.half_width + cfg.body_radius:
+                self.state = "follow"
+                self.avoided += 1
+                return 0.0
+        return self.offset()
