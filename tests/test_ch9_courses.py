@@ -217,7 +217,7 @@ def _walk_with_avoidance(ob, avoid: bool, speed=0.15, dt=0.05, t_end=20.0):
 
 @pytest.mark.parametrize("side", [1, -1])
 def test_step_around_avoids_the_obstacle_and_rejoins(side):
-    ob = C.Obstacle("x", "box", 1.5, 0.03 * side, (0.1, 0.1))
+    ob = C.Obstacle("x", "box", 1.5, 0.08 * side, (0.1, 0.1))
     t = np.arange(400) * 0.05
     xy0, _, _ = _walk_with_avoidance(ob, avoid=False)
     assert kinematic_collisions([ob], {"f": (t, xy0)})
@@ -228,3 +228,49 @@ def test_step_around_avoids_the_obstacle_and_rejoins(side):
     abreast = xy[np.abs(xy[:, 0] - 1.5) < 0.01, 1]
     assert np.all(abreast * side < -0.1)
     assert abs(xy[-1, 1]) < 1e-9  # back on its line (rejoined)
+
+
+def test_avoiding_controller_shifts_the_slot_of_an_unchanged_inner_controller():
+    """An inner controller that drives a unicycle along y = 0 from its odometry pose (a
+    stand-in for the communication controller) steps around an obstacle in its line once
+    wrapped, and is back on its line afterwards."""
+    from dataclasses import dataclass
+
+    from mjpatrol.formation.avoid import AvoidingController
+
+    @dataclass
+    class Obs:
+        t: float
+        pose: tuple
+        ir: tuple = ()
+        pan: float = 0.0
+        patch: object = None
+
+    class LineFollower:
+        def step(self, t, obs):
+            x, y, th = obs.pose
+            return 0.15, float(np.clip(-4.0 * y - 3.0 * th, -1.2, 1.2))
+
+    ob = C.Obstacle("x", "cylinder", 1.5, 0.0, (0.1,))
+
+    def walk(wrap):
+        ctl = AvoidingController(LineFollower(), side_hint=-1) if wrap else LineFollower()
+        x = y = th = 0.0
+        dt, xy = 0.05, []
+        for k in range(600):
+            t = k * dt
+            pan = math.radians(40) * math.sin(2 * math.pi * t / 1.5)
+            cx, cy = x + 0.1 * math.cos(th), y + 0.1 * math.sin(th)
+            d, _ = C.ray_cast((cx, cy), th + pan, 1.5, [ob], ray_height=0.2)
+            v, w = ctl.step(t, Obs(t, (x, y, th), (d, d, math.inf), pan))
+            x, y, th = x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt
+            xy.append((x, y))
+        return np.asarray(xy), ctl
+
+    t = np.arange(600) * 0.05
+    plain, _ = walk(False)
+    assert kinematic_collisions([ob], {"f": (t, plain)})
+    xy, ctl = walk(True)
+    assert not kinematic_collisions([ob], {"f": (t, xy)})
+    assert ctl.avoid.avoided == 1 and ctl.detections > 0
+    assert abs(xy[-1, 1]) < 0.01  # rejoined its line

@@ -14,11 +14,12 @@ controller is needed):
     body's corridor (|y| < ``body_radius + clearance + half_width``, with ``half_width`` the
     obstacle's assumed half extent beyond the single point a ray sees). Every hit in the
     path widens the known blocked interval [y_lo, y_hi] across the heading of the first
-    detection. The follower steps to the side that needs the smaller shift (ties: away from
-    the leader, i.e. the slot's own side), far enough that its body clears the interval
-    widened by ``half_width`` by ``clearance``. The side is reconsidered with every hit
-    until the follower has moved ``commit_shift`` sideways, then kept (no dithering). The
-    offset is clipped to ``max_offset``.
+    detection. The follower steps to the side that needs the smaller shift, except that
+    the outward side (away from the leader: the slot's own side, ``side_hint``) wins
+    unless the inward shift is ``outward_bias`` shorter; it steps far enough that its body
+    clears the interval widened by ``half_width`` by ``clearance``. The side is
+    reconsidered with every hit until the follower has moved ``commit_shift`` sideways,
+    then kept (no dithering). The offset is clipped to ``max_offset``.
 ``rejoin``
     Once the follower's forward progress along that heading has passed the farthest hit by
     ``half_width * 2 + body_radius``, the offset returns to 0 and the controller drives
@@ -42,7 +43,8 @@ class StepAroundConfig:
     body_radius: float = BODY_RADIUS
     clearance: float = 0.06  # m between body and (assumed) obstacle edge
     half_width: float = 0.10  # m the obstacle is assumed to extend beyond a hit point
-    lookahead: float = 0.6  # m: hits farther ahead are not yet in the path
+    lookahead: float = 1.0  # m: hits farther ahead are not yet in the path
+    outward_bias: float = 0.05  # m: the outward side wins unless the other is this shorter
     max_offset: float = 0.45  # m
     commit_shift: float = 0.04  # m moved sideways after which the chosen side is kept
 
@@ -92,10 +94,10 @@ class StepAround:
             reach = cfg.half_width + cfg.body_radius + cfg.clearance
             shift_left = self.y_hi + reach  # centre here clears the interval on its left
             shift_right = reach - self.y_lo
-            if abs(shift_left - shift_right) < 1e-9:
-                self.side = 1 if self.side_hint >= 0 else -1
-            else:
-                self.side = 1 if shift_left < shift_right else -1
+            out = 1 if self.side_hint >= 0 else -1
+            shift_out, shift_in = (shift_left, shift_right) if out > 0 else \
+                (shift_right, shift_left)
+            self.side = out if shift_in > shift_out - cfg.outward_bias else -out
         return True
 
     def offset(self) -> float:
@@ -120,3 +122,58 @@ class StepAround:
                 self.avoided += 1
                 return 0.0
         return self.offset()
+
+
+#: Body-frame x (m) of the head IR rangers when the head is level (aibo.xml: the head
+#: sits about 0.1 m ahead of the torso centre on the neck; the chest ranger at the chest).
+IR_HEAD_X = 0.10
+#: IR order in ``Observation.ir`` (near, far, chest) and whether each turns with the head.
+IR_PANNED = (True, True, False)
+
+
+class AvoidingController:
+    """A formation controller with :class:`StepAround` in front of it.
+
+    Each step it turns the follower's own IR ranges (``obs.ir``, along the head pan for
+    the head rangers, straight ahead for the chest one) into body-frame hit points, feeds
+    them to the step-around state machine, and — while it avoids — shifts the slot the
+    inner controller drives to by the lateral offset. The shift is done on what the inner
+    controller observes, so any controller works unchanged: its own odometry pose moves by
+    -offset across its heading (the communication controller then steers +offset), and the
+    patch estimate moves by +offset across the body (the visual controller, which sees the
+    leader offset to the side when it stands offset, is told it stands in its slot).
+    """
+
+    def __init__(self, inner, side_hint: int, config: StepAroundConfig | None = None,
+                 head_x: float = IR_HEAD_X) -> None:
+        self.inner = inner
+        self.avoid = StepAround(config or StepAroundConfig(), side_hint=side_hint)
+        self.head_x = head_x
+        self.detections = 0  # hits that were in the path
+
+    def __getattr__(self, name):  # the inner controller's other attributes (mode, ...)
+        return getattr(self.__dict__["inner"], name)
+
+    def step(self, t: float, obs):
+        import dataclasses
+
+        pose = tuple(obs.pose)
+        for rng, panned in zip(obs.ir, IR_PANNED):
+            if not math.isfinite(rng):
+                continue
+            ang = obs.pan if panned else 0.0
+            x0 = self.head_x if panned else 0.05
+            if self.avoid.observe(pose, x0 + rng * math.cos(ang), rng * math.sin(ang)):
+                self.detections += 1
+        off = self.avoid.update(pose)
+        if off != 0.0:
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            shifted = (pose[0] + s * off, pose[1] - c * off, pose[2])  # pose - R(θ)(0, off)
+            patch = obs.patch
+            if patch is not None:
+                px, py = patch.xy
+                py += off
+                patch = dataclasses.replace(patch, range=math.hypot(px, py),
+                                            bearing=math.atan2(py, px))
+            obs = dataclasses.replace(obs, pose=shifted, patch=patch)
+        return self.inner.step(t, obs)
