@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mjpatrol.errors import UserError
-from mjpatrol.formation import course as C
+from mjpatrol.formation import obstacle_course as C
 from mjpatrol.formation.avoid import StepAround
 from mjpatrol.formation.judging import (
     CollisionCounter,

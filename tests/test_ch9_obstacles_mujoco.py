@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
-from mjpatrol.formation import course as C
+from mjpatrol.formation import obstacle_course as C
 from mjpatrol.formation.judging import CollisionCounter
 from mjpatrol.sim.mujoco.robots.aibo import Aibo, attach, make_arena
 from mjpatrol.sim.mujoco.scenes import obstacles as O

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .course import BODY_RADIUS
+from .obstacle_course import BODY_RADIUS
 
 
 @dataclass(frozen=True)

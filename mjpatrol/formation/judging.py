@@ -4,7 +4,8 @@ fraction (Figs. 9.4, 9.6) and collisions. Metrics only: nothing here feeds a con
 Definitions (issue #12, docs/experiments.md "Chapter 9"):
 
 - An obstacle is *assigned* to the follower in whose path it lies
-  (:func:`mjpatrol.formation.course.assign_obstacles`); unassigned obstacles are not judged.
+  (:func:`mjpatrol.formation.obstacle_course.assign_obstacles`); unassigned obstacles are
+  not judged.
 - It is *detected* when a ray of its assigned follower hits it (a :class:`Detection` naming
   it, from the ground truth of that ray) at or before the follower's *closest approach*:
   the first time the follower's true centre is nearest the obstacle's footprint. A hit
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .course import BODY_RADIUS, Obstacle
+from .obstacle_course import BODY_RADIUS, Obstacle
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
-"""Obstacles of a course (``mjpatrol.formation.course``) placed in a MuJoCo scene, tagged
-for judging.
+"""Obstacles of a course (``mjpatrol.formation.obstacle_course``) placed in a MuJoCo scene,
+tagged for judging.
 
 Each obstacle becomes one static world geom named ``obstacle_<id>`` (box or cylinder,
 standing on the floor, ``height`` tall) in geom group :data:`OBSTACLE_GROUP`:
@@ -22,7 +22,7 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ....formation.course import OBSTACLE_RGBA, Course, Obstacle
+from ....formation.obstacle_course import OBSTACLE_RGBA, Course, Obstacle
 
 OBSTACLE_GROUP = 1
 OBSTACLE_PREFIX = "obstacle_"
