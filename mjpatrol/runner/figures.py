@@ -9,6 +9,9 @@
 ``where`` keeps only some grid values; ``panels`` names the grid params that get one panel
 per combination of values (default: for line and bar every grid param the figure does not
 name, for scatter none); the rest are pooled. ``hline`` draws a reference level.
+- ``tradeoff``: cell means of metric ``x`` against metric ``y``, one point per value of
+  grid param ``along`` (labelled), joined in grid order, one line per ``series``, with
+  confidence-interval bars on both axes (e.g. the Chapter 9 timeout trade-off).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def _panels(spec: Spec, cells: list[Any], fig: dict[str, Any]) -> list[tuple[str
     elif fig["kind"] == "scatter":
         rest = []
     else:
-        used = {fig["x"], fig.get("series")}
+        used = {fig["x"], fig.get("series"), fig.get("along")}
         rest = [k for k in spec.grid if k not in used and k not in fig.get("where", {})]
     groups: dict[str, tuple[str, list[Any]]] = {}
     for cell in cells:
@@ -57,6 +60,9 @@ def _errbars(means: list[float], los: list[float], his: list[float]) -> np.ndarr
 def _draw(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any]) -> None:
     kind, series = fig["kind"], _series(fig, spec)
     conf = spec.confidence
+    if kind == "tradeoff":
+        _draw_tradeoff(ax, fig, spec, cells, series)
+        return
     if kind == "scatter":
         for s in series:
             sel = [c for c in cells if s is None or c.values[fig["series"]] == s]
@@ -100,6 +106,33 @@ def _draw(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any]) -> None:
             ax.bar(offs, means, width=width, yerr=err, capsize=3, label=label)
     if not (numeric and kind == "line"):
         ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+
+
+def _draw_tradeoff(ax: Any, fig: dict[str, Any], spec: Spec, cells: list[Any],
+                   series: list[Any]) -> None:
+    """Cell means of metric x against metric y, one point per value of ``along`` (labelled
+    with it), joined in grid order, one line per series; CI bars on both axes."""
+    along = fig["along"]
+    values = fig.get("where", {}).get(along, spec.grid[along])
+    for s in series:
+        pts = []
+        for v in values:
+            sel = [c for c in cells if c.values[along] == v
+                   and (s is None or c.values[fig["series"]] == s)]
+            if not sel:
+                continue
+            conf = spec.confidence
+            mx, _, lx, hx = mean_std_ci([x for c in sel for x in c.sample(fig["x"])], conf)
+            my, _, ly, hy = mean_std_ci([y for c in sel for y in c.sample(fig["y"])], conf)
+            pts.append((v, mx, lx, hx, my, ly, hy))
+        if not pts:
+            continue
+        _, mx, lx, hx, my, ly, hy = (list(col) for col in zip(*pts))
+        ax.errorbar(mx, my, xerr=_errbars(mx, lx, hx), yerr=_errbars(my, ly, hy), marker="o",
+                    capsize=3, label=None if s is None else f"{fig['series']}={s}")
+        for v, x, y in zip((p[0] for p in pts), mx, my):
+            ax.annotate(f"{v:g}" if isinstance(v, (int, float)) else str(v), (x, y),
+                        textcoords="offset points", xytext=(4, 4), fontsize=7)
 
 
 def draw_figures(spec: Spec, cells: list[Any], fig_dir: Path) -> list[Path]:

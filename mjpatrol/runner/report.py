@@ -119,8 +119,14 @@ def run_tests(spec: Spec, cells: list[Cell]) -> list[tuple[dict[str, Any], str, 
             continue
         by, (g0, g1) = test["by"], test["groups"]
         contexts: dict[str, dict[str, Cell]] = {}
+        pools: dict[str, list[float]] = {canonical_json(g0): [], canonical_json(g1): []}
         for cell in cells:
-            rest = {k: v for k, v in cell.values.items() if k != by}
+            key = canonical_json(cell.values[by])
+            if key in pools:
+                pools[key] += list(cell.sample(test["metric"]))
+        for cell in cells:
+            # pool: one test over all cells of each group (the seed's Fig. 9.4 test)
+            rest = {} if test.get("pool") else {k: v for k, v in cell.values.items() if k != by}
             contexts.setdefault(canonical_json(rest), {"rest": rest})[
                 canonical_json(cell.values[by])] = cell  # type: ignore[assignment]
         for ctx in contexts.values():
@@ -128,7 +134,11 @@ def run_tests(spec: Spec, cells: list[Cell]) -> list[tuple[dict[str, Any], str, 
             c0, c1 = ctx.get(canonical_json(g0)), ctx.get(canonical_json(g1))
             a = c0.sample(test["metric"]) if c0 else []
             b = c1.sample(test["metric"]) if c1 else []
+            if test.get("pool"):
+                a, b = pools[canonical_json(g0)], pools[canonical_json(g1)]
             label = f"{by}: {_fmt_value(g0)} vs {_fmt_value(g1)}"
+            if test.get("pool"):
+                label += " (pooled over all cells)"
             if rest:
                 label += f" ({cell_label(rest)})"
             out.append((test, label, fn(measured(a), measured(b), alt, **kw)))

@@ -21,7 +21,7 @@ from ..errors import UserError
 from . import registry
 from .seeds import canonical_json, run_id, run_seed
 
-FIGURE_KINDS = ("line", "bar", "scatter")
+FIGURE_KINDS = ("line", "bar", "scatter", "tradeoff")
 TEST_KINDS = ("z", "t")
 ALTERNATIVES = ("two-sided", "less", "greater")
 
@@ -37,13 +37,14 @@ _FIGURE = {
     "title": (str, False), "file": (str, False), "xlabel": (str, False),
     "ylabel": (str, False), "logx": (bool, False), "logy": (bool, False),
     "diagonal": (bool, False), "hline": (float, False), "panels": (list, False),
-    "where": (dict, False),
+    "where": (dict, False), "along": (str, False),
 }
 _TEST = {
     "kind": (str, True), "metric": (str, True), "against": (str, False),
     "value": ((int, float), False), "by": (str, False), "groups": (list, False),
     "alternative": (str, False), "equal_var": (bool, False), "alpha": (float, False),
     "name": (str, False), "resolution": (float, False), "where": (dict, False),
+    "pool": (bool, False),
 }
 
 
@@ -290,12 +291,22 @@ def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
         raise UserError(f"{source}: key '{where}' must be a table", "see docs/experiments.md")
     _check_keys(fig, _FIGURE, source, f"{where}.")
     _check_choice(fig["kind"], FIGURE_KINDS, source, f"{where}.kind")
+    if fig["kind"] == "tradeoff":
+        # cell means of two metrics, one point per value of ``along``, joined in its order
+        _check_kept(fig["x"], kept, source, f"{where}.x")
+        if "along" not in fig:
+            raise UserError(f"{source}: key '{where}.along' is required for a tradeoff "
+                            "figure", "name the grid param whose values the line joins")
+        _check_swept(fig["along"], swept, source, f"{where}.along")
+    elif "along" in fig:
+        raise UserError(f"{source}: key '{where}.along' applies to tradeoff figures only",
+                        "remove it")
     if fig["kind"] == "scatter":
         _check_kept(fig["x"], kept, source, f"{where}.x")
-    else:
+    elif fig["kind"] != "tradeoff":
         _check_swept(fig["x"], swept, source, f"{where}.x")
     if isinstance(fig["y"], list):  # several metrics side by side: they are the series
-        if fig["kind"] == "scatter" or "series" in fig or not fig["y"]:
+        if fig["kind"] in ("scatter", "tradeoff") or "series" in fig or not fig["y"]:
             raise UserError(f"{source}: key '{where}.y' lists metrics, which only a line or "
                             "bar figure without 'series' can show", "give one metric")
         for j, m in enumerate(fig["y"]):
@@ -365,6 +376,8 @@ def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
                                 f"grid.{test['by']}", f"use values from {grid[test['by']]}")
     elif "groups" in test:
         raise UserError(f"{source}: key '{where}.groups' needs 'by'", "add by = PARAM")
+    if "pool" in test and "by" not in test:
+        raise UserError(f"{source}: key '{where}.pool' needs 'by'", "add by = PARAM")
     test = _where(test, scen, grid, source, where)
     if "resolution" in test and not test["resolution"] > 0:
         raise UserError(f"{source}: key '{where}.resolution' must be positive", "e.g. 1e-6")
