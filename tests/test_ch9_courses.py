@@ -237,6 +237,7 @@ def test_avoiding_controller_shifts_the_slot_of_an_unchanged_inner_controller():
     from dataclasses import dataclass
 
     from mjpatrol.formation.avoid import AvoidingController
+    from mjpatrol.formation.interface import IR_HEAD_X
 
     @dataclass
     class Obs:
@@ -260,7 +261,7 @@ def test_avoiding_controller_shifts_the_slot_of_an_unchanged_inner_controller():
         for k in range(600):
             t = k * dt
             pan = math.radians(40) * math.sin(2 * math.pi * t / 1.5)
-            cx, cy = x + 0.1 * math.cos(th), y + 0.1 * math.sin(th)
+            cx, cy = x + IR_HEAD_X * math.cos(th), y + IR_HEAD_X * math.sin(th)
             d, _ = C.ray_cast((cx, cy), th + pan, 1.5, [ob], ray_height=0.2)
             v, w = ctl.step(t, Obs(t, (x, y, th), (d, d, math.inf), pan))
             x, y, th = x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt
@@ -274,3 +275,14 @@ def test_avoiding_controller_shifts_the_slot_of_an_unchanged_inner_controller():
     assert not kinematic_collisions([ob], {"f": (t, xy)})
     assert ctl.avoid.avoided == 1 and ctl.detections > 0
     assert abs(xy[-1, 1]) < 0.01  # rejoined its line
+
+
+def test_ideal_trajectories_from_leader_poses_match_the_planned_slot_path():
+    course = C.load_course("diagonal")
+    path = C.plan_leader_path(course)
+    pts, heads = C.resample_path(path, 0.01)
+    poses = np.column_stack([pts, heads])
+    trajs = C.ideal_trajectories(poses, C.DEFAULT_SLOTS)
+    for f, slot in C.DEFAULT_SLOTS.items():
+        assert np.allclose(trajs[f], C.slot_trajectory(path, slot, 0.01))
+    assert C.assign_to_trajectories(course, trajs) == C.assign_obstacles(course, path)

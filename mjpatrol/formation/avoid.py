@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .interface import IR_CHEST_X, IR_HEAD_X, IR_RANGES
 from .obstacle_course import BODY_RADIUS
 
 
@@ -124,9 +125,6 @@ class StepAround:
         return self.offset()
 
 
-#: Body-frame x (m) of the head IR rangers when the head is level (aibo.xml: the head
-#: sits about 0.1 m ahead of the torso centre on the neck; the chest ranger at the chest).
-IR_HEAD_X = 0.10
 #: IR order in ``Observation.ir`` (near, far, chest) and whether each turns with the head.
 IR_PANNED = (True, True, False)
 
@@ -158,11 +156,11 @@ class AvoidingController:
         import dataclasses
 
         pose = tuple(obs.pose)
-        for rng, panned in zip(obs.ir, IR_PANNED):
-            if not math.isfinite(rng):
+        for rng, panned, (lo, hi) in zip(obs.ir, IR_PANNED, IR_RANGES):
+            if not lo <= rng < hi:  # outside the ranger's validity window: no reading
                 continue
             ang = obs.pan if panned else 0.0
-            x0 = self.head_x if panned else 0.05
+            x0 = self.head_x if panned else IR_CHEST_X
             if self.avoid.observe(pose, x0 + rng * math.cos(ang), rng * math.sin(ang)):
                 self.detections += 1
         off = self.avoid.update(pose)

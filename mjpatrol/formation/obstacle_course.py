@@ -30,7 +30,9 @@ Three pure steps turn a course into a trial (no MuJoCo here; the physics arena i
    way, as the seed places them on purpose.
 3. :func:`assign_obstacles` gives each obstacle to the follower in whose path it lies: the
    follower whose ideal trajectory (its slot carried rigidly along the leader's path) would
-   touch it, the nearest one if two would. Only assigned obstacles are judged.
+   touch it, the nearest one if two would. Only assigned obstacles are judged. After a
+   trial the same rule runs on the leader's *true* poses (:func:`ideal_trajectories`,
+   :func:`assign_to_trajectories`): the path the leader actually walked decides.
 """
 
 from __future__ import annotations
@@ -323,8 +325,8 @@ def slot_trajectory(path: np.ndarray, slot: tuple[float, float],
 
 
 def assign_obstacles(course: Course, path: np.ndarray,
-                     slots: Mapping[str, tuple[float, float]] | None = None,
-                     body_radius: float = BODY_RADIUS) -> dict[str, str | None]:
+                     slots: Mapping[Any, tuple[float, float]] | None = None,
+                     body_radius: float = BODY_RADIUS) -> dict[str, Any]:
     """Obstacle id -> the follower in whose path it lies (None: nobody's).
 
     A follower's path is its slot carried along the leader's ``path``; the obstacle lies in
@@ -332,8 +334,26 @@ def assign_obstacles(course: Course, path: np.ndarray,
     footprint. Of several such followers the one passing nearest the obstacle gets it.
     """
     slots = DEFAULT_SLOTS if slots is None else slots
-    trajs = {f: slot_trajectory(path, slot) for f, slot in slots.items()}
-    out: dict[str, str | None] = {}
+    return assign_to_trajectories(course, {f: slot_trajectory(path, slot)
+                                           for f, slot in slots.items()}, body_radius)
+
+
+def ideal_trajectories(leader_poses: np.ndarray, slots: Mapping[Any, tuple[float, float]]
+                       ) -> dict[Any, np.ndarray]:
+    """Each follower's ideal trajectory (n, 2) from the leader's *true* poses (n, 3): the
+    slot carried rigidly with the leader, as the formation metrics define it."""
+    p = np.asarray(leader_poses, dtype=float)
+    c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+    return {f: np.stack([p[:, 0] + c * sx - s * sy, p[:, 1] + s * sx + c * sy], axis=1)
+            for f, (sx, sy) in slots.items()}
+
+
+def assign_to_trajectories(course: Course, trajectories: Mapping[Any, np.ndarray],
+                           body_radius: float = BODY_RADIUS) -> dict[str, Any]:
+    """Obstacle id -> the follower whose ideal trajectory (points (n, 2)) brings its disc
+    into the footprint, the nearest of several; None when none does."""
+    trajs = trajectories
+    out: dict[str, Any] = {}
     for ob in course.obstacles:
         best, best_d = None, math.inf
         for f, traj in trajs.items():
