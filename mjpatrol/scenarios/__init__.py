@@ -4,4 +4,4 @@ Each module keeps its heavy imports (MuJoCo, planners) inside functions, so load
 registry stays fast and one broken dependency cannot hide the other scenarios.
 """
 
-from . import area_death, fence_table81, toy  # noqa: F401  (registers their scenarios)
+from . import area_death, ch9, fence_table81, toy  # noqa: F401  (registers their scenarios)

@@ -1,0 +1,273 @@
+"""Chapter 9.3 experiments as registered scenarios: obstacle courses (Figs. 9.4, 9.6),
+formation precision (Figs. 9.7-9.9) and the timeout trade-off (beyond the seed).
+
+- ``formation.ch9_obstacles``: one trial of an obstacle course
+  (:mod:`mjpatrol.formation.obstacle_course`) with a follower controller. Metrics: the
+  undetected fraction of the assigned obstacles (judged from ground truth,
+  :mod:`mjpatrol.formation.judging`), detections, collisions (follower-obstacle pairs that
+  touched), step-arounds, and the followers' mean formation error over the run.
+- ``formation.ch9_precision``: the seed's turn experiment: the leader walks straight for
+  20 s, turns in place by ``turn`` degrees and proceeds; the followers' mean absolute
+  deviation from their ideal slots over the measurement window after the turn.
+- ``formation.ch9_timeout``: both, for one open-loop ``timeout``: the undetected fraction
+  on the simulation course (Fig. 9.5) and the precision error after a ``turn``.
+
+Each run draws everything from its seed: the course jitter from one child seed, the
+engine's motion noise, camera noise and bus from another. ``engine = "kinematic"`` uses
+:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"`` the physics
+formation executor when it is installed (issue #11b), else the run fails as data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..runner.registry import scenario
+
+SPEED = 0.15  # m/s: the leader's walking speed (formation.course default)
+CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
+
+OBSTACLE_METRICS = ("undetected", "assigned", "detected", "collisions", "leader_collisions",
+                    "avoided", "mean_abs_error", "patch_visible", "time_open_loop")
+PRECISION_METRICS = ("mean_abs_error", "err_left", "err_right", "rms_error",
+                     "patch_visible", "time_open_loop")
+
+
+def _check(params: dict[str, Any]) -> None:
+    if params["controller"] not in CONTROLLERS:
+        raise ValueError(f"controller {params['controller']!r} is not one of {CONTROLLERS}")
+    if not 0 <= params["noise"] <= 100:
+        raise ValueError(f"noise {params['noise']} is not a percentage")
+    if params["engine"] not in ("kinematic", "mujoco"):
+        raise ValueError(f"engine {params['engine']!r} is not kinematic or mujoco")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """What the judges need from one engine run (ground truth)."""
+
+    t: np.ndarray  # (N,)
+    true: np.ndarray  # (n, N, 3) true poses by robot id
+    followers: dict[int, str]  # follower id -> "left" / "right"
+    leader: int
+    ir_hits: list  # (t, robot id, obstacle index) from the rays' ground truth
+    open_loop: np.ndarray  # (n, N) bool: the follower's head was free (communication)
+    seen: np.ndarray  # (n, N) bool: patch estimate this frame
+    avoided: int
+    log: Any
+
+
+def _engine_shapes(course):
+    """The course's obstacles as the kinematic engine's shapes, carrying their heights
+    (the engine's level IR rays pass over a shape lower than the rays)."""
+    from ..formation.course import Circle, Rect
+
+    @dataclass(frozen=True)
+    class TallCircle(Circle):
+        height: float = math.inf
+
+    @dataclass(frozen=True)
+    class TallRect(Rect):
+        height: float = math.inf
+
+    out = []
+    for ob in course.obstacles:
+        if ob.shape == "cylinder":
+            out.append(TallCircle(ob.x, ob.y, ob.size[0], height=ob.height))
+        else:
+            out.append(TallRect(ob.x, ob.y, ob.size[0], ob.size[1], ob.yaw, height=ob.height))
+    return tuple(out)
+
+
+def _side_names(formation) -> dict[int, str]:
+    return {s.robot: ("left" if s.y > 0 else "right") for s in formation.slots}
+
+
+def _switch_params(timeout: float):
+    from ..formation.combine import SwitchParams
+
+    return SwitchParams(timeout=float(timeout))
+
+
+def _run(course, controller: str, duration: float, noise: float, seed: int,
+         timeout: float, avoid: bool, engine: str) -> Trial:
+    """One run of the formation on ``course`` (formation.course.Course)."""
+    from ..formation.avoid import AvoidingController
+    from ..formation.shape import triangle
+
+    formation = triangle()
+    sides = _side_names(formation)
+    wrapped: dict[int, AvoidingController] = {}
+
+    def wrap(robot: int, ctl):
+        if not avoid:
+            return ctl
+        w = AvoidingController(ctl, side_hint=1 if sides[robot] == "left" else -1)
+        wrapped[robot] = w
+        return w
+
+    if engine == "mujoco":
+        raise NotImplementedError("the physics formation executor is not available here")
+    from ..sim.formation_kinematic import run_formation_kinematic
+
+    log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
+                                  seed=seed, switch=_switch_params(timeout),
+                                  wrap_follower=wrap)
+    n = formation.n
+    # open loop: the head is free for the scan (communication mode, or scanning)
+    heads = np.array([[m == "communication" or h == "scan"
+                       for m, h in zip(log.modes[i], log.heads[i])] for i in range(n)])
+    return Trial(t=log.t, true=log.true, followers=sides, leader=formation.leader,
+                 ir_hits=list(log.ir_hits), open_loop=heads, seen=log.seen,
+                 avoided=sum(w.avoid.avoided for w in wrapped.values()), log=log)
+
+
+def _slots(formation_log) -> dict[int, tuple[float, float]]:
+    f = formation_log.formation
+    return {s.robot: tuple(f.slot_in_leader_frame(s.robot)[:2]) for s in f.slots}
+
+
+def _errors(trial: Trial, window: tuple[float, float] | None = None) -> dict[int, np.ndarray]:
+    """Each follower's distance from its ideal slot (from the leader's true pose)."""
+    from ..formation.obstacle_course import ideal_trajectories
+
+    ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
+    out = {}
+    for r, traj in ideal.items():
+        e = np.linalg.norm(trial.true[r, :, :2] - traj, axis=1)
+        if window is not None:
+            e = e[(trial.t >= window[0]) & (trial.t <= window[1])]
+        out[r] = e
+    return out
+
+
+def _common(trial: Trial) -> dict[str, float]:
+    fol = list(trial.followers)
+    n_steps = trial.t.size - 1
+    return {
+        "patch_visible": float(np.mean([trial.seen[r, :n_steps].mean() for r in fol])),
+        "time_open_loop": float(np.mean([trial.open_loop[r, :n_steps].mean() for r in fol])),
+    }
+
+
+def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
+                   timeout: float = 8.0, avoid: bool = True, height: float = 0.0,
+                   engine: str = "kinematic") -> dict[str, float]:
+    """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height."""
+    from ..formation.course import Course
+    from ..formation.judging import Detection, judge_detections, kinematic_collisions
+    from ..formation.judging import undetected_fraction as frac
+    from ..formation.obstacle_course import (
+        assign_to_trajectories,
+        ideal_trajectories,
+        jittered,
+        load_course,
+    )
+
+    ss = np.random.SeedSequence(seed)
+    k_course, k_run = ss.spawn(2)
+    course = jittered(load_course(course_name), np.random.default_rng(k_course),
+                      height=height if height > 0 else None)
+    follow_lag = 0.6 / SPEED  # the followers walk about 0.52 m behind
+    legs = (("waypoints", ((course.length, 0.0),)),)
+    ecourse = Course(legs, SPEED, obstacles=_engine_shapes(course), name=course.name)
+    duration = course.length / SPEED + follow_lag + 2.0
+    run_seed = int(np.random.default_rng(k_run).integers(2**31))
+    trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine)
+
+    names = trial.followers
+    ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
+    assignment = assign_to_trajectories(course, {names[r]: p for r, p in ideal.items()})
+    trajs = {names[r]: (trial.t, trial.true[r, :, :2]) for r in names}
+    events = [Detection(float(t), names[r], course.obstacles[i].id)
+              for t, r, i in trial.ir_hits if r in names and i >= 0]
+    outcomes = judge_detections(course.obstacles, assignment, trajs, events)
+    hits = kinematic_collisions(course.obstacles, trajs)
+    lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
+    errs = _errors(trial)
+    return {
+        "undetected": frac(outcomes),
+        "assigned": len(outcomes),
+        "detected": sum(o.detected for o in outcomes),
+        "collisions": len(hits),
+        "leader_collisions": len(kinematic_collisions(course.obstacles, lead)),
+        "avoided": trial.avoided,
+        "mean_abs_error": float(np.mean([e.mean() for e in errs.values()])),
+        **_common(trial),
+    }
+
+
+#: Measurement window after the turn (s): from the end of the leader's turn leg for this
+#: long. The followers need a few seconds to swing round (the outer one walks an arc of
+#: about 0.6 m x the turn angle), which is the error the seed measures "once the turn is
+#: complete"; docs/experiments.md.
+PRECISION_WINDOW = 20.0
+
+
+def precision_trial(controller: str, turn: float, noise: float, seed: int,
+                    timeout: float = 8.0, engine: str = "kinematic") -> dict[str, float]:
+    """The seed's turn experiment: errors on [end of turn, end of turn + window]."""
+    from ..formation.course import parse_course
+
+    course = parse_course(f"turn:{turn:g}", speed=SPEED)
+    turn_time = math.radians(abs(turn)) / course.turn_rate + 1.0
+    duration = 20.0 + turn_time + PRECISION_WINDOW + 2.0
+    trial = _run(course, controller, duration, noise, seed, timeout, False, engine)
+    ends = [t for t, kind in trial.log.leg_ends if kind == "turn"]
+    t0 = ends[0] if ends else 20.0 + turn_time
+    errs = _errors(trial, (t0, t0 + PRECISION_WINDOW))
+    names = trial.followers
+    by_side = {names[r]: float(e.mean()) for r, e in errs.items()}
+    all_e = np.concatenate(list(errs.values()))
+    return {
+        "mean_abs_error": float(np.mean(list(by_side.values()))),
+        "err_left": by_side.get("left", math.nan),
+        "err_right": by_side.get("right", math.nan),
+        "rms_error": float(np.sqrt(np.mean(all_e ** 2))),
+        **_common(trial),
+    }
+
+
+@scenario("formation.ch9_obstacles",
+          params={"course": "right", "controller": "visual", "noise": 20.0, "timeout": 8.0,
+                  "avoid": True, "height": 0.0, "engine": "kinematic"},
+          metrics=OBSTACLE_METRICS)
+def ch9_obstacles(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """Figs. 9.4 and 9.6: one obstacle-course trial with one follower controller."""
+    _check(params)
+    return obstacle_trial(params["course"], params["controller"], params["noise"], seed,
+                          params["timeout"], params["avoid"], params["height"],
+                          params["engine"])
+
+
+@scenario("formation.ch9_precision",
+          params={"controller": "visual", "turn": 0.0, "noise": 0.0, "timeout": 8.0,
+                  "engine": "kinematic"},
+          metrics=PRECISION_METRICS)
+def ch9_precision(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """Figs. 9.7-9.9: formation error after the leader's turn in place."""
+    _check(params)
+    return precision_trial(params["controller"], params["turn"], params["noise"], seed,
+                           params["timeout"], params["engine"])
+
+
+@scenario("formation.ch9_timeout",
+          params={"controller": "multiplexing", "timeout": 8.0, "noise": 20.0, "turn": 30.0,
+                  "course": "sim_course", "engine": "kinematic"},
+          metrics=("undetected", "collisions", "mean_abs_error", "time_open_loop"))
+def ch9_timeout(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """The open-loop timeout against undetected fraction (simulation course) and precision
+    error (after a turn), from two child seeds of the run's seed."""
+    _check(params)
+    s_obs, s_prec = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(2))
+    obs = obstacle_trial(params["course"], params["controller"], params["noise"], s_obs,
+                         params["timeout"], True, 0.0, params["engine"])
+    prec = precision_trial(params["controller"], params["turn"], params["noise"], s_prec,
+                           params["timeout"], params["engine"])
+    return {"undetected": obs["undetected"], "collisions": obs["collisions"],
+            "mean_abs_error": prec["mean_abs_error"],
+            "time_open_loop": 0.5 * (obs["time_open_loop"] + prec["time_open_loop"])}
