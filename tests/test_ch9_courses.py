@@ -35,10 +35,10 @@ def test_bundled_course_assigns_every_obstacle_to_the_follower_it_is_named_for(n
 @pytest.mark.parametrize("name", C.course_names())
 def test_leader_path_clears_every_obstacle_with_its_own_body(name):
     course = C.load_course(name)
-    path = C.plan_leader_path(course, margin=0.05)
+    path = C.plan_leader_path(course)
     pts, _ = C.resample_path(path, 0.005)
     for ob in course.obstacles:
-        assert ob.distance(pts).min() >= C.BODY_RADIUS + 0.05 - 1e-9
+        assert ob.distance(pts).min() >= C.BODY_RADIUS + C.LEADER_MARGIN - 1e-9
     assert np.allclose(path[0], (0, 0)) and np.allclose(path[-1], (course.length, 0))
 
 
@@ -53,7 +53,7 @@ def test_leader_walks_straight_when_its_line_is_clear_and_weaves_on_diagonal():
     at_l = pts[np.abs(pts[:, 0] - left.x) < 0.01, 1]
     assert at_r.min() > r.y + r.size[1] and at_l.max() < left.y - left.size[1]
     # considering its own body only: it passes them no farther than needed (+1 mm)
-    assert r.distance(pts).min() < C.BODY_RADIUS + 0.05 + 1e-3
+    assert r.distance(pts).min() < C.BODY_RADIUS + C.LEADER_MARGIN + 1e-3
 
 
 def test_jitter_is_seeded_and_has_the_stated_spread():

@@ -140,13 +140,19 @@ class AvoidingController:
     -offset across its heading (the communication controller then steers +offset), and the
     patch estimate moves by +offset across the body (the visual controller, which sees the
     leader offset to the side when it stands offset, is told it stands in its slot).
+
+    By default only the head rangers count (``use_chest=False``): the seed's followers
+    sense obstacles with the head, which visual tracking keeps busy (§9.2.1), and the
+    ERS-7's chest ranger looks down at the floor just ahead, too late to step around.
+    ``use_chest=True`` models a forward-looking chest ranger instead.
     """
 
     def __init__(self, inner, side_hint: int, config: StepAroundConfig | None = None,
-                 head_x: float = IR_HEAD_X) -> None:
+                 head_x: float = IR_HEAD_X, use_chest: bool = False) -> None:
         self.inner = inner
         self.avoid = StepAround(config or StepAroundConfig(), side_hint=side_hint)
         self.head_x = head_x
+        self.use = (True, True, use_chest)
         self.detections = 0  # hits that were in the path
 
     def __getattr__(self, name):  # the inner controller's other attributes (mode, ...)
@@ -156,8 +162,8 @@ class AvoidingController:
         import dataclasses
 
         pose = tuple(obs.pose)
-        for rng, panned, (lo, hi) in zip(obs.ir, IR_PANNED, IR_RANGES):
-            if not lo <= rng < hi:  # outside the ranger's validity window: no reading
+        for rng, panned, (lo, hi), use in zip(obs.ir, IR_PANNED, IR_RANGES, self.use):
+            if not use or not lo <= rng < hi:  # unused, or outside its validity window
                 continue
             ang = obs.pan if panned else 0.0
             x0 = self.head_x if panned else IR_CHEST_X

@@ -251,8 +251,13 @@ def jittered(course: Course, rng: np.random.Generator, sigma: float | None = Non
     return replace(course, obstacles=tuple(obs))
 
 
+#: The leader's clearance margin (m) beyond its body radius: 0.12 + 0.15 = 0.27 m, the
+#: clearance the formation's LeaderController keeps (mjpatrol/formation/leader.py).
+LEADER_MARGIN = 0.15
+
+
 def plan_leader_path(course: Course, body_radius: float = BODY_RADIUS,
-                     margin: float = 0.05, ramp: float = 0.5) -> np.ndarray:
+                     margin: float = LEADER_MARGIN, ramp: float = 0.5) -> np.ndarray:
     """Waypoints (n, 2) from (0, 0) to (length, 0) that keep the *leader's* disc of
     ``body_radius`` at least ``margin`` clear of every obstacle, and nothing more.
 

@@ -94,7 +94,7 @@ def _switch_params(timeout: float):
 
 
 def _run(course, controller: str, duration: float, noise: float, seed: int,
-         timeout: float, avoid: bool, engine: str) -> Trial:
+         timeout: float, avoid: bool, engine: str, chest_ir: bool = False) -> Trial:
     """One run of the formation on ``course`` (formation.course.Course)."""
     from ..formation.avoid import AvoidingController
     from ..formation.shape import triangle
@@ -106,7 +106,8 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
     def wrap(robot: int, ctl):
         if not avoid:
             return ctl
-        w = AvoidingController(ctl, side_hint=1 if sides[robot] == "left" else -1)
+        w = AvoidingController(ctl, side_hint=1 if sides[robot] == "left" else -1,
+                               use_chest=chest_ir)
         wrapped[robot] = w
         return w
 
@@ -156,8 +157,10 @@ def _common(trial: Trial) -> dict[str, float]:
 
 def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
                    timeout: float = 8.0, avoid: bool = True, height: float = 0.0,
-                   engine: str = "kinematic") -> dict[str, float]:
-    """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height."""
+                   engine: str = "kinematic", chest_ir: bool = False) -> dict[str, float]:
+    """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height.
+    ``chest_ir``: the chest ranger looks ahead and counts (for detection and the
+    step-around); by default only the head rangers do, as on the seed's robots."""
     from ..formation.course import Course
     from ..formation.judging import Detection, judge_detections, kinematic_collisions
     from ..formation.judging import undetected_fraction as frac
@@ -177,14 +180,20 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
     ecourse = Course(legs, SPEED, obstacles=_engine_shapes(course), name=course.name)
     duration = course.length / SPEED + follow_lag + 2.0
     run_seed = int(np.random.default_rng(k_run).integers(2**31))
-    trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine)
+    trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine,
+                 chest_ir)
 
     names = trial.followers
     ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
     assignment = assign_to_trajectories(course, {names[r]: p for r, p in ideal.items()})
     trajs = {names[r]: (trial.t, trial.true[r, :, :2]) for r in names}
-    events = [Detection(float(t), names[r], course.obstacles[i].id)
-              for t, r, i in trial.ir_hits if r in names and i >= 0]
+    # Detection is by the sensors the follower uses: the head rangers, which the seed's
+    # followers scan with (§9.2.1: the head carries both the camera and the IR), plus
+    # the chest ranger with chest_ir (the ERS-7's looks down at the floor just ahead).
+    sensors = ("head", "chest") if chest_ir else ("head",)
+    events = [Detection(float(t), names[r], course.obstacles[i].id, sensor=sensor)
+              for t, r, i, sensor in trial.ir_hits
+              if r in names and i >= 0 and sensor in sensors]
     outcomes = judge_detections(course.obstacles, assignment, trajs, events)
     hits = kinematic_collisions(course.obstacles, trajs)
     lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
@@ -234,14 +243,14 @@ def precision_trial(controller: str, turn: float, noise: float, seed: int,
 
 @scenario("formation.ch9_obstacles",
           params={"course": "right", "controller": "visual", "noise": 20.0, "timeout": 8.0,
-                  "avoid": True, "height": 0.0, "engine": "kinematic"},
+                  "avoid": True, "height": 0.0, "chest_ir": False, "engine": "kinematic"},
           metrics=OBSTACLE_METRICS)
 def ch9_obstacles(params: dict[str, Any], seed: int) -> dict[str, float]:
     """Figs. 9.4 and 9.6: one obstacle-course trial with one follower controller."""
     _check(params)
     return obstacle_trial(params["course"], params["controller"], params["noise"], seed,
                           params["timeout"], params["avoid"], params["height"],
-                          params["engine"])
+                          params["engine"], params["chest_ir"])
 
 
 @scenario("formation.ch9_precision",

@@ -42,6 +42,10 @@ from ..locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from ..vision.estimate import PatchEstimate
 
 INF = math.inf
+#: Heights (m) of the level IR rays: head rangers (issue #10: about 0.20 m with the head
+#: level) and the chest ranger.
+IR_HEAD_Z = 0.20
+IR_CHEST_Z = 0.10
 
 
 @dataclass(frozen=True)
@@ -181,6 +185,9 @@ class FormationLog:
     obstacle_seen: list = field(default_factory=list)  # per robot: set of obstacle ids
     contacts: list = field(default_factory=list)  # per robot: set of obstacle ids touched
     messages: tuple[int, int] = (0, 0)  # (sent, dropped)
+    # ground truth of every valid IR reading, for judging only:
+    # (t, robot, obstacle index, "head" | "chest")
+    ir_hits: list = field(default_factory=list)
 
 
 def run_formation_kinematic(formation: Formation, course: Course, controller: str,
@@ -192,13 +199,17 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                             limits: Limits = DEFAULT_LIMITS,
                             correlation_time: float = DEFAULT_CORRELATION_TIME,
                             start_offsets: dict | None = None,
-                            initial_speed: float = 0.0, **params) -> FormationLog:
+                            initial_speed: float = 0.0, wrap_follower=None,
+                            **params) -> FormationLog:
     """Run one formation for ``duration`` s; ``noise`` in percent (Chapter 9.3.2).
 
     ``start_offsets``: {robot: (dx, dy, dθ)} added to a robot's TRUE start pose (its
     odometry still starts at the ideal pose: what the robot believes). ``initial_speed``:
-    every robot starts already walking at this speed. ``params`` go to the controllers
-    (visual=, comm=, switch=, adaptive=)."""
+    every robot starts already walking at this speed. ``wrap_follower(robot, controller)``
+    may put a layer in front of each follower's controller (the obstacle step-around of
+    :mod:`mjpatrol.formation.avoid`). Obstacles with a ``height`` below a ranger's height
+    (:data:`IR_HEAD_Z`, :data:`IR_CHEST_Z`) are invisible to its level ray but still
+    touched. ``params`` go to the controllers (visual=, comm=, switch=, adaptive=)."""
     n = formation.n
     ss = np.random.SeedSequence(seed)
     kids = ss.spawn(2 * n + 1)
@@ -209,6 +220,9 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
                       limits=limits, **params)
+    if wrap_follower is not None:
+        for s in formation.slots:
+            team[s.robot] = wrap_follower(s.robot, team[s.robot])
     starts = start_poses(formation)
     true = [list(p) for p in starts]
     for r, off in (start_offsets or {}).items():
@@ -219,6 +233,12 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     inbox: list[list] = [[] for _ in range(n)]
     anchor = {s.robot: s.anchor for s in formation.slots}
     obstacles = tuple(course.obstacles)
+    # per ranger: the obstacles tall enough for its level ray, and their course indices
+    head_idx = [j for j, o in enumerate(obstacles) if getattr(o, "height", INF) >= IR_HEAD_Z]
+    chest_idx = [j for j, o in enumerate(obstacles) if getattr(o, "height", INF) >= IR_CHEST_Z]
+    head_obs = tuple(obstacles[j] for j in head_idx)
+    chest_obs = tuple(obstacles[j] for j in chest_idx)
+    ir_hits: list = []
     steps = int(round(duration / dt))
     N = steps + 1
     T = np.empty(N)
@@ -298,15 +318,17 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             if obstacles:
                 c, s = cos(th), sin(th)
                 hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
-                d_head, who = ray_cast(hx, hy, th + pan[i], obstacles)
+                d_head, who = ray_cast(hx, hy, th + pan[i], head_obs)
                 d_chest, who_c = ray_cast(x + c * IR_CHEST_X, y + s * IR_CHEST_X, th,
-                                          obstacles)
+                                          chest_obs)
                 ir = tuple(d if lo <= d < hi else INF for d, (lo, hi) in
                            zip((d_head, d_head, d_chest), IR_RANGES))
                 if ir[0] < INF or ir[1] < INF:
-                    seen_ob[i].add(who)
+                    seen_ob[i].add(head_idx[who])
+                    ir_hits.append((t, i, head_idx[who], "head"))
                 if ir[2] < INF:
-                    seen_ob[i].add(who_c)
+                    seen_ob[i].add(chest_idx[who_c])
+                    ir_hits.append((t, i, chest_idx[who_c], "chest"))
                 for j, ob in enumerate(obstacles):
                     if overlaps(x, y, radius, ob):
                         touched[i].add(j)
@@ -356,4 +378,4 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     leader = team[formation.leader]
     return FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                         SEEN, team, list(leader.leg_ends), seen_ob, touched,
-                        (bus.sent, bus.dropped))
+                        (bus.sent, bus.dropped), ir_hits)
