@@ -132,27 +132,28 @@ def _slots(formation_log) -> dict[int, tuple[float, float]]:
     return {s.robot: tuple(f.slot_in_leader_frame(s.robot)[:2]) for s in f.slots}
 
 
-def _errors(trial: Trial, window: tuple[float, float] | None = None) -> dict[int, np.ndarray]:
-    """Each follower's distance from its ideal slot (from the leader's true pose)."""
-    from ..formation.obstacle_course import ideal_trajectories
+def _summary(trial: Trial, engine: str, seed: int) -> dict:
+    """The formation metrics exactly as ``mjpatrol simulate formation`` reports them
+    (mjpatrol/formation/metrics.py: window from the end of the leader's last turn, or
+    from 5 s on a course without a turn, to the end of the run)."""
+    from ..formation.metrics import formation_summary
 
-    ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
-    out = {}
-    for r, traj in ideal.items():
-        e = np.linalg.norm(trial.true[r, :, :2] - traj, axis=1)
-        if window is not None:
-            e = e[(trial.t >= window[0]) & (trial.t <= window[1])]
-        out[r] = e
-    return out
+    return formation_summary(trial.log, engine=engine, seed=seed)
 
 
-def _common(trial: Trial) -> dict[str, float]:
+def _common(trial: Trial, doc: dict) -> dict[str, float]:
     fol = list(trial.followers)
     n_steps = trial.t.size - 1
+    vis = [f["patch_visible"] for f in doc["followers"] if f["patch_visible"] is not None]
     return {
-        "patch_visible": float(np.mean([trial.seen[r, :n_steps].mean() for r in fol])),
+        "patch_visible": float(np.mean(vis)) if vis else math.nan,
         "time_open_loop": float(np.mean([trial.open_loop[r, :n_steps].mean() for r in fol])),
     }
+
+
+def _mean_error(doc: dict) -> float:
+    errs = [f["mean_abs_error"] for f in doc["followers"]]
+    return math.nan if any(e is None for e in errs) else float(np.mean(errs))
 
 
 def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
@@ -197,7 +198,7 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
     outcomes = judge_detections(course.obstacles, assignment, trajs, events)
     hits = kinematic_collisions(course.obstacles, trajs)
     lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
-    errs = _errors(trial)
+    doc = _summary(trial, engine, run_seed)
     return {
         "undetected": frac(outcomes),
         "assigned": len(outcomes),
@@ -205,39 +206,36 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
         "collisions": len(hits),
         "leader_collisions": len(kinematic_collisions(course.obstacles, lead)),
         "avoided": trial.avoided,
-        "mean_abs_error": float(np.mean([e.mean() for e in errs.values()])),
-        **_common(trial),
+        "mean_abs_error": _mean_error(doc),
+        **_common(trial, doc),
     }
 
 
-#: Measurement window after the turn (s): from the end of the leader's turn leg for this
-#: long. The followers need a few seconds to swing round (the outer one walks an arc of
-#: about 0.6 m x the turn angle), which is the error the seed measures "once the turn is
-#: complete"; docs/experiments.md.
+#: How long the run goes on after the leader's turn (s): the measurement window of the
+#: formation metrics is [end of the turn, end of the run]. The followers need a few
+#: seconds to swing round (the outer one walks an arc of about 0.6 m x the turn angle),
+#: which is the error the seed measures "once the turn is complete".
 PRECISION_WINDOW = 20.0
 
 
 def precision_trial(controller: str, turn: float, noise: float, seed: int,
                     timeout: float = 8.0, engine: str = "kinematic") -> dict[str, float]:
-    """The seed's turn experiment: errors on [end of turn, end of turn + window]."""
+    """The seed's turn experiment: errors on [end of the turn, end of the run]."""
     from ..formation.course import parse_course
 
     course = parse_course(f"turn:{turn:g}", speed=SPEED)
     turn_time = math.radians(abs(turn)) / course.turn_rate + 1.0
-    duration = 20.0 + turn_time + PRECISION_WINDOW + 2.0
+    duration = 20.0 + turn_time + PRECISION_WINDOW
     trial = _run(course, controller, duration, noise, seed, timeout, False, engine)
-    ends = [t for t, kind in trial.log.leg_ends if kind == "turn"]
-    t0 = ends[0] if ends else 20.0 + turn_time
-    errs = _errors(trial, (t0, t0 + PRECISION_WINDOW))
+    doc = _summary(trial, engine, seed)
     names = trial.followers
-    by_side = {names[r]: float(e.mean()) for r, e in errs.items()}
-    all_e = np.concatenate(list(errs.values()))
+    by_side = {names[f["id"]]: f["mean_abs_error"] for f in doc["followers"]}
     return {
-        "mean_abs_error": float(np.mean(list(by_side.values()))),
-        "err_left": by_side.get("left", math.nan),
-        "err_right": by_side.get("right", math.nan),
-        "rms_error": float(np.sqrt(np.mean(all_e ** 2))),
-        **_common(trial),
+        "mean_abs_error": _mean_error(doc),
+        "err_left": math.nan if by_side.get("left") is None else by_side["left"],
+        "err_right": math.nan if by_side.get("right") is None else by_side["right"],
+        "rms_error": float(np.mean([f["rms_error"] for f in doc["followers"]])),
+        **_common(trial, doc),
     }
 
 
