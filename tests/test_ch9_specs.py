@@ -3,7 +3,6 @@ the scenarios' own checks (same seed, same numbers; bad parameters fail as data)
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
@@ -54,9 +53,10 @@ def test_two_run_smoke_sweep(name, tmp_path):
             assert v is None or isinstance(v, (int, float)), k
         if "undetected" in r["metrics"]:
             u = r["metrics"]["undetected"]
-            assert math.isnan(u) or 0.0 <= u <= 1.0
+            assert u is None or 0.0 <= u <= 1.0
         if "mean_abs_error" in r["metrics"]:
-            assert 0.0 <= r["metrics"]["mean_abs_error"] < 5.0
+            e = r["metrics"]["mean_abs_error"]
+            assert e is None or 0.0 <= e < 5.0
     summary = write_report(tmp_path)
     assert summary.exists() and list((tmp_path / "figures").glob("*.png"))
 

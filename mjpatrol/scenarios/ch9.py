@@ -146,14 +146,19 @@ def _common(trial: Trial, doc: dict) -> dict[str, float]:
     n_steps = trial.t.size - 1
     vis = [f["patch_visible"] for f in doc["followers"] if f["patch_visible"] is not None]
     return {
-        "patch_visible": float(np.mean(vis)) if vis else math.nan,
+        "patch_visible": float(np.mean(vis)) if vis else None,  # no visual-mode step
         "time_open_loop": float(np.mean([trial.open_loop[r, :n_steps].mean() for r in fol])),
     }
 
 
-def _mean_error(doc: dict) -> float:
+def _mean_error(doc: dict) -> float | None:
+    """Mean of the followers' errors; None (the runner's "no value") if the window is empty."""
     errs = [f["mean_abs_error"] for f in doc["followers"]]
-    return math.nan if any(e is None for e in errs) else float(np.mean(errs))
+    return None if any(e is None for e in errs) else float(np.mean(errs))
+
+
+def _finite_or_none(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
 
 
 def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
@@ -200,7 +205,7 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
     lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
     doc = _summary(trial, engine, run_seed)
     return {
-        "undetected": frac(outcomes),
+        "undetected": _finite_or_none(frac(outcomes)),  # None: nothing was assigned
         "assigned": len(outcomes),
         "detected": sum(o.detected for o in outcomes),
         "collisions": len(hits),
@@ -232,8 +237,8 @@ def precision_trial(controller: str, turn: float, noise: float, seed: int,
     by_side = {names[f["id"]]: f["mean_abs_error"] for f in doc["followers"]}
     return {
         "mean_abs_error": _mean_error(doc),
-        "err_left": math.nan if by_side.get("left") is None else by_side["left"],
-        "err_right": math.nan if by_side.get("right") is None else by_side["right"],
+        "err_left": by_side.get("left"),
+        "err_right": by_side.get("right"),
         "rms_error": float(np.mean([f["rms_error"] for f in doc["followers"]])),
         **_common(trial, doc),
     }
