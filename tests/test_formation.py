@@ -3,6 +3,7 @@ property against the derivation, a brute-force reference or the definition."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -176,17 +177,21 @@ def test_fusing_command_is_the_average_of_both_controllers():
     start = TRI.ideal_poses((0, 0, 0))[1]
     fused = SwitchingController("fusing", VisualController(s), CommController(s, start),
                                 SwitchParams(tolerance=1e-6))  # never switches
-    vis, com = VisualController(s), CommController(s, start)
     checked = 0
-    for obs in _walk(80):
-        cmd = fused.step(obs.t, obs)
-        # brute force: the two controllers run on their own on the same observations
+    for obs in _walk(120):
+        # brute force: copies of its two controllers, stepped on their own on the same
+        # observation (with the heading hint the combination gives the visual one)
+        vis, com = copy.deepcopy(fused.visual), copy.deepcopy(fused.comm)
+        com.receive(obs.messages)
+        vis.hint = com.anchor_pose(obs.t)[2] - com.correction[2]
         a, b = vis.step(obs.t, obs), com.step(obs.t, obs)
+        cmd = fused.step(obs.t, obs)
         assert fused.mode == "visual" and cmd.parts is not None
         assert cmd.parts[0] == (a.v, a.omega) and cmd.parts[1] == (b.v, b.omega)
         assert cmd.v == 0.5 * (a.v + b.v) and cmd.omega == 0.5 * (a.omega + b.omega)
         checked += 1
-    assert checked > 50
+    assert checked == 120
+    assert fused.drifts  # communication took the visual fix once vision had converged
 
 
 def test_runs_are_deterministic():
@@ -260,3 +265,53 @@ def test_formation_file(tmp_path):
     log = run_formation_kinematic(f, STRAIGHT, "communication", 20.0)
     e, _ = slot_errors(log.true[0], log.true[2], f.slot_in_leader_frame(2))
     assert e[log.t >= 10].max() < 1e-3  # the chain's broadcasts reach the last follower
+
+
+def test_course_file_with_waypoints(tmp_path):
+    p = tmp_path / "square.json"
+    p.write_text('{"speed": 0.2, "legs": [{"straight": 5}, {"turn_deg": 90}], '
+                 '"waypoints": [[1.0, 2.0], [0.0, 3.0]]}')
+    course = parse_course(str(p))
+    assert course.turns == 1 and course.legs[-1][0] == "waypoints"
+    log = run_formation_kinematic(TRI, course, "communication", 60.0)
+    ends = [k for _, k in log.leg_ends]
+    assert ends == ["straight", "turn", "waypoints"]
+    # the leader passed within 0.1 m of each waypoint (the switching radius)
+    for wx, wy in ((1.0, 2.0), (0.0, 3.0)):
+        assert np.hypot(log.true[0][:, 0] - wx, log.true[0][:, 1] - wy).min() < 0.12
+
+
+def _inside(ob, x, y):
+    from mjpatrol.sim.formation_kinematic import overlaps
+
+    return overlaps(x, y, 1e-9, ob)
+
+
+def test_ray_casts_match_marching_along_the_ray():
+    from mjpatrol.formation.course import Rect
+
+    rng = np.random.default_rng(2)
+    obstacles = (Circle(1.0, 0.5, 0.3), Rect(-0.5, 1.0, 0.4, 0.15, 0.6), Circle(-1, -1, 0.2))
+    step = 1e-3
+    s = np.arange(0, 4.0, step)
+    for _ in range(60):
+        ox, oy, ang = rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-np.pi, np.pi)
+        d, who = ray_cast(ox, oy, ang, obstacles)
+        hits = [k for k, si in enumerate(s) if any(
+            _inside(ob, ox + si * math.cos(ang), oy + si * math.sin(ang)) for ob in obstacles)]
+        if not hits:
+            assert d == math.inf and who == -1
+        else:
+            assert abs(d - s[hits[0]]) <= 2 * step
+            x, y = ox + (d + 2 * step) * math.cos(ang), oy + (d + 2 * step) * math.sin(ang)
+            assert _inside(obstacles[who], x, y)
+
+
+def test_camera_is_occluded_by_a_robot_in_the_line_of_sight(tmp_path):
+    from mjpatrol.formation.shape import Formation, Slot
+
+    # robot 1 stands straight between the leader's patch and robot 2
+    f = Formation(3, 0, (Slot(1, 0, -0.6, 0.0), Slot(2, 0, -1.2, 0.0)))
+    log = run_formation_kinematic(f, STRAIGHT, "visual", 5.0, camera=EXACT_CAMERA)
+    assert log.seen[1, 5:-1].all()  # the near follower sees the patch
+    assert not log.seen[2].any()  # the far one never does
