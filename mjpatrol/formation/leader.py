@@ -40,6 +40,9 @@ def avoid_offset(points: list[tuple[float, float]], clearance: float) -> float:
     return 0.0
 
 
+TURN_TOLERANCE = math.radians(1.0)  # rad: a turn in place ends inside this band
+
+
 class LeaderController:
     """Leader of the formation (mode label ``leader``); :attr:`leg_ends` logs when each
     leg finished, by the leader's clock."""
@@ -138,7 +141,10 @@ class LeaderController:
             elif kind == "turn":
                 err = wrap(self._goal - obs.pose[2])
                 w_odo = obs.twist[1] if math.isfinite(obs.twist[1]) else 0.0
-                if abs(err) < 0.005 and abs(w_odo) < 0.05:
+                # done inside the gait's own turn band (GaitParams.turn_tolerance, 1°): the
+                # physics trot's heading estimate ripples ±0.7° in place, so a tighter
+                # band (0.3° and 0.05 rad/s) never closed there
+                if abs(err) < TURN_TOLERANCE and abs(w_odo) < 0.15:
                     self._heading = self._goal
                     self._end_leg(t)
                     self._start_leg(t, obs)
