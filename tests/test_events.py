@@ -292,12 +292,12 @@ def test_lemma11_conflicts_split_into_handover_and_en_route():
     (a cell is held from entry until the next cell is entered, plus one largest edge at
     l): of 233 detour-forcing events 56 are flagged, but 46 of those are only the
     intended hand-over (the next cycle robot enters l within one edge after the detour
-    robot arrived). 10 conflict en route; in none do the centres meet (point robots
-    never share a place), but the centres pass 0.08-0.69 cells apart: cell-sized
-    robots overlap. 6 follow a cycle robot down the same edge just ahead of or behind
-    it, 4 cut a corner across its path; none is head-on. The mechanism that fails is
-    the proof's notion of meeting: it compares distances to l at a common place,
-    while bodies collide at centre distances below one cell."""
+    robot arrived). 10 conflict en route. In 8 the detour robot enters a cell that a
+    cycle robot is already moving into (mid-edge), 2 of them from the opposite side
+    (head-on); 2 are other overlaps. With point robots at constant speed along each
+    edge the centres never coincide (closest 0.08 cells), but they pass 0.08-0.69 cells
+    apart: cell-sized robots overlap. What fails is the proof's notion of meeting (the
+    same place, compared by the distance to l), not the distance argument itself."""
     from mjpatrol.area.placement import shortest_paths
     from mjpatrol.sim.schedule import Timeline, find_collisions
 
@@ -332,18 +332,25 @@ def test_lemma11_conflicts_split_into_handover_and_en_route():
             continue
         ts = np.linspace(float(leg.arrive[0]), at_l, 4001)
         p = _centre(probe, w, ts)
-        gap, o = min((float(np.linalg.norm(_centre(o, w, ts) - p, axis=1).min()), k)
-                     for k, o in enumerate(others))
-        q = _centre(others[o], w, ts)
-        at = int(np.argmin(np.linalg.norm(q - p, axis=1)))
-        v1, v2 = p[min(at + 1, ts.size - 1)] - p[at - 1], q[min(at + 1, ts.size - 1)] - q[at - 1]
-        en_route.append((gap, "same edge" if v1 @ v2 > 0 else "head-on" if v1 @ v2 < 0
-                         else "corner"))
+        gap = min(float(np.linalg.norm(_centre(o, w, ts) - p, axis=1).min()) for o in others)
+        # the first shared cell off l: is the other robot already moving into it when the
+        # detour robot enters, and from the opposite side (head-on)?
+        c0 = next(c for c in cols if c.cell != cell)
+        cf = c0.cell[0] * w + c0.cell[1]
+        other = next(o for o in others if o.robot in c0.robots)
+        k = int(np.flatnonzero(probe.flat == cf)[0])
+        t_in = float(probe.arrive[k])
+        i = int(np.searchsorted(other.arrive, t_in, side="right")) - 1
+        into = t_in > other.depart[i] and i + 1 < len(other.flat) and other.flat[i + 1] == cf
+        mine = np.subtract(divmod(int(cf), w), divmod(int(probe.flat[k - 1]), w))
+        theirs = np.subtract(divmod(int(cf), w), divmod(int(other.flat[i]), w))
+        en_route.append((gap, "head-on" if into and (mine == -theirs).all()
+                         else "into" if into else "other"))
     assert (n_events, flagged, handover, len(en_route)) == (233, 56, 46, 10)
     gaps = np.array([g for g, _ in en_route])
     assert gaps.min() > 0.05 and gaps.max() < 1.0      # no exact meeting; bodies overlap
     kinds = [k for _, k in en_route]
-    assert (kinds.count("same edge"), kinds.count("corner"), kinds.count("head-on")) == (6, 4, 0)
+    assert (kinds.count("head-on"), kinds.count("into"), kinds.count("other")) == (2, 6, 2)
 
 
 def printed_cooperate(C: float, k: int, d: float, t: float, T: float) -> dict:
