@@ -349,6 +349,8 @@ def test_lemma11_conflicts_split_into_handover_and_en_route():
     assert (n_events, flagged, handover, len(en_route)) == (233, 56, 46, 10)
     gaps = np.array([g for g, _ in en_route])
     assert gaps.min() > 0.05 and gaps.max() < 1.0      # no exact meeting; bodies overlap
+    assert (gaps.min(), gaps.max()) == (pytest.approx(0.083, abs=0.005),
+                                        pytest.approx(0.688, abs=0.005))
     kinds = [k for _, k in en_route]
     assert (kinds.count("head-on"), kinds.count("into"), kinds.count("other")) == (2, 6, 2)
 

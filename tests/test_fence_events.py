@@ -214,6 +214,7 @@ def test_algorithm10_four_readings_all_fail() -> None:
     got = [algorithm10(1.0, iv, 0, 15.0, 2.0, *r) for r in READINGS]
     assert got == [3, 7, 3, 4]
     assert all(_last_pass_misses(1.0, iv, 0, 15.0, 2.0, N) for N in got)
+    assert 1.0 + iv[0] + iv[1] == 17.0 > 15.0                # the 3rd pass, promised by all
     assert remainder_event(1.0, iv, 0, 15.0, 2.0) == 2
     assert not _last_pass_misses(1.0, iv, 0, 15.0, 2.0, 2)
     # random cases: series 7.2 with T = 10 s, s = 1..4, o = s..s+2, t in [0, 6] s
