@@ -64,8 +64,12 @@ def test_assisted_fallback_tracks_speed_exactly():
 
 
 def test_bench_rejects_bad_speeds(capsys):
-    assert main(["bench", "quadruped", "--speeds", "0.5"]) == 2
-    assert "speeds" in capsys.readouterr().err
+    # checked while parsing (the shared validation layer): argparse exits 2 with one line
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "quadruped", "--speeds", "0.5"])
+    assert err.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "speeds" in lines[0], lines
 
 
 def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
