@@ -342,3 +342,23 @@ def test_fence_events_need_a_time_inside_the_run(capsys, event, words):
     rc, _, err = main(capsys, "simulate", "fence", "--length", "3", "--robots", "2",
                       "--event", event)
     one_line(rc, err, words)
+
+
+# --- scale: the default phase step follows the cost unit --------------------------------
+
+def test_default_phase_step_is_in_the_unit_of_the_costs():
+    from mjpatrol.area import grid
+    from mjpatrol.area.plan import plan_area
+
+    amap = grid.load_ascii(ROOM, 1.0)
+    unit = plan_area(amap, k=3, seed=4)
+    big = plan_area(amap, k=3, seed=4, costs=np.full((4, *amap.shape), 1e5))
+    assert big.info["bw"] == 1e5 and unit.info["bw"] == 1.0
+    assert big.info["phases_tried"] == unit.info["phases_tried"]  # was 1e5 times more
+    assert big.bottleneck == pytest.approx(1e5 * unit.bottleneck)
+    assert [r.cycle_index for r in big.robots] == [r.cycle_index for r in unit.robots]
+    # costs without a common unit: the exact phases (at most one per cycle cell)
+    mixed = np.full((4, *amap.shape), 1e5)
+    mixed[0, ::2] += 1
+    plan = plan_area(amap, k=3, seed=4, costs=mixed)
+    assert plan.info["bw"] == "exact" and plan.info["phases_tried"] <= len(plan.cycle)

@@ -190,13 +190,21 @@ def bottleneck_assignment(weights: np.ndarray) -> Assignment:
 
 
 def default_bw(edge_cost: np.ndarray) -> float:
-    """The dissertation's BW when none is given: 1 if every step cost is an integer
-    (its default), else the mean step cost len(HC) / L, which gives L / k rotations as in
-    the uniform case."""
+    """The dissertation's BW when none is given: its default 1 if every step cost is an
+    integer, in the unit of the costs (their greatest common divisor: 1 for 1-s cells,
+    1e5 for 1e5-s cells, so the phase count does not grow with the unit), else the mean
+    step cost len(HC) / L, which gives L / k rotations as in the uniform case."""
     edge_cost = np.asarray(edge_cost, dtype=float)
-    if np.allclose(edge_cost, np.round(edge_cost), rtol=0, atol=1e-9):
-        return 1.0
+    if np.allclose(edge_cost, np.round(edge_cost), rtol=0, atol=1e-9) and \
+            edge_cost.max(initial=0) < 2**53:
+        return float(max(1, np.gcd.reduce(np.round(edge_cost).astype(np.int64))))
     return float(edge_cost.sum() / edge_cost.size)
+
+
+#: The default BW grid may hold at most this many phases per cycle cell; a finer grid
+#: (costs like 100000 and 100001 s: gcd 1) falls back to "exact" (at most L phases, the
+#: optimum over all real phases, so never worse than any grid).
+MAX_GRID_PHASES_PER_CELL = 8
 
 
 def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | str
@@ -329,7 +337,13 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
                         "start every robot in the free space connected to the patrolled blocks")
     offsets = cycle.offsets[:L]
     length = cycle.cost
-    bw = default_bw(cycle.edge_cost) if bw is None else bw
+    if bw is None:
+        bw = default_bw(cycle.edge_cost)
+        if length / k / bw > MAX_GRID_PHASES_PER_CELL * L:
+            bw = "exact"
+    elif bw != "exact" and length / k / float(bw) > 10_000_000:
+        raise UserError(f"BW {float(bw):g} s gives {length / k / float(bw):.3g} phases to try",
+                        f"give --bw >= {length / k / 1e7:.3g} or --bw exact")
     p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw)
     tau, wait = tw
     placements = []
