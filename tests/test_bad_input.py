@@ -362,3 +362,48 @@ def test_default_phase_step_is_in_the_unit_of_the_costs():
     mixed[0, ::2] += 1
     plan = plan_area(amap, k=3, seed=4, costs=mixed)
     assert plan.info["bw"] == "exact" and plan.info["phases_tried"] <= len(plan.cycle)
+
+
+# --- scale: the polygon loader tests the lattice only near edges ------------------------
+
+def _lattice_reference(outer, obstacles, d, samples=8):
+    """The loader's definition, brute force: every cell's whole (s+1)^2 lattice."""
+    from matplotlib.path import Path as MplPath
+
+    lo, hi = outer.min(axis=0), outer.max(axis=0)
+    wf = max(1, int(np.ceil((hi[0] - lo[0]) / d - 1e-9)))
+    hf = max(1, int(np.ceil((hi[1] - lo[1]) / d - 1e-9)))
+    hf, wf = hf + hf % 2, wf + wf % 2
+    oy = hi[1] - hf * d
+    t = np.linspace(1e-6, 1 - 1e-6, samples + 1)
+    free = np.zeros((hf, wf), dtype=bool)
+    for r in range(hf):
+        for c in range(wf):
+            xs, ys = np.meshgrid(lo[0] + (c + t) * d, oy + (hf - r - t) * d)
+            pts = np.stack([xs.ravel(), ys.ravel()], axis=1)
+            ok = MplPath(outer).contains_points(pts)
+            for ob in obstacles:
+                ok &= ~MplPath(ob).contains_points(pts)
+            free[r, c] = ok.all()
+    for poly in [outer, *obstacles]:  # a polygon vertex strictly inside a cell blocks it
+        for x, y in poly:
+            c, r = (x - lo[0]) / d, (hf * d - (y - oy)) / d
+            if abs(c - round(c)) > 1e-9 and abs(r - round(r)) > 1e-9 \
+                    and 0 <= int(r) < hf and 0 <= int(c) < wf:
+                free[int(r), int(c)] = False
+    return free
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_polygon_loader_equals_the_full_lattice_test(seed):
+    from mjpatrol.area import grid
+
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 9))
+    outer = np.stack([5 + 4 * rng.uniform(0.5, 1, 9) * np.cos(ang),
+                      5 + 4 * rng.uniform(0.5, 1, 9) * np.sin(ang)], axis=1)
+    hole = np.array([[4, 4], [6, 4.5], [5, 6.2]]) + rng.uniform(-0.5, 0.5, 2)
+    d = float(rng.uniform(0.3, 0.6))
+    amap = grid.load_polygon({"outer": outer.tolist(), "obstacles": [hole.tolist()]}, d)
+    want = _lattice_reference(outer, [hole], d)
+    assert want.any() and (amap.free == want).all()

@@ -418,6 +418,23 @@ def _points_in_polygon(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
 POLYGON_KEYS = ("outer", "obstacles", "name", "description")
 
 
+def _near_edges(pts: np.ndarray, polys: list[np.ndarray], radius: float) -> np.ndarray:
+    """Points within ``radius`` of an edge of any (closed) polygon, in memory-bounded
+    chunks."""
+    near = np.zeros(len(pts), dtype=bool)
+    a = np.concatenate([p for p in polys])
+    b = np.concatenate([np.roll(p, -1, axis=0) for p in polys])
+    ab = b - a
+    ll = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    step = max(1, 4_000_000 // len(a))
+    for i in range(0, len(pts), step):
+        p = pts[i:i + step, None, :]
+        u = np.clip(np.einsum("nej,ej->ne", p - a[None], ab) / ll, 0.0, 1.0)
+        d2 = np.sum((p - (a[None] + u[..., None] * ab[None])) ** 2, axis=2)
+        near[i:i + step] = (d2 <= radius * radius).any(axis=1)
+    return near
+
+
 def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
                  name: str | None = None) -> AreaMap:
     """A polygon in metres, JSON ``{"outer": [[x, y], ...], "obstacles": [[[x, y], ...], ...]}``.
@@ -472,19 +489,36 @@ def load_polygon(source: str | Path | dict, tool_size: float, samples: int = 8,
     wf += wf % 2
     check_grid_size(hf, wf, tool_size, label)
     oy = hi[1] - hf * tool_size  # row 0 is at the top of the polygon
-    # lattice over every cell: (hf, wf, s+1, s+1) points
-    # a hair inside the square: a cell may touch the outline or an obstacle along an edge
-    t = np.linspace(1e-6, 1.0 - 1e-6, samples + 1)
-    cols, rows = np.arange(wf), np.arange(hf)
-    xs = lo[0] + (cols[:, None] + t[None, :]) * tool_size  # (wf, s+1)
-    ys = oy + (hf - rows[:, None] - t[None, :]) * tool_size  # (hf, s+1), top edge first
-    X = np.broadcast_to(xs[None, :, None, :], (hf, wf, samples + 1, samples + 1))
-    Y = np.broadcast_to(ys[:, None, :, None], (hf, wf, samples + 1, samples + 1))
-    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-    ok = _points_in_polygon(outer, pts)
+    # A cell whose square meets no polygon edge lies wholly on one side of every polygon:
+    # its centre decides. Only cells near an edge get the (s+1)^2 lattice test (the rest
+    # used to get it too: 81 points per cell, 2.6 GB for 1000 x 1000 cells).
+    polys = [outer, *obstacles]
+    cx = lo[0] + (np.arange(wf) + 0.5) * tool_size
+    cy = oy + (hf - np.arange(hf) - 0.5) * tool_size
+    centres = np.stack([np.tile(cx, hf), np.repeat(cy, wf)], axis=1)
+    near = _near_edges(centres, polys, tool_size * (np.sqrt(0.5) * 1.01) + 1e-9)
+    free = _points_in_polygon(outer, centres)
     for ob in obstacles:
-        ok &= ~_points_in_polygon(ob, pts)
-    free = ok.reshape(hf, wf, -1).all(axis=2)
+        free &= ~_points_in_polygon(ob, centres)
+    # lattice over the near cells: a hair inside the square, so a cell may touch the
+    # outline or an obstacle along an edge
+    t = np.linspace(1e-6, 1.0 - 1e-6, samples + 1)
+    idx = np.flatnonzero(near)
+    per = (samples + 1) ** 2
+    for chunk in np.array_split(idx, max(1, idx.size * per // 4_000_000)):
+        if chunk.size == 0:
+            continue
+        rows, cols = chunk // wf, chunk % wf
+        xs = lo[0] + (cols[:, None] + t[None, :]) * tool_size  # (n, s+1)
+        ys = oy + (hf - rows[:, None] - t[None, :]) * tool_size  # (n, s+1), top edge first
+        X = np.broadcast_to(xs[:, None, :], (chunk.size, samples + 1, samples + 1))
+        Y = np.broadcast_to(ys[:, :, None], (chunk.size, samples + 1, samples + 1))
+        pts = np.stack([X.ravel(), Y.ravel()], axis=1)
+        ok = _points_in_polygon(outer, pts)
+        for ob in obstacles:
+            ok &= ~_points_in_polygon(ob, pts)
+        free[chunk] = ok.reshape(chunk.size, per).all(axis=1)
+    free = free.reshape(hf, wf)
     for poly in [outer, *obstacles]:  # vertices strictly inside a cell block it
         c = (poly[:, 0] - lo[0]) / tool_size
         r = (hf * tool_size - (poly[:, 1] - oy)) / tool_size
