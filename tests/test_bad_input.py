@@ -407,3 +407,44 @@ def test_polygon_loader_equals_the_full_lattice_test(seed):
     amap = grid.load_polygon({"outer": outer.tolist(), "obstacles": [hole.tolist()]}, d)
     want = _lattice_reference(outer, [hole], d)
     assert want.any() and (amap.free == want).all()
+
+
+# --- progress: only on a terminal, told by the planner through a callback ---------------
+
+def test_plan_progress_only_on_a_terminal_and_in_stage_order():
+    import io
+
+    from mjpatrol.area import grid
+    from mjpatrol.area.plan import plan_area
+    from mjpatrol.commands.output import plan_progress
+
+    assert plan_progress(io.StringIO()) is None  # a log file gets no bars
+    seen = []
+    plan_area(grid.load_map("grid", 1.0), k=3, progress=lambda s, f: seen.append((s, f)))
+    stages = [s for s, _ in seen]
+    assert stages[0].startswith("cycle") and stages[-1] == "done"
+    fractions = [f for s, f in seen if s == "placement: phases"]
+    assert fractions == sorted(fractions) and all(0 <= f <= 1 for f in fractions)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_grid_graph_equals_the_coo_definition(seed):
+    from scipy.sparse import coo_matrix
+
+    from mjpatrol.area.placement import grid_graph
+    from mjpatrol.area.terrain import move_mask
+    from mjpatrol.area.types import STEPS
+
+    rng = np.random.default_rng(seed)
+    free = rng.random((9, 13)) < 0.7
+    costs = rng.uniform(0.5, 3, (4, 9, 13))
+    ok = move_mask(free)
+    src, dst, wt = [], [], []
+    for d, (dr, dc) in enumerate(STEPS):
+        r, c = np.nonzero(ok[d])
+        src += list(r * 13 + c)
+        dst += list((r + dr) * 13 + c + dc)
+        wt += list(costs[d][ok[d]])
+    want = coo_matrix((wt, (src, dst)), shape=(117, 117)).toarray()
+    got = grid_graph(free, costs)
+    assert got.has_sorted_indices and (got.toarray() == want).all()

@@ -31,6 +31,7 @@ tests as a reference with exact Python integers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -47,16 +48,26 @@ def grid_graph(free: np.ndarray, costs: np.ndarray):
     from scipy.sparse import csr_matrix
 
     h, w = free.shape
+    n = h * w
     ok = move_mask(free)
-    src, dst, wt = [], [], []
-    ids = np.arange(h * w).reshape(h, w)
-    for d, (dr, dc) in enumerate(STEPS):
-        x = ids[ok[d]]
-        src.append(x)
-        dst.append(x + dr * w + dc)
-        wt.append(costs[d][ok[d]])
-    return csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))),
-                      shape=(h * w, h * w))
+    # CSR built directly, each row's moves in column order (N, W, E, S): no COO triplets
+    # and no int64 copies (a 4000 x 4000 grid took 5 GB through coo -> csr).
+    order = [0, 3, 1, 2]
+    itype = np.int32 if n < 2**31 - 1 else np.int64
+    mask = np.stack([ok[d].ravel() for d in order], axis=1)  # (n, 4)
+    indptr = np.zeros(n + 1, dtype=itype)
+    np.cumsum(mask.sum(axis=1), out=indptr[1:])
+    ids = np.arange(n, dtype=itype)
+    indices = np.empty(int(indptr[-1]), dtype=itype)
+    data = np.empty(int(indptr[-1]), dtype=float)
+    pos = indptr[:-1].astype(np.int64)
+    for d in order:  # fill slot by slot: row x's k-th allowed move goes to pos[x] + k
+        m = ok[d].ravel()
+        dr, dc = STEPS[d]
+        indices[pos[m]] = ids[m] + dr * w + dc
+        data[pos[m]] = costs[d].ravel()[m]
+        pos[m] += 1
+    return csr_matrix((data, indices, indptr), shape=(n, n))
 
 
 def shortest_paths(graph, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,6 +109,13 @@ class Assignment:
     total: float
 
 
+@lru_cache(maxsize=8)
+def _permutations(k: int) -> np.ndarray:
+    import itertools
+
+    return np.array(list(itertools.permutations(range(k))), dtype=np.intp).reshape(-1, k)
+
+
 def _perfect(rows: np.ndarray, cols: np.ndarray, k: int) -> bool:
     """Hopcroft–Karp: does the bipartite graph with these edges match all k rows?"""
     from scipy.sparse import csr_matrix
@@ -105,6 +123,11 @@ def _perfect(rows: np.ndarray, cols: np.ndarray, k: int) -> bool:
 
     if rows.size < k:
         return False
+    if k <= 6:  # small teams: try every permutation at once (scipy's setup costs ~1 ms)
+        m = np.zeros((k, k), dtype=bool)
+        m[rows, cols] = True
+        perms = _permutations(k)
+        return bool(m[np.arange(k), perms].all(axis=1).any())
     graph = csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(k, k))
     return bool((maximum_bipartite_matching(graph, perm_type="column") >= 0).all())
 
@@ -255,8 +278,8 @@ class Initialization:
 
 
 def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
-                   bw: float | str) -> tuple[int, np.ndarray, Assignment, np.ndarray,
-                                                      np.ndarray, int, int]:
+                   bw: float | str, progress=None
+                   ) -> tuple[int, np.ndarray, Assignment, np.ndarray, np.ndarray, int, int]:
     """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
 
     Returns ``(phase_index, phases, assignment, goals, waits_and_tau, n_phases, n_evaluated)``
@@ -269,9 +292,11 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
     best: tuple[float, float, int] = (np.inf, np.inf, -1)
     best_assign: Assignment | None = None
     evaluated = 0
-    for p in np.argsort(lower, kind="stable"):
+    for i, p in enumerate(np.argsort(lower, kind="stable")):
         if lower[p] > best[0]:
             break  # sorted: every later phase is worse
+        if progress is not None and i % 4096 == 0:
+            progress("placement: phases", i / lower.size)
         Wp = dist[:, goals[p]]
         lb = max(Wp.min(axis=1).max(), Wp.min(axis=0).max())
         if lb > best[0]:
@@ -296,8 +321,8 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
 
 
 def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
-                   starts: np.ndarray, bw: float | str | None = None, graph=None
-                   ) -> Initialization:
+                   starts: np.ndarray, bw: float | str | None = None, graph=None,
+                   progress=None) -> Initialization:
     """Initialization (Algorithm 2): equidistant positions and the robots' paths to them.
 
     Args:
@@ -308,6 +333,7 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
         bw: the dissertation's BW (phase step); None: :func:`default_bw`; ``"exact"``:
             every phase at which a position meets a cell (exact over all real phases).
         graph: the directed grid from :func:`grid_graph` (built if None).
+        progress: optional ``progress(stage, fraction)`` callback (no I/O here).
     """
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     k = starts.shape[0]
@@ -344,7 +370,10 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
     elif bw != "exact" and length / k / float(bw) > 10_000_000:
         raise UserError(f"BW {float(bw):g} s gives {length / k / float(bw):.3g} phases to try",
                         f"give --bw >= {length / k / 1e7:.3g} or --bw exact")
-    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw)
+    if progress is not None:
+        progress("placement: phases", 0.0)
+    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw,
+                                                         progress)
     tau, wait = tw
     placements = []
     for robot in range(k):

@@ -34,7 +34,7 @@ def default_starts(decomp: Decomposition, k: int, seed: int = 0) -> np.ndarray:
 
 def plan_area(area: AreaMap | Decomposition, k: int | None = None,
               starts: np.ndarray | None = None, costs: np.ndarray | None = None,
-              seed: int = 0, bw: float | None = None) -> AreaPlan:
+              seed: int = 0, bw: float | None = None, progress=None) -> AreaPlan:
     """Spanning-Tree Patrolling plan (Chapter 3): the cheapest spanning-tree cycle of the
     patrolled component and the optimal equidistant placement of k robots on it.
 
@@ -47,7 +47,13 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
         costs: ``(4, H, W)`` directional move times (default uniform 1 s).
         seed: for the default starts.
         bw: Initialization's BW (None: exact over all phases).
+        progress: optional ``progress(stage, fraction or None)`` callback, told when each
+            stage starts (the planner does no I/O itself; the CLI shows it on a tty).
     """
+    def tell(stage: str, fraction: float | None = None) -> None:
+        if progress is not None:
+            progress(stage, fraction)
+
     decomp = area if isinstance(area, Decomposition) else decompose(area)
     amap = decomp.area
     costs = uniform_costs(amap.shape) if costs is None else validate_costs(costs, amap.free)
@@ -67,6 +73,7 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
             r, c = (int(v) for v in cells[np.argmax(counts > 1)])
             raise UserError(f"start cell ({r}, {c}) is given to {int(counts.max())} robots",
                             "give each robot its own start cell")
+    tell("cycle: spanning tree and Hamiltonian cycle")
     cycle, world_costs = generate_cycles(decomp, costs)
     if k > len(cycle):
         raise UserError(f"{k} robots for a cycle of only {len(cycle)} positions",
@@ -81,8 +88,10 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
                         f"use at most {k_max} robots, or gentler costs")
     if starts is None:
         starts = default_starts(decomp, k, seed)
-    init = initialization(amap.free, costs, cycle, starts, bw=bw, graph=grid_graph(amap.free,
-                                                                                   costs))
+    tell("placement: shortest paths from every robot")
+    init = initialization(amap.free, costs, cycle, starts, bw=bw,
+                          graph=grid_graph(amap.free, costs), progress=progress)
+    tell("done", 1.0)
     info = {
         "world_costs": world_costs,
         "phase": init.phase,

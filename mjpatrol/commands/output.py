@@ -47,3 +47,35 @@ def _finite(obj):
     if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
         return _finite(obj.item())
     return obj
+
+
+def plan_progress(stream=None):
+    """A ``progress(stage, fraction)`` callback for long plans (mjpatrol.area.plan), or
+    None when stderr is not a terminal: progress never goes to logs. Silent for the first
+    second, so quick plans print nothing."""
+    import time
+
+    stream = stream or sys.stderr
+    if not stream.isatty():
+        return None
+    t0 = time.perf_counter()
+    state = {"stage": None, "bar": None}
+
+    def progress(stage: str, fraction: float | None) -> None:
+        elapsed = time.perf_counter() - t0
+        if stage != state["stage"]:
+            if state["bar"] is not None:
+                state["bar"].close()
+                state["bar"] = None
+            state["stage"] = stage
+            if elapsed > 1.0 and stage != "done":
+                stream.write(f"mjpatrol: {stage} ({elapsed:.0f} s)\n")
+        if fraction is not None and stage != "done" and elapsed > 1.0:
+            if state["bar"] is None:
+                from tqdm import tqdm
+
+                state["bar"] = tqdm(total=100, desc=stage, unit="%", file=stream, leave=False)
+            bar = state["bar"]
+            bar.update(max(0, int(100 * fraction) - bar.n))
+
+    return progress

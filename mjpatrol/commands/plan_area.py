@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, emit_json, plan_progress
 from .validate import (
     PLOT_EXTS,
     Outputs,
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     amap, costs = load_inputs(args)
     starts = parse_starts(args.starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
-                     bw=args.bw)
+                     bw=args.bw, progress=plan_progress())
     if args.json != "-":
         print(summary(plan), flush=True)
     outputs = Outputs()

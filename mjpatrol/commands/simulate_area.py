@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, emit_json, plan_progress
 from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file
 
 HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
@@ -280,7 +280,8 @@ def run(args: argparse.Namespace) -> int:
         # with --heightmap the robot drives the hills: measured, not modelled, costs
         costs = planning_costs(amap, height)
     starts = parse_starts(args.starts)
-    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed)
+    plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                     progress=plan_progress())
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,
