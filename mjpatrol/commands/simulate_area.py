@@ -240,6 +240,10 @@ def _text(res: dict) -> str:
                      f"@{e['arrival']:g}: {e['outcome']}, handled {e['handled']:.6g} s, "
                      f"finished {e['finished_at']}, recovery {e['recovery_time']}; "
                      f"{e['reason']}")
+    fallback = (res.get("reservation") or {}).get("fallback", 0)
+    if fallback:
+        lines.append(f"  reservation: {fallback} of {res['reservation'].get('walks', '?')} "
+                     "walks found no collision-free plan and kept their shortest path")
     if res["collisions"]:
         lines.append(f"  collisions: {len(res['collisions'])} (first: {res['collisions'][0]})")
     return "\n".join(lines)
