@@ -44,6 +44,9 @@ DEST_VALID = {"tool_size": ["0.5", "1"], "robots": ["1", "2", "3"], "duration": 
 #: Arguments a valid invocation usually needs although argparse does not require them.
 USUALLY_NEEDED = {"robots"}
 
+#: Internals that must never reach a user's message.
+LEAKS = ("np.int64(", "np.float64(", "np.True_", "array(", "allow_pickle", "object at 0x")
+
 Choose = Callable[[Sequence], object]
 
 
@@ -274,6 +277,9 @@ class Outcome:
             return f"exit {self.rc}: {err[-1] if err else ''}"
         if self.rc == 2 and len(err) != 1:
             return f"exit 2 with {len(err)} stderr lines: {err[:3]}"
+        for leak in LEAKS:
+            if leak in self.stderr:
+                return f"{leak!r} leaks into the message: {err[-1] if err else ''}"
         return None
 
 

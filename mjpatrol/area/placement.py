@@ -359,7 +359,8 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
     stuck = ~np.isfinite(dist).all(axis=1)
     if stuck.any():
         i = int(np.flatnonzero(stuck)[0])
-        raise UserError(f"robot {i} at {tuple(starts[i])} cannot reach the patrolled area",
+        raise UserError(f"robot {i} at {tuple(int(v) for v in starts[i])} cannot reach the "
+                        "patrolled area",
                         "start every robot in the free space connected to the patrolled blocks")
     offsets = cycle.offsets[:L]
     length = cycle.cost

@@ -105,10 +105,17 @@ class Spec:
 def load_spec(path: str | Path) -> Spec:
     """Read a ``.toml``, ``.yaml``/``.yml`` or ``.json`` spec and validate it."""
     path = Path(path)
+    if path.is_dir():
+        raise UserError(f"spec {str(path)!r} is a folder", "give the spec file itself "
+                        "(see experiments/)")
     if not path.is_file():
         raise UserError(f"no spec file {str(path)!r}", "give the path of a .toml or .yaml spec "
                         "(see experiments/)")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise UserError(f"cannot read spec {str(path)!r} ({type(err).__name__})",
+                        "give a text .toml or .yaml spec") from None
     suffix = path.suffix.lower()
     try:
         if suffix == ".toml":

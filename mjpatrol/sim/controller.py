@@ -380,7 +380,8 @@ class Controller:
         l_idx = int(self.index[l_flat]) if 0 <= ev.cell[0] < self.h and \
             0 <= ev.cell[1] < self.w else -1
         if l_idx < 0:
-            raise UserError(f"event cell {tuple(ev.cell)} is not on the patrol cycle",
+            raise UserError(f"event cell {tuple(int(v) for v in ev.cell)} is not on the patrol "
+                            "cycle",
                             "put events on patrolled cells")
         k = len(ids)
         c_l = float(self.cycle.edge_cost[l_idx])
