@@ -342,3 +342,109 @@ def test_fence_events_need_a_time_inside_the_run(capsys, event, words):
     rc, _, err = main(capsys, "simulate", "fence", "--length", "3", "--robots", "2",
                       "--event", event)
     one_line(rc, err, words)
+
+
+# --- scale: the default phase step follows the cost unit --------------------------------
+
+def test_default_phase_step_is_in_the_unit_of_the_costs():
+    from mjpatrol.area import grid
+    from mjpatrol.area.plan import plan_area
+
+    amap = grid.load_ascii(ROOM, 1.0)
+    unit = plan_area(amap, k=3, seed=4)
+    big = plan_area(amap, k=3, seed=4, costs=np.full((4, *amap.shape), 1e5))
+    assert big.info["bw"] == 1e5 and unit.info["bw"] == 1.0
+    assert big.info["phases_tried"] == unit.info["phases_tried"]  # was 1e5 times more
+    assert big.bottleneck == pytest.approx(1e5 * unit.bottleneck)
+    assert [r.cycle_index for r in big.robots] == [r.cycle_index for r in unit.robots]
+    # costs without a common unit: the exact phases (at most one per cycle cell)
+    mixed = np.full((4, *amap.shape), 1e5)
+    mixed[0, ::2] += 1
+    plan = plan_area(amap, k=3, seed=4, costs=mixed)
+    assert plan.info["bw"] == "exact" and plan.info["phases_tried"] <= len(plan.cycle)
+
+
+# --- scale: the polygon loader tests the lattice only near edges ------------------------
+
+def _lattice_reference(outer, obstacles, d, samples=8):
+    """The loader's definition, brute force: every cell's whole (s+1)^2 lattice."""
+    from matplotlib.path import Path as MplPath
+
+    lo, hi = outer.min(axis=0), outer.max(axis=0)
+    wf = max(1, int(np.ceil((hi[0] - lo[0]) / d - 1e-9)))
+    hf = max(1, int(np.ceil((hi[1] - lo[1]) / d - 1e-9)))
+    hf, wf = hf + hf % 2, wf + wf % 2
+    oy = hi[1] - hf * d
+    t = np.linspace(1e-6, 1 - 1e-6, samples + 1)
+    free = np.zeros((hf, wf), dtype=bool)
+    for r in range(hf):
+        for c in range(wf):
+            xs, ys = np.meshgrid(lo[0] + (c + t) * d, oy + (hf - r - t) * d)
+            pts = np.stack([xs.ravel(), ys.ravel()], axis=1)
+            ok = MplPath(outer).contains_points(pts)
+            for ob in obstacles:
+                ok &= ~MplPath(ob).contains_points(pts)
+            free[r, c] = ok.all()
+    for poly in [outer, *obstacles]:  # a polygon vertex strictly inside a cell blocks it
+        for x, y in poly:
+            c, r = (x - lo[0]) / d, (hf * d - (y - oy)) / d
+            if abs(c - round(c)) > 1e-9 and abs(r - round(r)) > 1e-9 \
+                    and 0 <= int(r) < hf and 0 <= int(c) < wf:
+                free[int(r), int(c)] = False
+    return free
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_polygon_loader_equals_the_full_lattice_test(seed):
+    from mjpatrol.area import grid
+
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 9))
+    outer = np.stack([5 + 4 * rng.uniform(0.5, 1, 9) * np.cos(ang),
+                      5 + 4 * rng.uniform(0.5, 1, 9) * np.sin(ang)], axis=1)
+    hole = np.array([[4, 4], [6, 4.5], [5, 6.2]]) + rng.uniform(-0.5, 0.5, 2)
+    d = float(rng.uniform(0.3, 0.6))
+    amap = grid.load_polygon({"outer": outer.tolist(), "obstacles": [hole.tolist()]}, d)
+    want = _lattice_reference(outer, [hole], d)
+    assert want.any() and (amap.free == want).all()
+
+
+# --- progress: only on a terminal, told by the planner through a callback ---------------
+
+def test_plan_progress_only_on_a_terminal_and_in_stage_order():
+    import io
+
+    from mjpatrol.area import grid
+    from mjpatrol.area.plan import plan_area
+    from mjpatrol.commands.output import plan_progress
+
+    assert plan_progress(io.StringIO()) is None  # a log file gets no bars
+    seen = []
+    plan_area(grid.load_map("grid", 1.0), k=3, progress=lambda s, f: seen.append((s, f)))
+    stages = [s for s, _ in seen]
+    assert stages[0].startswith("cycle") and stages[-1] == "done"
+    fractions = [f for s, f in seen if s == "placement: phases"]
+    assert fractions == sorted(fractions) and all(0 <= f <= 1 for f in fractions)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_grid_graph_equals_the_coo_definition(seed):
+    from scipy.sparse import coo_matrix
+
+    from mjpatrol.area.placement import grid_graph
+    from mjpatrol.area.terrain import move_mask
+    from mjpatrol.area.types import STEPS
+
+    rng = np.random.default_rng(seed)
+    free = rng.random((9, 13)) < 0.7
+    costs = rng.uniform(0.5, 3, (4, 9, 13))
+    ok = move_mask(free)
+    src, dst, wt = [], [], []
+    for d, (dr, dc) in enumerate(STEPS):
+        r, c = np.nonzero(ok[d])
+        src += list(r * 13 + c)
+        dst += list((r + dr) * 13 + c + dc)
+        wt += list(costs[d][ok[d]])
+    want = coo_matrix((wt, (src, dst)), shape=(117, 117)).toarray()
+    got = grid_graph(free, costs)
+    assert got.has_sorted_indices and (got.toarray() == want).all()
