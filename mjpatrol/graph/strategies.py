@@ -427,40 +427,48 @@ class DTAPartition(_PathFollower):
             else 1.0 / graph.resolution
         self.dpx = self.d * scale
         self.last = np.full(graph.n, -self.BIG)
-        self.bid_value = np.full(graph.n, np.inf)
-        self.bid_robot = np.full(graph.n, -1)
+        self.owner = [-1] * graph.n
+        self.dpx_rows = self.dpx.tolist()
         self.goal = [-1] * self.k
         self.center = [int(s) for s in np.asarray(starts)]
         self.cur = [int(s) for s in np.asarray(starts)]
         self.alive = [True] * self.k
         self.ntasks = [0] * self.k
+        self.sums = np.zeros((self.k, graph.n))
+        self.mine = np.zeros((self.k, graph.n), bool)
 
     def _recenter(self, j):
-        tasks = np.flatnonzero(self.bid_robot == j)
-        if tasks.size == 0:
+        """Centre = argmin of summed task costs over the current vertex and the tasks
+        (``self.sums[j]`` holds, for every vertex, the summed cost to j's tasks)."""
+        if self.ntasks[j] == 0:
             self.center[j] = self.cur[j]
             return
-        cand = np.r_[self.cur[j], tasks]
-        sums = self.dpx[np.ix_(cand, tasks)].sum(axis=1)
-        self.center[j] = int(cand[int(np.argmin(sums))])
+        masked = np.where(self.mine[j], self.sums[j], np.inf)
+        c = int(np.argmin(masked))
+        self.center[j] = self.cur[j] if self.sums[j][self.cur[j]] <= masked[c] else c
 
     def _auction(self, r, v):
         """r's bid is forced, then the others' lower-or-equal bids replace it (robot id
         order): does r win v?"""
-        row = self.dpx[v]
-        bids = [0.0 if v == self.goal[j] else row[self.center[j]] * (self.ntasks[j] + 1)
-                for j in range(self.k)]
-        value, win = bids[r], r
+        row = self.dpx_rows[v]         # Python floats: numpy scalar access is slow here
+        goal, center, nt, alive = self.goal, self.center, self.ntasks, self.alive
+        value, win = (0.0 if v == goal[r] else row[center[r]] * (nt[r] + 1)), r
         for j in range(self.k):
-            if j != r and self.alive[j] and value >= bids[j]:
-                value, win = bids[j], j
-        before = int(self.bid_robot[v])
-        self.bid_value[v], self.bid_robot[v] = value, win
+            if j != r and alive[j]:
+                b = 0.0 if v == goal[j] else row[center[j]] * (nt[j] + 1)
+                if value >= b:
+                    value, win = b, j
+        before = self.owner[v]
         if before != win:
+            self.owner[v] = win
             self.ntasks[win] += 1
+            self.sums[win] += self.dpx[:, v]
+            self.mine[win][v] = True
             self._recenter(win)
             if before >= 0:
                 self.ntasks[before] -= 1
+                self.sums[before] -= self.dpx[:, v]
+                self.mine[before][v] = False
                 self._recenter(before)
         return win == r
 
