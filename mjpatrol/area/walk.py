@@ -461,3 +461,55 @@ def bridge_lower_bound(costs: np.ndarray, free: np.ndarray, target: np.ndarray) 
         src = ids[ok[d]]
         np.minimum.at(cheapest_in, src + dr * w + dc, cf[d, src])
     return float(total + max(cheapest_out[rest].sum(), cheapest_in[rest].sum()))
+
+
+def flow_lower_bound(costs: np.ndarray, free: np.ndarray, target: np.ndarray) -> float:
+    """The tightest of our bounds: the LP (a min-cost circulation) that keeps only what any
+    closed covering walk must satisfy — as many moves into each cell as out of it, at
+    least one move out of every cell, and each bridge crossed both ways — ignoring that
+    the moves form one connected walk:
+
+        min Σ c_e f_e  s.t.  Σ_out(x) f = Σ_in(x) f,  Σ_out(x) f >= 1,  f_bridge >= 1, f >= 0.
+
+    It is never below :func:`lower_bound` or :func:`bridge_lower_bound` (their moves are
+    feasible relaxations of it) and, unlike them, makes a walk climb what it descends on a
+    heightmap. HiGHS through :func:`scipy.optimize.linprog`."""
+    import networkx as nx
+    from scipy.optimize import linprog
+    from scipy.sparse import csr_matrix
+
+    mask = np.asarray(target, dtype=bool) & np.asarray(free, dtype=bool)
+    h, w = mask.shape
+    if mask.sum() <= 1:
+        return 0.0
+    ok = move_mask(mask)
+    ids = np.arange(h * w).reshape(h, w)
+    node = np.full(h * w, -1, dtype=np.int64)
+    node[ids[mask]] = np.arange(int(mask.sum()))
+    src, dst, cost, dirs = [], [], [], []
+    for d, (dr, dc) in enumerate(STEPS):
+        x = ids[ok[d]]
+        src.append(x)
+        dst.append(x + dr * w + dc)
+        cost.append(costs[d][ok[d]])
+        dirs.append(np.full(x.size, d))
+    src, dst, cost = np.concatenate(src), np.concatenate(dst), np.concatenate(cost)
+    m, n = src.size, int(mask.sum())
+    e = np.arange(m)
+    balance = csr_matrix((np.concatenate([np.ones(m), -np.ones(m)]),
+                          (np.concatenate([node[src], node[dst]]), np.concatenate([e, e]))),
+                         shape=(n, m))
+    out = csr_matrix((-np.ones(m), (node[src], e)), shape=(n, m))
+    lower = np.zeros(m)
+    g = nx.Graph()
+    g.add_edges_from(zip(src.tolist(), dst.tolist()))
+    bridge = {(a, b) for a, b in nx.bridges(g)}
+    bridge |= {(b, a) for a, b in bridge}
+    if bridge:
+        key = {(int(a), int(b)): i for i, (a, b) in enumerate(zip(src, dst))}
+        lower[[key[p] for p in bridge]] = 1.0
+    res = linprog(cost, A_ub=out, b_ub=-np.ones(n), A_eq=balance, b_eq=np.zeros(n),
+                  bounds=np.stack([lower, np.full(m, np.inf)], axis=1), method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"flow bound LP failed: {res.message}")
+    return float(res.fun)

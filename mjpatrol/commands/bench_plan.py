@@ -119,8 +119,6 @@ def bench_coverage(k: int, seed: int, repeats: int) -> list[str]:
     names = sorted(p.name for p in MAPS_DIR.iterdir() if p.is_dir())
     sizes = {n: int(load_map(n, 0.25).free.sum()) for n in names}
     largest = max(names, key=sizes.get)
-    from ..area.walk import bridge_lower_bound
-
     out = [f"{'map':<12} {'D':>4} {'stc cells':>17} {'full cells':>17} {'full/LB':>7} "
            f"{'/LB2':>6} "
            f"{'revisit':>7} {'method':>6} {'t_full':>7} {'t_stc':>7} {'ratio':>6}  targets"]
@@ -145,7 +143,7 @@ def bench_coverage(k: int, seed: int, repeats: int) -> list[str]:
             info = full.info
             n_full, reach = int(full.covered.sum()), info["reachable_cells"]
             ratio = info["cost_over_lower_bound"]
-            lb2 = bridge_lower_bound(full.costs, amap.free, full.covered)
+            lb2 = better_bound(full)
             checks = [n_full == reach]
             if D <= 0.5:
                 checks.append(ratio <= COST_TARGET)
@@ -162,8 +160,52 @@ def bench_coverage(k: int, seed: int, repeats: int) -> list[str]:
     out.append(f"targets: full = 100 % of the robots' component; full >= stc cells; "
                f"cost <= {COST_TARGET} x LB at D <= 0.5; {largest} at D = 0.25 in <= "
                f"{TIME_TARGET} s. LB = sum over cells of the cheapest move out (uniform: "
-               "cells); LB2 adds forced returns over bridges (walk.bridge_lower_bound); t_stc "
-               "is the bare baseline (plan_area --coverage stc), same run")
+               f"cells); LB2 = the flow LP bound (walk.flow_lower_bound) up to {FLOW_MAX} cells, "
+               "else the bridge bound; t_stc is the bare baseline (plan_area --coverage "
+               "stc), same run")
+    return out
+
+
+#: the flow LP bound takes ~14 s at 11 000 cells on this machine: larger components get
+#: the bridge bound
+FLOW_MAX = 5000
+
+
+def better_bound(plan) -> float:
+    """The flow LP lower bound for components up to FLOW_MAX cells, else the bridge bound
+    (both count the forced returns that the cells-times-cheapest-move bound ignores)."""
+    from ..area.walk import bridge_lower_bound, flow_lower_bound
+
+    if plan.covered.sum() <= FLOW_MAX:
+        return flow_lower_bound(plan.costs, plan.area.free, plan.covered)
+    return bridge_lower_bound(plan.costs, plan.area.free, plan.covered)
+
+
+def bench_hills(k: int, seed: int) -> list[str]:
+    """Directional costs: a synthetic heightmap (h = 0.3 sin(r/7) cos(c/5) m, the speed
+    model of terrain.heightmap_costs) on every bundled map at D = 0.5: cost against both
+    bounds, stc and full."""
+    import numpy as np
+
+    from ..area.grid import load_map
+    from ..area.plan import plan_area
+    from ..area.terrain import heightmap_costs
+    from ..paths import MAPS_DIR
+
+    out = [f"{'hills, D=0.5':<17} {'stc/LB':>7} {'full/LB':>8} {'full/LB2':>9}"]
+    for name in sorted(p.name for p in MAPS_DIR.iterdir() if p.is_dir()):
+        amap = load_map(name, 0.5)
+        r, c = np.mgrid[0:amap.shape[0], 0:amap.shape[1]]
+        costs = heightmap_costs(0.3 * np.sin(r / 7.0) * np.cos(c / 5.0), 0.5)
+        full = plan_area(amap, k=k, costs=costs, seed=seed, coverage="full")
+        stc = plan_area(amap, k=k, costs=costs, seed=seed)
+        from ..area.walk import lower_bound
+        stc_lb = lower_bound(costs, amap.free, stc.covered)
+        out.append(f"{name:<17} {stc.cycle.cost / stc_lb:7.3f} "
+                   f"{full.info['cost_over_lower_bound']:8.3f} "
+                   f"{full.cycle.cost / better_bound(full):9.3f}")
+    out.append("LB = cells x cheapest move out (a walk that only descends); LB2 as above: "
+               "a closed walk climbs what it descends")
     return out
 
 
@@ -179,5 +221,7 @@ def run(args: argparse.Namespace) -> int:
         print(bench_assign(args.assign_k, args.seed, args.repeats), flush=True)
     if args.rows in ("all", "coverage"):
         for line in bench_coverage(args.coverage_robots, args.seed, args.repeats):
+            print(line, flush=True)
+        for line in bench_hills(args.coverage_robots, args.seed):
             print(line, flush=True)
     return 0
