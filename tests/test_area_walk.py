@@ -154,7 +154,9 @@ def test_walk_cost_against_exact_optimum():
             assert (seen == target).all()
             check_walk(wk.cells, free, costs, wk.edge_cost)
         assert lb <= opt + 1e-9 <= best.cost + 2e-9 <= greedy.cost + 3e-9
-        assert walk.bridge_lower_bound(costs, free, target) <= opt + 1e-9
+        bridge = walk.bridge_lower_bound(costs, free, target)
+        flow = walk.flow_lower_bound(costs, free, target)
+        assert max(lb, bridge) - 1e-7 <= flow <= opt + 1e-7
         worst_greedy = max(worst_greedy, greedy.cost / opt)
         worst_plan = max(worst_plan, best.cost / opt)
     assert worst_greedy <= GREEDY_FACTOR
