@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+
+from .validate import duration, finite_float, nonneg_float, output_dir, seed
 
 HELP = "quadruped: walking speed error, turn accuracy, falls, odometry, real-time factor"
 
@@ -18,17 +21,18 @@ TURNS_DEG = (15.0, 30.0, 90.0, 180.0)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--walk-seconds", type=float, default=20.0,
+    parser.add_argument("--walk-seconds", type=duration(36_000), default=20.0,
                         help="measured seconds per straight walk (default 20)")
-    parser.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS),
+    parser.add_argument("--speeds", type=finite_float(0, 0.3, unit="m/s", min_open=True), nargs="+",
+                        default=list(SPEEDS),
                         help="commanded speeds in m/s (default 0.10 0.15 0.20 0.25)")
-    parser.add_argument("--random-minutes", type=float, default=10.0,
+    parser.add_argument("--random-minutes", type=nonneg_float("min", 6000), default=10.0,
                         help="minutes of random commands for the fall count (default 10)")
-    parser.add_argument("--speed-seconds", type=float, default=10.0,
+    parser.add_argument("--speed-seconds", type=duration(36_000), default=10.0,
                         help="simulated seconds per real-time-factor row (default 10)")
     parser.add_argument("--mode", choices=("physics", "assisted"), default="physics",
                         help="locomotion mode (physics is the realistic default)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed(), default=0)
     parser.add_argument("--quick", action="store_true",
                         help="short version: 5 s walks, 1 min random, 3 s speed rows")
     parser.add_argument("--renders", default="renders",
@@ -49,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("durations must be positive", "pass e.g. --walk-seconds 20")
     if any(not 0.0 < v <= 0.3 for v in args.speeds):
         raise UserError("speeds must lie in (0, 0.3] m/s", "pass e.g. --speeds 0.1 0.25")
+    if args.renders:
+        args.renders = str(output_dir(args.renders, "--renders"))  # before the work
     if args.quick:
         args.walk_seconds, args.random_minutes, args.speed_seconds = 5.0, 1.0, 3.0
 
@@ -81,24 +87,29 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"turn {a:.0f}°", f"{math.degrees(r.turned):7.2f}° err "
                    f"{math.degrees(r.error):.2f}° in {r.seconds:.1f} s, drift {r.drift:.3f} m",
                    "err <= 5°", math.degrees(r.error) <= 5.0))
-    # --- odometry noise levels (Chapter 9.3.2) ------------------------------------------
-    # One straight segment per walk; its translation factor is 1 + N(0, level), so the
-    # relative end error should average E|N(0, s)| = s·sqrt(2/pi) on top of the base error.
+    # --- executed-motion noise (Chapter 9.3.2, MotionNoise) -----------------------------
+    # The robot walks on its own (noisy) belief, so the TRUE distance carries the error:
+    # its relative std over T seconds is distance_std(level, v, T) / (v T) (docs/perception.md).
+    from mjpatrol.locomotion.noise import distance_std
+
     walks = 3 if args.quick else 8
+    v, secs = 0.2, 5.0
     for level in (0.0, 20.0, 40.0):
         errs = []
         for s in range(walks):
-            cfg = LocomotionConfig(mode=args.mode, noise_level=level, speed_feedback=False)
-            r = trials.straight_walk(0.2, 5.0, config=cfg, seed=args.seed + s)
-            errs.append(r.odometry_error / max(r.speed * r.seconds, 1e-9))
-        model = level * math.sqrt(2 / math.pi)
-        print(_row(f"odometry noise {level:.0f}%",
-                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance ({walks} walks)",
-                   f"model ~{model:.0f}%", None))
+            cfg = LocomotionConfig(mode=args.mode, noise_level=level)
+            r = trials.straight_walk(v, secs, config=cfg, seed=args.seed + s)
+            errs.append((r.speed - v) / v)
+        model = 100 * distance_std(level, v, secs) / (v * secs)
+        rms = 100 * math.sqrt(sum(e * e for e in errs) / len(errs))
+        print(_row(f"motion noise {level:.0f}%",
+                   f"true distance error rms {rms:.1f}% ({walks} walks of {secs:g} s)",
+                   f"model {model:.1f}%", None))
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes
-        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False) as bar:
+        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False,
+                  disable=not sys.stderr.isatty()) as bar:
             def advance(s: float) -> None:
                 bar.update(min(s, bar.total - bar.n))
 
@@ -134,43 +145,48 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _speed(seconds: float, config, seed: int) -> tuple[float, float, float]:
-    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera."""
+def _speed(seconds: float, config, seed: int, rounds: int = 3) -> tuple[float, float, float]:
+    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera.
+
+    The three are measured in turn, ``rounds`` times, and each keeps its best round: on a
+    shared machine another process's burst otherwise lands on one of them and skews the
+    ratio (best-of-n, as timeit does)."""
     import mujoco
 
     from mjpatrol.sim.mujoco.robots import aibo_trials as trials
     from mjpatrol.sim.mujoco.robots.aibo_camera import HeadCamera
     from mjpatrol.sim.mujoco.robots.aibo_control import run
 
-    rig = trials.make_rig(config, seed)
-    m, d = rig.physics.model.ptr, rig.physics.data.ptr
-    n = int(seconds / m.opt.timestep)
-    t = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=n)
-    bare = seconds / (time.perf_counter() - t)
+    def bare_rtf() -> float:
+        rig = trials.make_rig(config, seed)
+        m, d = rig.physics.model.ptr, rig.physics.data.ptr
+        t = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep))
+        return seconds / (time.perf_counter() - t)
 
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    t = time.perf_counter()
-    run(rig.physics, [rig.driver], seconds)
-    loop = seconds / (time.perf_counter() - t)
-
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    frames = [0]
-    with HeadCamera(rig.physics, 160, 120, quality="sensor") as camera:
+    def loop_rtf(camera: bool) -> float:
+        rig = trials.make_rig(config, seed)
+        rig.driver.command(0.2, 0.3)
+        cam = HeadCamera(rig.physics, 160, 120, quality="sensor") if camera else None
         next_frame = [0.0]
 
         def shoot(now: float) -> None:
             if now >= next_frame[0]:
-                camera.render(rig.handles, copy=False)
-                frames[0] += 1
+                cam.render(rig.handles, copy=False)
                 next_frame[0] += 0.1
 
         t = time.perf_counter()
-        run(rig.physics, [rig.driver], seconds, shoot)
-        cam = seconds / (time.perf_counter() - t)
-    return bare, loop, cam
+        run(rig.physics, [rig.driver], seconds, shoot if camera else None)
+        rtf = seconds / (time.perf_counter() - t)
+        if cam is not None:
+            cam.close()
+        return rtf
+
+    best = [0.0, 0.0, 0.0]
+    for _ in range(rounds):
+        for i, f in enumerate((bare_rtf, lambda: loop_rtf(False), lambda: loop_rtf(True))):
+            best[i] = max(best[i], f())
+    return best[0], best[1], best[2]
 
 
 def _calibrate(args: argparse.Namespace) -> int:

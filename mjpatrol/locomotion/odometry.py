@@ -1,8 +1,12 @@
 """Odometry of the quadruped: own motion from leg kinematics or the commanded gait.
 
 The AIBO knew its motion only from its walking engine: the commanded walk and the joint
-encoders; the ERS-7 has accelerometers but no gyro. So odometry here uses no IMU and no
-ground truth and drifts from the truth through foot slip.
+encoders; the ERS-7 has accelerometers but no gyro. Here translation comes from the legs
+(or the command) and rotation from a yaw-rate sensor the caller passes in: in the MuJoCo
+driver a gyro with a per-robot bias and white noise (docs/quadruped.md says why: two
+diagonal contacts pivot, so leg-kinematic rotation drifted 12°/s), levelled with the
+estimated roll/pitch. No ground truth and no absolute orientation: the heading
+:attr:`Odometry.pose` [2] is the robot's own estimate and drifts.
 
 - ``source="kinematic"``: each control step the stance feet (gait phase) are taken as
   fixed on the ground. Their positions in the body frame at the previous step (a_i) and now
@@ -14,11 +18,12 @@ ground truth and drifts from the truth through foot slip.
 Both scale the translation by the slip table (true / leg-kinematic distance against the
 driven speed, measured offline), the walking-engine calibration the AIBO also relied on.
 
-Motion noise (Chapter 9.3.2): "a level of 20% Gaussian noise means that the standard
-deviation of target value X will be 20% of X". A target value is one commanded motion,
-so each command segment (:meth:`Odometry.new_segment`) draws factors
-1 + N(0, level/100) for its translation and its rotation, which scale every increment
-of that segment. Level 0 adds nothing.
+Motion noise (Chapter 9.3.2): :class:`mjpatrol.locomotion.noise.MotionNoise` gives factors
+(s_v, s_w) on the world's time line. The robot's belief of each increment is the measured
+increment divided by the factor, so a robot that closes its speed and heading loops on
+this belief *executes* s × what it believes: the executed value of a motion X has std
+level·X, the seed's definition, independent of how often commands are sent. Level 0
+adds nothing.
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from collections import deque
 
 import numpy as np
 
-from .legs import foot_in_body
+from .legs import HIP_POS, L1, L2
+from .noise import DEFAULT_CORRELATION_TIME, MotionNoise
+from .scalar import interp
 
 
 def planar_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -62,41 +69,44 @@ def level(points: np.ndarray, roll: float, pitch: float) -> np.ndarray:
 class Odometry:
     """Dead-reckoned planar pose (x, y, yaw) of one robot.
 
-    ``noise_level`` in percent (0, 20, 40). ``window`` is the span (s) of the speed
-    average handed to the gait (one trot cycle removes the stride ripple).
+    ``noise_level`` in percent (0, 20, 40) with ``correlation_time`` (s): the
+    :class:`MotionNoise` drawn from ``rng``; or pass ``noise`` directly. ``window`` is the
+    span (s) of the speed average handed to the gait (one trot cycle removes the stride
+    ripple).
     """
 
     def __init__(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0,
                  source: str = "kinematic", noise_level: float = 0.0,
                  rng: np.random.Generator | None = None, window: float = 1 / 3,
-                 slip: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.3, 1.0))) -> None:
+                 slip: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.3, 1.0)),
+                 correlation_time: float = DEFAULT_CORRELATION_TIME,
+                 noise: MotionNoise | None = None) -> None:
         if source not in ("kinematic", "command"):
             raise ValueError(f"unknown odometry source {source!r}")
         self.pose = np.array([x, y, yaw], dtype=float)
         self.source = source
         self.noise_level = float(noise_level)
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        self.noise = noise or MotionNoise(noise_level, rng, correlation_time)
+        self.t = 0.0  # own clock (s), advanced by update(); the world's time when given
         self.window = window
         # (speed, true / kinematic distance): the feet slip back a little in every stance
         # that leg kinematics cannot see; measured by `mjpatrol bench quadruped --calibrate`.
         self.slip_table = (np.array([v for v, _ in slip]), np.array([r for _, r in slip]))
+        self._slip = (self.slip_table[0].tolist(), self.slip_table[1].tolist())
         self._feet: np.ndarray | None = None
         self._stance: np.ndarray | None = None
         self._hist: deque[tuple[float, float, float]] = deque()
         self._hist_sum = [0.0, 0.0, 0.0]
-        self._scale = (1.0, 1.0)
 
-    def new_segment(self) -> None:
-        """Start a new commanded motion: draw its noise factors (translation, rotation)."""
-        sd = self.noise_level / 100.0
-        if sd > 0:
-            self._scale = (1.0 + self.rng.normal(0, sd), 1.0 + self.rng.normal(0, sd))
-        else:
-            self._scale = (1.0, 1.0)
+    @property
+    def yaw(self) -> float:
+        """The robot's own heading estimate (rad)."""
+        return float(self.pose[2])
 
     def update(self, dt: float, leg_angles: np.ndarray, stance: np.ndarray,
                twist: tuple[float, float], yaw_rate: float | None = None,
-               tilt: tuple[float, float] = (0.0, 0.0)) -> None:
+               tilt: tuple[float, float] = (0.0, 0.0), t: float | None = None) -> None:
         """One control step: measured leg angles (4, 3), trusted-stance mask, driven twist.
 
         ``stance`` marks the legs taken as planted (the gait's settled stance window);
@@ -104,33 +114,42 @@ class Odometry:
         gyro, rad/s) replaces the kinematic rotation when given: two diagonal contacts
         pivot and slip in yaw, so their rotation is far worse than a gyro's. ``tilt``
         (IMU roll, pitch) levels the feet before projecting them on the ground plane: a
-        rolling torso otherwise looks like a sideways step (0.12 m × roll).
+        rolling torso otherwise looks like a sideways step (0.12 m × roll). ``t``: the
+        world time at the start of the step (s) for the motion noise; default: own clock.
+        A team updates in one vectorized pass with :func:`update_all`.
         """
-        d, dth = np.array([twist[0] * dt, 0.0]), twist[1] * dt
-        if self.source == "kinematic":
-            feet = level(foot_in_body(leg_angles), *tilt)[:, :2]
-            if self._feet is not None:
-                both = stance & self._stance
-                if both.sum() >= 2:
-                    d, dth = planar_motion(self._feet[both], feet[both])
-            self._feet, self._stance = feet, np.asarray(stance, bool).copy()
-        d = d * float(np.interp(abs(twist[0]), *self.slip_table))
+        update_all([self], dt, np.asarray(leg_angles)[None], [np.asarray(stance, bool)],
+                   [twist], [yaw_rate], [tilt], [t])
+
+    def _integrate(self, dt: float, dx: float, dy: float, dth: float,
+                   twist: tuple[float, float], yaw_rate: float | None,
+                   t: float | None = None) -> None:
+        """Add one step's measured body motion (dx, dy, dθ) to the pose: slip-scaled, and
+        divided by the world's executed-motion factors at the step's start ``t``."""
+        t0 = self.t if t is None else float(t)
+        self.t = t0 + dt
+        s_v, s_w = self.noise.factors(t0)
+        k = interp(abs(twist[0]), *self._slip) / s_v  # belief = measured / executed factor
+        dx, dy = dx * k, dy * k
         if yaw_rate is not None:
             dth = yaw_rate * dt
-        d = d * self._scale[0]
-        dth *= self._scale[1]
-        x, y, th = self.pose
+        dth /= s_w
+        pose = self.pose
+        th = float(pose[2])
         c, s = math.cos(th), math.sin(th)
-        self.pose = np.array([x + c * d[0] - s * d[1], y + s * d[0] + c * d[1],
-                              (th + dth + math.pi) % (2 * math.pi) - math.pi])
-        step = (dt, float(d[0]), float(d[1]))
-        self._hist.append(step)
-        for i in range(3):
-            self._hist_sum[i] += step[i]
-        while self._hist_sum[0] - self._hist[0][0] >= self.window:
-            old = self._hist.popleft()
-            for i in range(3):
-                self._hist_sum[i] -= old[i]
+        pose[0] += c * dx - s * dy
+        pose[1] += s * dx + c * dy
+        pose[2] = (th + dth + math.pi) % (2 * math.pi) - math.pi
+        hist, acc = self._hist, self._hist_sum
+        hist.append((dt, dx, dy))
+        acc[0] += dt
+        acc[1] += dx
+        acc[2] += dy
+        while acc[0] - hist[0][0] >= self.window:
+            old = hist.popleft()
+            acc[0] -= old[0]
+            acc[1] -= old[1]
+            acc[2] -= old[2]
 
     @property
     def forward_speed(self) -> float:
@@ -143,3 +162,99 @@ class Odometry:
         """Sideways speed (m/s, + left) averaged like :attr:`forward_speed`."""
         t, _, dy = self._hist_sum
         return dy / t if t >= 0.99 * self.window else float("nan")
+
+
+def ground_feet(leg_angles: np.ndarray, tilts: list[tuple[float, float]]) -> np.ndarray:
+    """Feet (2, 4 n) of n robots in their yaw-only frames (x row, y row), from leg angles
+    (n, 4, 3) and IMU (roll, pitch) per robot: :func:`level` of
+    :func:`~mjpatrol.locomotion.legs.foot_in_body`, on flat arrays."""
+    q = np.asarray(leg_angles, dtype=float).reshape(-1, 3)
+    n = len(q) // 4
+    a, q1, q2 = q[:, 0], q[:, 1], q[:, 2]
+    q12 = q1 + q2
+    h = -L1 * np.cos(q1) - L2 * np.cos(q12)
+    x = _HIP_X[n] - L1 * np.sin(q1) - L2 * np.sin(q12)
+    y = _HIP_Y[n] - np.sin(a) * h
+    z = _HIP_Z[n] + np.cos(a) * h
+    # Ry(pitch) Rx(roll) p, rows x and y: x' = cp x + sp sr y + sp cr z, y' = cr y - sr z
+    coef = []
+    for roll, pitch in tilts:
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        coef.append((cp, sp * sr, sp * cr, cr, -sr))
+    k = np.repeat(np.array(coef).T, 4, axis=1)
+    out = np.empty((2, 4 * n))
+    out[0] = k[0] * x + k[1] * y + k[2] * z
+    out[1] = k[3] * y + k[4] * z
+    return out
+
+
+class _Tiled(dict):
+    """Hip coordinates tiled for n robots, built on first use."""
+
+    def __init__(self, column: np.ndarray) -> None:
+        super().__init__()
+        self.column = column
+
+    def __missing__(self, n: int) -> np.ndarray:
+        self[n] = v = np.tile(self.column, n)
+        return v
+
+
+_HIP_X, _HIP_Y, _HIP_Z = (_Tiled(HIP_POS[:, i].copy()) for i in range(3))
+
+
+def planar_motions(a: np.ndarray, b: np.ndarray, w: np.ndarray
+                   ) -> list[tuple[float, float, float] | None]:
+    """:func:`planar_motion` for n robots at once, each over its masked feet.
+
+    ``a``, ``b``: (2, 4 n) ground points (x row, y row) before and after; ``w``: (4 n,)
+    bool, the feet that count. Returns (dx, dy, dθ) per robot, or None where fewer than
+    two feet count. One reduction gives every robot's weighted sums; the centred sums
+    follow from Σ w (b - b̄) × (a - ā) = Σ w b × a - N b̄ × ā (and the same for ·).
+    """
+    n = len(w) // 4
+    wf = w.astype(float)
+    ax, ay, bx, by = a[0], a[1], b[0], b[1]
+    sums = np.stack([wf, wf * ax, wf * ay, wf * bx, wf * by,
+                     wf * (bx * ay - by * ax), wf * (bx * ax + by * ay)])
+    out: list[tuple[float, float, float] | None] = []
+    for cnt, sax, say, sbx, sby, scr, sdot in sums.reshape(7, n, 4).sum(axis=2).T.tolist():
+        if cnt < 2:
+            out.append(None)
+            continue
+        amx, amy, bmx, bmy = sax / cnt, say / cnt, sbx / cnt, sby / cnt
+        dth = math.atan2(scr - cnt * (bmx * amy - bmy * amx), sdot - cnt * (bmx * amx + bmy * amy))
+        c, s = math.cos(dth), math.sin(dth)
+        out.append((amx - (c * bmx - s * bmy), amy - (s * bmx + c * bmy), dth))
+    return out
+
+
+def update_all(odometries: list[Odometry], dt: float, leg_angles: np.ndarray,
+               stance: list[np.ndarray], twists: list[tuple[float, float]],
+               yaw_rates: list[float | None], tilts: list[tuple[float, float]],
+               times: list[float | None] | None = None) -> None:
+    """:meth:`Odometry.update` for a team in one pass: leg angles (n, 4, 3), planted masks
+    (n of (4,)), and per robot the driven twist, yaw rate, (roll, pitch) and world time;
+    the feet kinematics and the 2-D Kabsch fits run vectorized over robots."""
+    n = len(odometries)
+    motion: list[tuple[float, float, float] | None] = [None] * n
+    kin = [i for i, o in enumerate(odometries) if o.source == "kinematic"]
+    if kin:
+        ang = np.asarray(leg_angles, dtype=float).reshape(n, 4, 3)
+        if len(kin) < n:
+            ang = ang[kin]
+        feet = ground_feet(ang, [tilts[i] for i in kin])
+        mask = np.concatenate([stance[i] for i in kin]).astype(bool)
+        prev = [odometries[i]._feet for i in kin]
+        if all(f is not None for f in prev):
+            before = np.concatenate(prev, axis=1)
+            both = mask & np.concatenate([odometries[i]._stance for i in kin])
+            for i, mo in zip(kin, planar_motions(before, feet, both), strict=True):
+                motion[i] = mo
+        for j, i in enumerate(kin):
+            odometries[i]._feet = feet[:, 4 * j:4 * j + 4]
+            odometries[i]._stance = mask[4 * j:4 * j + 4]
+    for i, odo in enumerate(odometries):
+        tw = twists[i]
+        dx, dy, dth = motion[i] or (tw[0] * dt, 0.0, tw[1] * dt)
+        odo._integrate(dt, dx, dy, dth, tw, yaw_rates[i], None if times is None else times[i])

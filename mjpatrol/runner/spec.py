@@ -12,6 +12,8 @@ from __future__ import annotations
 import difflib
 import itertools
 import json
+import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +23,7 @@ from ..errors import UserError
 from . import registry
 from .seeds import canonical_json, run_id, run_seed
 
-FIGURE_KINDS = ("line", "bar", "scatter")
+FIGURE_KINDS = ("line", "bar", "scatter", "tradeoff")
 TEST_KINDS = ("z", "t")
 ALTERNATIVES = ("two-sided", "less", "greater")
 
@@ -37,13 +39,14 @@ _FIGURE = {
     "title": (str, False), "file": (str, False), "xlabel": (str, False),
     "ylabel": (str, False), "logx": (bool, False), "logy": (bool, False),
     "diagonal": (bool, False), "hline": (float, False), "panels": (list, False),
-    "where": (dict, False),
+    "where": (dict, False), "along": (str, False),
 }
 _TEST = {
     "kind": (str, True), "metric": (str, True), "against": (str, False),
     "value": ((int, float), False), "by": (str, False), "groups": (list, False),
     "alternative": (str, False), "equal_var": (bool, False), "alpha": (float, False),
     "name": (str, False), "resolution": (float, False), "where": (dict, False),
+    "pool": (bool, False),
 }
 
 
@@ -171,7 +174,7 @@ def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experim
     if base_seed < 0:
         raise UserError(f"{source}: key 'base_seed' must be non-negative", "e.g. base_seed = 0")
     timeout_s = float(data.get("timeout_s", 600.0))
-    if timeout_s <= 0:
+    if not 0 < timeout_s < math.inf:
         raise UserError(f"{source}: key 'timeout_s' must be positive", "e.g. timeout_s = 60")
     confidence = data.get("confidence", 0.95)
     if not 0 < confidence < 1:
@@ -185,7 +188,9 @@ def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experim
                     for i, f in enumerate(data.get("figures", [])))
     tests = tuple(_test(t, i, scen, metrics, grid, source)
                   for i, t in enumerate(data.get("tests", [])))
-    name = data.get("name", default_name)
+    name = check_name(data["name"] if "name" in data
+                      else re.sub(r"[^A-Za-z0-9._-]", "_", default_name).lstrip("._-")
+                      or "experiment", source)
     norm = {"name": name, "description": data.get("description", ""),
             "scenario": scen.name, "params": params, "grid": grid,
             "repetitions": repetitions, "base_seed": base_seed, "metrics": list(metrics),
@@ -229,6 +234,7 @@ def _check_keys(table: dict, schema: dict, source: str, prefix: str) -> None:
         if not _is(table[key], types):
             raise UserError(f"{source}: key '{prefix}{key}' must be {_type_name(types)}, "
                             f"got {table[key]!r}", "fix its value")
+        _check_finite(table[key], source, f"{prefix}{key}")
 
 
 def _example(default: Any) -> str:
@@ -243,6 +249,7 @@ def _param_value(scen: registry.Scenario, key: str, value: Any, source: str,
             f"its parameters: {', '.join(scen.params) or '(none)'}"
         raise UserError(f"{source}: unknown key '{where}': scenario {scen.name!r} has no "
                         f"parameter {key!r}", hint)
+    _check_finite(value, source, where)
     default = scen.params[key]
     if default is None:
         return value
@@ -253,6 +260,48 @@ def _param_value(scen: registry.Scenario, key: str, value: Any, source: str,
         raise UserError(f"{source}: key '{where}' must be {_type_name(want)}, got {value!r}",
                         f"the default is {default!r}")
     return value
+
+
+def _check_finite(value: Any, source: str, where: str) -> None:
+    """NaN and infinities have no canonical JSON (run ids, seeds): refuse them by key."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UserError(f"{source}: key '{where}' is {value}, not a finite number",
+                        "give a finite number")
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _check_finite(v, source, f"{where}[{i}]")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, source, f"{where}.{k}")
+
+
+#: A spec name is one folder under results/: letters, digits, '.', '_', '-'.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
+def check_name(name: str, source: str) -> str:
+    """A name usable as ``results/<name>``: one path component, never '..' or empty."""
+    if not _NAME.fullmatch(name) or name in (".", ".."):
+        raise UserError(f"{source}: key 'name' is {name!r}, not a plain folder name",
+                        "use letters, digits, '.', '_' and '-' (e.g. name = \"fence_o1\"), "
+                        "and --out for another place")
+    return name
+
+
+#: The spec keys that decide which runs a sweep holds (see spec_identity).
+IDENTITY_KEYS = ("scenario", "params", "grid", "base_seed", "metrics")
+
+
+def spec_identity(data: Mapping[str, Any]) -> str:
+    """SHA-256 (16 hex) of what decides a sweep's runs and their numbers: scenario,
+    params, grid, base_seed, metrics. Left out: names, figures and tests (they change the
+    report, not the runs) and repetitions (more repetitions extend a sweep: run ids of the
+    first ones do not change)."""
+    import hashlib
+
+    keys = IDENTITY_KEYS
+    core = {k: data.get(k) for k in keys}
+    return hashlib.sha256(canonical_json(core).encode()).hexdigest()[:16]
 
 
 def _check_metric(scen: registry.Scenario, metric: Any, source: str, where: str) -> None:
@@ -290,12 +339,22 @@ def _figure(fig: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
         raise UserError(f"{source}: key '{where}' must be a table", "see docs/experiments.md")
     _check_keys(fig, _FIGURE, source, f"{where}.")
     _check_choice(fig["kind"], FIGURE_KINDS, source, f"{where}.kind")
+    if fig["kind"] == "tradeoff":
+        # cell means of two metrics, one point per value of ``along``, joined in its order
+        _check_kept(fig["x"], kept, source, f"{where}.x")
+        if "along" not in fig:
+            raise UserError(f"{source}: key '{where}.along' is required for a tradeoff "
+                            "figure", "name the grid param whose values the line joins")
+        _check_swept(fig["along"], swept, source, f"{where}.along")
+    elif "along" in fig:
+        raise UserError(f"{source}: key '{where}.along' applies to tradeoff figures only",
+                        "remove it")
     if fig["kind"] == "scatter":
         _check_kept(fig["x"], kept, source, f"{where}.x")
-    else:
+    elif fig["kind"] != "tradeoff":
         _check_swept(fig["x"], swept, source, f"{where}.x")
     if isinstance(fig["y"], list):  # several metrics side by side: they are the series
-        if fig["kind"] == "scatter" or "series" in fig or not fig["y"]:
+        if fig["kind"] in ("scatter", "tradeoff") or "series" in fig or not fig["y"]:
             raise UserError(f"{source}: key '{where}.y' lists metrics, which only a line or "
                             "bar figure without 'series' can show", "give one metric")
         for j, m in enumerate(fig["y"]):
@@ -365,6 +424,8 @@ def _test(test: Any, i: int, scen: registry.Scenario, kept: tuple[str, ...],
                                 f"grid.{test['by']}", f"use values from {grid[test['by']]}")
     elif "groups" in test:
         raise UserError(f"{source}: key '{where}.groups' needs 'by'", "add by = PARAM")
+    if "pool" in test and "by" not in test:
+        raise UserError(f"{source}: key '{where}.pool' needs 'by'", "add by = PARAM")
     test = _where(test, scen, grid, source, where)
     if "resolution" in test and not test["resolution"] > 0:
         raise UserError(f"{source}: key '{where}.resolution' must be positive", "e.g. 1e-6")
