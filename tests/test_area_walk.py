@@ -398,3 +398,8 @@ def test_components_get_their_own_walks_and_minmax_robots():
     fixed = plan_components(grid.AreaMap(two_rooms()), starts=starts)
     assert sorted(fixed.allocation.tolist()) == [1, 3]
     assert fixed.worst_interval >= fixed.minmax_worst - 1e-9
+
+
+def test_full_refuses_a_start_cell_given_twice():
+    with pytest.raises(UserError, match="given to 2 robots"):
+        plan_area(grid.load_map("1r5", 0.5), starts=[(10, 10), (10, 10)], coverage="full")

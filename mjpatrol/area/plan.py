@@ -122,6 +122,11 @@ def _robot_count(k: int | None, starts) -> tuple[int, np.ndarray | None]:
     if k is not None and k != starts.shape[0]:
         raise UserError(f"{k} robots but {starts.shape[0]} start cells",
                         "give one --starts cell per robot")
+    cells, counts = np.unique(starts, axis=0, return_counts=True)
+    if (counts > 1).any():
+        r, c = (int(v) for v in cells[np.argmax(counts > 1)])
+        raise UserError(f"start cell ({r}, {c}) is given to {int(counts.max())} robots",
+                        "give each robot its own start cell")
     return starts.shape[0], starts
 
 
