@@ -403,3 +403,11 @@ def test_components_get_their_own_walks_and_minmax_robots():
 def test_full_refuses_a_start_cell_given_twice():
     with pytest.raises(UserError, match="given to 2 robots"):
         plan_area(grid.load_map("1r5", 0.5), starts=[(10, 10), (10, 10)], coverage="full")
+
+
+def test_full_plan_is_deterministic():
+    """Same seed, same plan, with the LKH-3 branch (a small component) and the greedy."""
+    for name, D in (("1r5", 1.0), ("DIAG_labs", 0.5)):
+        a = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
+        b = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
+        assert a == b
