@@ -154,7 +154,9 @@ def test_walk_cost_against_exact_optimum():
             assert (seen == target).all()
             check_walk(wk.cells, free, costs, wk.edge_cost)
         assert lb <= opt + 1e-9 <= best.cost + 2e-9 <= greedy.cost + 3e-9
-        assert walk.bridge_lower_bound(costs, free, target) <= opt + 1e-9
+        bridge = walk.bridge_lower_bound(costs, free, target)
+        flow = walk.flow_lower_bound(costs, free, target)
+        assert max(lb, bridge) - 1e-7 <= flow <= opt + 1e-7
         worst_greedy = max(worst_greedy, greedy.cost / opt)
         worst_plan = max(worst_plan, best.cost / opt)
     assert worst_greedy <= GREEDY_FACTOR
@@ -396,3 +398,16 @@ def test_components_get_their_own_walks_and_minmax_robots():
     fixed = plan_components(grid.AreaMap(two_rooms()), starts=starts)
     assert sorted(fixed.allocation.tolist()) == [1, 3]
     assert fixed.worst_interval >= fixed.minmax_worst - 1e-9
+
+
+def test_full_refuses_a_start_cell_given_twice():
+    with pytest.raises(UserError, match="given to 2 robots"):
+        plan_area(grid.load_map("1r5", 0.5), starts=[(10, 10), (10, 10)], coverage="full")
+
+
+def test_full_plan_is_deterministic():
+    """Same seed, same plan, with the LKH-3 branch (a small component) and the greedy."""
+    for name, D in (("1r5", 1.0), ("DIAG_labs", 0.5)):
+        a = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
+        b = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
+        assert a == b
