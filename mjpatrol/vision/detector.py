@@ -128,8 +128,13 @@ def find_blobs(frame_rgb: np.ndarray, colour: PatchColour,
     hsv = cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV)
     raw = colour.mask(hsv)
     mask = cv2.morphologyEx(raw, cv2.MORPH_OPEN, _KERNEL) if params.open_mask else raw
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     rows, cols = mask.shape
+    # label only the box around the foreground (~10x faster than the whole frame)
+    ox, oy, bw_, bh_ = cv2.boundingRect(mask)
+    if bw_ == 0 or bh_ == 0:
+        return []
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(
+        mask[oy:oy + bh_, ox:ox + bw_], connectivity=8)
     out = []
     for i in range(1, n):
         left, top, w, h, area = (int(v) for v in stats[i])
@@ -138,8 +143,9 @@ def find_blobs(frame_rgb: np.ndarray, colour: PatchColour,
         fill = area / float(w * h)
         if fill < params.min_fill:
             continue
-        cut = left == 0 or top == 0 or left + w == cols or top + h == rows
         sub = (labels[top:top + h, left:left + w] == i).astype(np.uint8)
+        left, top = left + ox, top + oy
+        cut = left == 0 or top == 0 or left + w == cols or top + h == rows
         mo = cv2.moments(sub, binaryImage=True)
         m00 = mo["m00"]
         bw = math.sqrt(12.0 * mo["mu20"] / m00 + 1.0)
@@ -158,12 +164,16 @@ def _fit(u: np.ndarray, w: np.ndarray, lo: float = -np.inf,
          hi: float = np.inf) -> tuple[float, float]:
     """Least-squares line w = a + b u through the samples with lo < u < hi."""
     keep = (u > lo) & (u < hi)
-    if keep.sum() >= 2:
+    if np.count_nonzero(keep) >= 2:
         u, w = u[keep], w[keep]
-    if len(u) < 2 or np.ptp(u) == 0:
-        return float(np.mean(w)), 0.0
-    b, a = np.polyfit(u, w, 1)
-    return float(a), float(b)
+    n = len(u)
+    mu, mw = float(np.add.reduce(u)) / n, float(np.add.reduce(w)) / n
+    du = u - mu
+    suu = float(du @ du)
+    if suu == 0.0:
+        return mw, 0.0
+    b = float(du @ w) / suu
+    return mw - b * mu, b
 
 
 def _meet(lx: tuple[float, float], ly: tuple[float, float]) -> tuple[float, float]:
@@ -177,7 +187,7 @@ def _corners(sub: np.ndarray, left: int, top: int) -> tuple[tuple[float, float],
     """Corners (TL, TR, BR, BL) of the quadrilateral blob ``sub`` (bbox at left, top).
 
     Per-row left/right and per-column top/bottom edge samples; a first fit over all of
-    them, then two refits of each side on the samples strictly between its two corners
+    them, then a refit of each side on the samples strictly between its two corners
     (less a margin), so a slanted neighbouring side does not bend the line.
     """
     rows = np.flatnonzero(sub.any(axis=1))
@@ -191,17 +201,16 @@ def _corners(sub: np.ndarray, left: int, top: int) -> tuple[tuple[float, float],
     y_bot = top + (c.shape[0] - c[::-1].argmax(axis=0)).astype(float)
     lft, rgt = _fit(y_rows, x_left), _fit(y_rows, x_right)
     tp, bt = _fit(x_cols, y_top), _fit(x_cols, y_bot)
-    for _ in range(2):
-        tl, tr, br, bl = _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
+    tl, tr, br, bl = _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
 
-        def span(a: float, b: float) -> tuple[float, float]:
-            m = max(1.0, 0.1 * abs(b - a))
-            return min(a, b) + m, max(a, b) - m
+    def span(a: float, b: float) -> tuple[float, float]:
+        m = max(1.0, 0.1 * abs(b - a))
+        return min(a, b) + m, max(a, b) - m
 
-        lft = _fit(y_rows, x_left, *span(tl[1], bl[1]))
-        rgt = _fit(y_rows, x_right, *span(tr[1], br[1]))
-        tp = _fit(x_cols, y_top, *span(tl[0], tr[0]))
-        bt = _fit(x_cols, y_bot, *span(bl[0], br[0]))
+    lft = _fit(y_rows, x_left, *span(tl[1], bl[1]))
+    rgt = _fit(y_rows, x_right, *span(tr[1], br[1]))
+    tp = _fit(x_cols, y_top, *span(tl[0], tr[0]))
+    bt = _fit(x_cols, y_bot, *span(bl[0], br[0]))
     return _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
 
 
