@@ -38,6 +38,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "runner"): "mjpatrol.commands.bench_runner",
     ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
+    ("bench", "vision"): "mjpatrol.commands.bench_vision",
 }
 
 GROUP_HELP = {

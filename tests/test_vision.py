@@ -167,6 +167,8 @@ def test_range_and_bearing_of_a_projected_patch(rng_m, bearing_deg, yaw_deg, til
         sight = math.degrees(math.atan2(centre[1] - pos[1], centre[0] - pos[0]))
         if intr is fine and abs(yaw_deg - sight) > 25:
             assert abs(math.degrees(est.rel_heading) - yaw_deg) < 3.0
+        if intr is fine and abs(yaw_deg - sight) < 12:
+            assert est.rel_heading is None  # face-on: not claimed
 
 
 def test_tracker_follows_a_constant_rate_and_predicts_through_a_loss():

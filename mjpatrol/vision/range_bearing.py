@@ -66,21 +66,23 @@ def _edge_foot(c: np.ndarray, top: np.ndarray, bot: np.ndarray,
     return c[:2] + d * mid[:2] / np.linalg.norm(mid[:2]), d
 
 
-def _relative_heading(side: np.ndarray, sight: np.ndarray, width: float) -> float:
-    """Leader heading minus follower heading (rad) from the patch's side-to-side vector.
+def _relative_heading(side: np.ndarray, sight: np.ndarray, width: float) -> float | None:
+    """Leader heading minus follower heading (rad) from the patch's side-to-side vector, or
+    None when the patch is nearly face-on to the line of sight (|β| < ~17°).
 
     In line-of-sight coordinates the side vector is (lateral l, depth a): l = W cos β is
     measured as precisely as bearings, a = W sin β only as precisely as ranges. So |a| is
     taken from the foreshortening, sqrt(W² - l²), with the sign of the measured depth
-    difference, once the patch is clearly turned (|β| > ~17°); nearer face-on, where the
-    foreshortening is flat in β, the measured a is used.
+    difference. Nearer face-on the foreshortening is flat in β and a 9 cm depth difference
+    is below the range noise of a 208×160 frame, so no heading is claimed there.
     """
     u = sight / np.linalg.norm(sight)
     n = np.array([-u[1], u[0]])
     lat, dep = float(side @ n), float(side @ u)
     fore2 = width**2 - lat**2
-    if fore2 > (0.3 * width) ** 2:
-        dep = math.copysign(math.sqrt(fore2), dep)
+    if fore2 <= (0.3 * width) ** 2:
+        return None
+    dep = math.copysign(math.sqrt(fore2), dep)
     beta = math.atan2(-dep, lat)  # across axis vs the sight normal n (n rotated +90° is -u)
     heading = math.atan2(n[1], n[0]) + beta - 0.5 * math.pi
     return (heading + math.pi) % (2 * math.pi) - math.pi

@@ -100,6 +100,7 @@ def patch_fully_in_view(physics, follower: AiboHandles, leader: AiboHandles,
 
 @dataclass(frozen=True)
 class Sample:
+    cam_distance: float  # m, the sweep's patch distance from the camera
     range_true: float
     bearing_true: float
     range_est: float  # NaN when not detected
@@ -150,7 +151,7 @@ def sweep(scene: Scene, ranges, bearings, walking: bool, frames: int = 1,
                 rt, bt = true_patch_polar(ph, fol.h, lead.h)
                 view = patch_fully_in_view(ph, fol.h, lead.h, *NATIVE_SIZE)
                 ok = est is not None and est.range_valid
-                out.append(Sample(rt, bt, est.range if ok else math.nan,
+                out.append(Sample(float(r), rt, bt, est.range if ok else math.nan,
                                   est.bearing if ok else math.nan,
                                   est.range_std if ok else math.nan, ok and bool(blobs), view,
                                   t1 - t0, t2 - t1))
