@@ -139,6 +139,10 @@ def test_ir_rangers_measure_a_wall_inside_their_windows():
 
 
 def test_rear_patch_is_seen_near_the_image_centre():
+    """Thresholds come from the rendered colour: (1, 0.35, 0) with emission 1 renders at
+    OpenCV hue 20, not the configured 10 (the old fixed band 5-20 sat on that edge)."""
+    from mjpatrol.sim.mujoco.robots.aibo_vision import calibrate
+
     arena, leader, follower = _two()
     ph = mjcf.Physics.from_mjcf_model(arena)
     hl, hf = AiboHandles.from_physics(ph, leader), AiboHandles.from_physics(ph, follower)
@@ -147,20 +151,19 @@ def test_rear_patch_is_seen_near_the_image_centre():
     ph.data.qpos[hf.head_qpos[2]] = 0.2  # head tilted down at the patch, as the followers did
     ph.forward()
     with HeadCamera(ph, 160, 120) as cam:
+        colour = calibrate(ph, cam, hf, hl)
         img = cam.render(hf)
-    assert img.shape == (120, 160, 3)
-    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)  # the renderer returns RGB
-    mask = cv2.inRange(hsv, (5, 150, 150), (20, 255, 255))  # orange (1, 0.35, 0)
-    ys, xs = np.nonzero(mask)
-    assert len(xs) > 200
-    assert abs(xs.mean() - 80) < 10 and abs(ys.mean() - 60) < 25
-    # turn the follower's head away: the patch leaves the image
-    ph.data.qpos[hf.head_qpos[1]] = 1.2
-    ph.forward()
-    with HeadCamera(ph, 160, 120) as cam:
-        img = cam.render(hf)
-    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)
-    assert cv2.inRange(hsv, (5, 150, 150), (20, 255, 255)).sum() == 0
+        assert img.shape == (120, 160, 3)
+        hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)  # the renderer returns RGB
+        assert colour.hue_lo <= np.median(hsv[colour.mask(hsv) > 0][:, 0]) <= colour.hue_hi
+        ys, xs = np.nonzero(colour.mask(hsv))
+        assert len(xs) > 200
+        assert abs(xs.mean() - 80) < 10 and abs(ys.mean() - 60) < 25
+        # turn the follower's head away: the patch leaves the image
+        ph.data.qpos[hf.head_qpos[1]] = 1.2
+        ph.forward()
+        hsv = cv2.cvtColor(cam.render(hf), cv2.COLOR_RGB2HSV)
+        assert colour.mask(hsv).sum() == 0
 
 
 def test_bad_camera_quality_is_a_user_error():
