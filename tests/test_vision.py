@@ -189,3 +189,13 @@ def test_tracker_follows_a_constant_rate_and_predicts_through_a_loss():
     tr2.update(PatchEstimate(0.0, 1.0, 0.0, 0.02, 0.005, True))
     out = tr2.update(PatchEstimate(0.1, 5.0, 0.3, 0.5, 0.005, False))
     assert math.isclose(out.range, 1.0) and out.bearing > 0.1
+
+
+def test_tracker_ego_motion_keeps_a_still_leader_still():
+    """A follower that turns left by 0.3 rad and steps 0.1 m forward sees a still leader at
+    1 m dead ahead move to the right and closer: exactly the rigid transform."""
+    tr = PatchTracker()
+    tr.update(PatchEstimate(0.0, 1.0, 0.0, 0.02, 0.005, True))
+    tr.ego_motion(0.1, 0.0, 0.3)
+    p = tr.predict(0.0)
+    assert math.isclose(p.range, 0.9, rel_tol=1e-12) and math.isclose(p.bearing, -0.3)

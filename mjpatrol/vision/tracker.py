@@ -5,7 +5,9 @@ constant-rate model): at a measurement z after a prediction x̂ = x + v Δt, x �
 and v ← v + (β / Δt)(z - x̂). Between detections :meth:`PatchTracker.predict` extrapolates
 x + v·age and inflates the standard deviation by ``rate_std``·age, and reports the age of
 the last detection; past ``max_age`` the leader counts as lost (None). A measurement whose
-range is invalid (blob cut by the border) updates the bearing only. Pure.
+range is invalid (blob cut by the border) updates the bearing only. :meth:`PatchTracker.
+ego_motion` moves the state by the follower's own odometry increment, so a follower
+that turns does not read its turn as leader motion. Pure.
 """
 
 from __future__ import annotations
@@ -66,6 +68,19 @@ class PatchTracker:
             self._t_range = est.t
         self._last = est
         return self.predict(est.t)
+
+    def ego_motion(self, dx: float, dy: float, dyaw: float) -> None:
+        """The follower moved by (dx, dy) in its old body frame and turned by ``dyaw``
+        (its odometry increment): re-express the tracked point in the new body frame."""
+        if self._bearing is None:
+            return
+        r = self._range.x if self._range is not None else self._last.range
+        px, py = r * math.cos(self._bearing.x) - dx, r * math.sin(self._bearing.x) - dy
+        c, s = math.cos(dyaw), math.sin(dyaw)
+        qx, qy = c * px + s * py, -s * px + c * py
+        self._bearing.x = math.atan2(qy, qx)
+        if self._range is not None:
+            self._range.x = math.hypot(qx, qy)
 
     def predict(self, t: float) -> PatchEstimate | None:
         """The leader's range and bearing extrapolated to ``t``; None if lost or unseen."""
