@@ -55,10 +55,14 @@ def true_patch_polar(physics, follower: AiboHandles, leader: AiboHandles) -> tup
 
 def patch_in_view(physics, cam: HeadCamera, follower: AiboHandles,
                   leader: AiboHandles) -> bool:
-    """Ground truth: the leader's patch centre projects inside ``follower``'s image."""
+    """Ground truth: the leader's patch centre projects inside ``follower``'s image and
+    its face is turned toward the camera (a patch seen from the front is hidden)."""
     d = physics.data.ptr
     g = patch_geom(physics, leader)
     p = d.geom_xpos[g] - d.cam_xpos[follower.camera]
+    normal = -d.geom_xmat[g].reshape(3, 3)[:, 0]  # the rear face looks along -x
+    if float(normal @ p) >= 0:
+        return False
     pc = d.cam_xmat[follower.camera].reshape(3, 3).T @ p
     if pc[2] >= 0:
         return False

@@ -80,10 +80,13 @@ def look_tilt(rng: float, cam_height: float = 0.21, patch_height: float = 0.135)
 
 def patch_fully_in_view(physics, follower: AiboHandles, leader: AiboHandles,
                         width: int, height: int, margin: float = 1.0) -> bool:
-    """Ground truth: all four corners of the patch's rear face project inside the image."""
+    """Ground truth: all four corners of the patch's rear face project inside the image,
+    and the face is turned toward the camera."""
     d, m = physics.data.ptr, physics.model.ptr
     g = patch_geom(physics, leader)
     rot, size = d.geom_xmat[g].reshape(3, 3), m.geom_size[g]
+    if float(-rot[:, 0] @ (d.geom_xpos[g] - d.cam_xpos[follower.camera])) >= 0:
+        return False
     f = 0.5 * height / math.tan(math.radians(m.cam_fovy[follower.camera]) / 2)
     crot = d.cam_xmat[follower.camera].reshape(3, 3)
     for sy in (-1, 1):
@@ -202,7 +205,13 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
                gap: float = 0.8, seed: int = 0,
                progress: Callable[[float], None] | None = None) -> GazeResult:
     """The leader walks a curve of ``radius`` at ``speed``; the follower follows at ``gap``
-    by pursuit on its filtered estimate and keeps its head on the patch by visual servoing.
+    along the leader's trail and keeps its head on the patch by visual servoing.
+
+    Trail following, on the robot's own sensing only: each estimate of the patch is put
+    into the follower's odometry frame (odometry pose + range/bearing) and kept as a trail;
+    the follower steers at the first trail point more than 0.25 m ahead of it and sets its
+    speed from the range (pure pursuit at the leader itself would cut inside the curve:
+    on a 0.75 m radius a 0.8 m gap has no steady state heading at the leader).
     """
     scene = make_scene(seed=seed, obstacles=False)
     ph, lead, fol, cam = scene.physics, scene.leader, scene.follower, scene.cam
@@ -215,6 +224,7 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
     run(ph, [lead, fol], 0.5)
     n = int(round(seconds / FRAME_DT))
     views, full, dets, gaps, r_err, b_err = 0, 0, 0, [], [], []
+    trail: list[tuple[float, float]] = []
     for _ in range(n):
         run(ph, [lead, fol], FRAME_DT)
         t = float(ph.data.time)
@@ -226,9 +236,17 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
         q = fol.h.head_angles(ph)
         gaze.on_frame(t, None if blob is None else (blob.x, blob.y), q[1], q[2],
                       None if pred is None else (pred.range, pred.bearing))
-        if pred is not None:  # pursuit on the robot's own estimate
+        ox, oy, oyaw = fol.odometry.pose
+        if est is not None:
+            trail.append((ox + est.range * math.cos(oyaw + est.bearing),
+                          oy + est.range * math.sin(oyaw + est.bearing)))
+        while len(trail) > 1 and math.hypot(trail[0][0] - ox, trail[0][1] - oy) < 0.25:
+            trail.pop(0)
+        if pred is not None and trail:
+            tx, ty = trail[0]
+            aim = (math.atan2(ty - oy, tx - ox) - oyaw + math.pi) % (2 * math.pi) - math.pi
             v = float(np.clip(speed + 0.8 * (pred.range - gap), 0.0, 0.3))
-            w = float(np.clip(1.5 * pred.bearing, -1.0, 1.0))
+            w = float(np.clip(2.0 * aim, -1.0, 1.0))
             fol.command(v, w)
         else:
             fol.command(0.0, 0.0)
