@@ -103,6 +103,10 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"bearing {label} 0.3-2.0 m", f"p95 {b95:.2f}°", "p95 <= 2°",
                    b95 <= 2.0 if walking else None))
     everything = results[False] + results[True]
+    det_s = [s for s in everything if s.detected]
+    cover = sum(abs(s.range_est - s.range_true) <= 2 * s.range_std for s in det_s)
+    print(_row("range sigma coverage", f"{100 * cover / max(len(det_s), 1):.1f}% of detections "
+               "within 2 sigma_range", "~95% if calibrated", None))
     full = [s for s in everything if s.in_view]
     rate = sum(s.detected for s in full) / max(len(full), 1)
     print(_row("detection rate, patch fully in view", f"{100 * rate:.1f}% of {len(full)} frames",
