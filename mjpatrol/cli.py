@@ -43,6 +43,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "graph"): "mjpatrol.commands.bench_graph",
     ("bench", "fuzz"): "mjpatrol.commands.bench_fuzz",
     ("bench", "formation"): "mjpatrol.commands.bench_formation",
+    ("bench", "vision"): "mjpatrol.commands.bench_vision",
 }
 
 GROUP_HELP = {
