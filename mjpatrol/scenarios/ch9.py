@@ -1,0 +1,285 @@
+"""Chapter 9.3 experiments as registered scenarios: obstacle courses (Figs. 9.4, 9.6),
+formation precision (Figs. 9.7-9.9) and the timeout trade-off (beyond the seed).
+
+- ``formation.ch9_obstacles``: one trial of an obstacle course
+  (:mod:`mjpatrol.formation.obstacle_course`) with a follower controller. Metrics: the
+  undetected fraction of the assigned obstacles (judged from ground truth,
+  :mod:`mjpatrol.formation.judging`), detections, collisions (follower-obstacle pairs that
+  touched), step-arounds, and the followers' mean formation error over the run.
+- ``formation.ch9_precision``: the seed's turn experiment: the leader walks straight for
+  20 s, turns in place by ``turn`` degrees and proceeds; the followers' mean absolute
+  deviation from their ideal slots over the measurement window after the turn.
+- ``formation.ch9_timeout``: both, for one open-loop ``timeout``: the undetected fraction
+  on the simulation course (Fig. 9.5) and the precision error after a ``turn``.
+
+Each run draws everything from its seed: the course jitter from one child seed, the
+engine's motion noise, camera noise and bus from another. ``engine = "kinematic"`` uses
+:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"`` the physics
+formation executor when it is installed (issue #11b), else the run fails as data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..runner.registry import scenario
+
+SPEED = 0.15  # m/s: the leader's walking speed (formation.course default)
+CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
+
+OBSTACLE_METRICS = ("undetected", "assigned", "detected", "collisions", "leader_collisions",
+                    "avoided", "mean_abs_error", "patch_visible", "time_open_loop")
+PRECISION_METRICS = ("mean_abs_error", "err_left", "err_right", "rms_error",
+                     "patch_visible", "time_open_loop")
+
+
+def _check(params: dict[str, Any]) -> None:
+    if params["controller"] not in CONTROLLERS:
+        raise ValueError(f"controller {params['controller']!r} is not one of {CONTROLLERS}")
+    if not 0 <= params["noise"] <= 100:
+        raise ValueError(f"noise {params['noise']} is not a percentage")
+    if params["engine"] not in ("kinematic", "mujoco"):
+        raise ValueError(f"engine {params['engine']!r} is not kinematic or mujoco")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """What the judges need from one engine run (ground truth)."""
+
+    t: np.ndarray  # (N,)
+    true: np.ndarray  # (n, N, 3) true poses by robot id
+    followers: dict[int, str]  # follower id -> "left" / "right"
+    leader: int
+    ir_hits: list  # (t, robot id, obstacle index) from the rays' ground truth
+    open_loop: np.ndarray  # (n, N) bool: the follower's head was free (communication)
+    seen: np.ndarray  # (n, N) bool: patch estimate this frame
+    avoided: int
+    log: Any
+
+
+def _engine_shapes(course):
+    """The course's obstacles as the kinematic engine's shapes, carrying their heights
+    (the engine's level IR rays pass over a shape lower than the rays)."""
+    from ..formation.course import Circle, Rect
+
+    @dataclass(frozen=True)
+    class TallCircle(Circle):
+        height: float = math.inf
+
+    @dataclass(frozen=True)
+    class TallRect(Rect):
+        height: float = math.inf
+
+    out = []
+    for ob in course.obstacles:
+        if ob.shape == "cylinder":
+            out.append(TallCircle(ob.x, ob.y, ob.size[0], height=ob.height))
+        else:
+            out.append(TallRect(ob.x, ob.y, ob.size[0], ob.size[1], ob.yaw, height=ob.height))
+    return tuple(out)
+
+
+def _side_names(formation) -> dict[int, str]:
+    return {s.robot: ("left" if s.y > 0 else "right") for s in formation.slots}
+
+
+def _switch_params(timeout: float):
+    from ..formation.combine import SwitchParams
+
+    return SwitchParams(timeout=float(timeout))
+
+
+def _run(course, controller: str, duration: float, noise: float, seed: int,
+         timeout: float, avoid: bool, engine: str, chest_ir: bool = False) -> Trial:
+    """One run of the formation on ``course`` (formation.course.Course)."""
+    from ..formation.avoid import AvoidingController
+    from ..formation.shape import triangle
+
+    formation = triangle()
+    sides = _side_names(formation)
+    wrapped: dict[int, AvoidingController] = {}
+
+    def wrap(robot: int, ctl):
+        if not avoid:
+            return ctl
+        w = AvoidingController(ctl, side_hint=1 if sides[robot] == "left" else -1,
+                               use_chest=chest_ir)
+        wrapped[robot] = w
+        return w
+
+    if engine == "mujoco":
+        raise NotImplementedError("the physics formation executor is not available here")
+    from ..sim.formation_kinematic import run_formation_kinematic
+
+    log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
+                                  seed=seed, switch=_switch_params(timeout),
+                                  wrap_follower=wrap)
+    n = formation.n
+    # open loop: the head is free for the scan (communication mode, or scanning)
+    heads = np.array([[m == "communication" or h == "scan"
+                       for m, h in zip(log.modes[i], log.heads[i])] for i in range(n)])
+    return Trial(t=log.t, true=log.true, followers=sides, leader=formation.leader,
+                 ir_hits=list(log.ir_hits), open_loop=heads, seen=log.seen,
+                 avoided=sum(w.avoid.avoided for w in wrapped.values()), log=log)
+
+
+def _slots(formation_log) -> dict[int, tuple[float, float]]:
+    f = formation_log.formation
+    return {s.robot: tuple(f.slot_in_leader_frame(s.robot)[:2]) for s in f.slots}
+
+
+def _summary(trial: Trial, engine: str, seed: int) -> dict:
+    """The formation metrics exactly as ``mjpatrol simulate formation`` reports them
+    (mjpatrol/formation/metrics.py: window from the end of the leader's last turn, or
+    from 5 s on a course without a turn, to the end of the run)."""
+    from ..formation.metrics import formation_summary
+
+    return formation_summary(trial.log, engine=engine, seed=seed)
+
+
+def _common(trial: Trial, doc: dict) -> dict[str, float]:
+    fol = list(trial.followers)
+    n_steps = trial.t.size - 1
+    vis = [f["patch_visible"] for f in doc["followers"] if f["patch_visible"] is not None]
+    return {
+        "patch_visible": float(np.mean(vis)) if vis else None,  # no visual-mode step
+        "time_open_loop": float(np.mean([trial.open_loop[r, :n_steps].mean() for r in fol])),
+    }
+
+
+def _mean_error(doc: dict) -> float | None:
+    """Mean of the followers' errors; None (the runner's "no value") if the window is empty."""
+    errs = [f["mean_abs_error"] for f in doc["followers"]]
+    return None if any(e is None for e in errs) else float(np.mean(errs))
+
+
+def _finite_or_none(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
+                   timeout: float = 8.0, avoid: bool = True, height: float = 0.0,
+                   engine: str = "kinematic", chest_ir: bool = False) -> dict[str, float]:
+    """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height.
+    ``chest_ir``: the chest ranger looks ahead and counts (for detection and the
+    step-around); by default only the head rangers do, as on the seed's robots."""
+    from ..formation.course import Course
+    from ..formation.judging import Detection, judge_detections, kinematic_collisions
+    from ..formation.judging import undetected_fraction as frac
+    from ..formation.obstacle_course import (
+        assign_to_trajectories,
+        ideal_trajectories,
+        jittered,
+        load_course,
+    )
+
+    ss = np.random.SeedSequence(seed)
+    k_course, k_run = ss.spawn(2)
+    course = jittered(load_course(course_name), np.random.default_rng(k_course),
+                      height=height if height > 0 else None)
+    follow_lag = 0.6 / SPEED  # the followers walk about 0.52 m behind
+    legs = (("waypoints", ((course.length, 0.0),)),)
+    ecourse = Course(legs, SPEED, obstacles=_engine_shapes(course), name=course.name)
+    duration = course.length / SPEED + follow_lag + 2.0
+    run_seed = int(np.random.default_rng(k_run).integers(2**31))
+    trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine,
+                 chest_ir)
+
+    names = trial.followers
+    ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
+    assignment = assign_to_trajectories(course, {names[r]: p for r, p in ideal.items()})
+    trajs = {names[r]: (trial.t, trial.true[r, :, :2]) for r in names}
+    # Detection is by the sensors the follower uses: the head rangers, which the seed's
+    # followers scan with (§9.2.1: the head carries both the camera and the IR), plus
+    # the chest ranger with chest_ir (the ERS-7's looks down at the floor just ahead).
+    sensors = ("head", "chest") if chest_ir else ("head",)
+    events = [Detection(float(t), names[r], course.obstacles[i].id, sensor=sensor)
+              for t, r, i, sensor in trial.ir_hits
+              if r in names and i >= 0 and sensor in sensors]
+    outcomes = judge_detections(course.obstacles, assignment, trajs, events)
+    hits = kinematic_collisions(course.obstacles, trajs)
+    lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
+    doc = _summary(trial, engine, run_seed)
+    return {
+        "undetected": _finite_or_none(frac(outcomes)),  # None: nothing was assigned
+        "assigned": len(outcomes),
+        "detected": sum(o.detected for o in outcomes),
+        "collisions": len(hits),
+        "leader_collisions": len(kinematic_collisions(course.obstacles, lead)),
+        "avoided": trial.avoided,
+        "mean_abs_error": _mean_error(doc),
+        **_common(trial, doc),
+    }
+
+
+#: How long the run goes on after the leader's turn (s): the measurement window of the
+#: formation metrics is [end of the turn, end of the run]. The followers need a few
+#: seconds to swing round (the outer one walks an arc of about 0.6 m x the turn angle),
+#: which is the error the seed measures "once the turn is complete".
+PRECISION_WINDOW = 20.0
+
+
+def precision_trial(controller: str, turn: float, noise: float, seed: int,
+                    timeout: float = 8.0, engine: str = "kinematic") -> dict[str, float]:
+    """The seed's turn experiment: errors on [end of the turn, end of the run]."""
+    from ..formation.course import parse_course
+
+    course = parse_course(f"turn:{turn:g}", speed=SPEED)
+    turn_time = math.radians(abs(turn)) / course.turn_rate + 1.0
+    duration = 20.0 + turn_time + PRECISION_WINDOW
+    trial = _run(course, controller, duration, noise, seed, timeout, False, engine)
+    doc = _summary(trial, engine, seed)
+    names = trial.followers
+    by_side = {names[f["id"]]: f["mean_abs_error"] for f in doc["followers"]}
+    return {
+        "mean_abs_error": _mean_error(doc),
+        "err_left": by_side.get("left"),
+        "err_right": by_side.get("right"),
+        "rms_error": float(np.mean([f["rms_error"] for f in doc["followers"]])),
+        **_common(trial, doc),
+    }
+
+
+@scenario("formation.ch9_obstacles",
+          params={"course": "right", "controller": "visual", "noise": 20.0, "timeout": 8.0,
+                  "avoid": True, "height": 0.0, "chest_ir": False, "engine": "kinematic"},
+          metrics=OBSTACLE_METRICS)
+def ch9_obstacles(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """Figs. 9.4 and 9.6: one obstacle-course trial with one follower controller."""
+    _check(params)
+    return obstacle_trial(params["course"], params["controller"], params["noise"], seed,
+                          params["timeout"], params["avoid"], params["height"],
+                          params["engine"], params["chest_ir"])
+
+
+@scenario("formation.ch9_precision",
+          params={"controller": "visual", "turn": 0.0, "noise": 0.0, "timeout": 8.0,
+                  "engine": "kinematic"},
+          metrics=PRECISION_METRICS)
+def ch9_precision(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """Figs. 9.7-9.9: formation error after the leader's turn in place."""
+    _check(params)
+    return precision_trial(params["controller"], params["turn"], params["noise"], seed,
+                           params["timeout"], params["engine"])
+
+
+@scenario("formation.ch9_timeout",
+          params={"controller": "multiplexing", "timeout": 8.0, "noise": 20.0, "turn": 30.0,
+                  "course": "sim_course", "engine": "kinematic"},
+          metrics=("undetected", "collisions", "mean_abs_error", "time_open_loop"))
+def ch9_timeout(params: dict[str, Any], seed: int) -> dict[str, float]:
+    """The open-loop timeout against undetected fraction (simulation course) and precision
+    error (after a turn), from two child seeds of the run's seed."""
+    _check(params)
+    s_obs, s_prec = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(2))
+    obs = obstacle_trial(params["course"], params["controller"], params["noise"], s_obs,
+                         params["timeout"], True, 0.0, params["engine"])
+    prec = precision_trial(params["controller"], params["turn"], params["noise"], s_prec,
+                           params["timeout"], params["engine"])
+    return {"undetected": obs["undetected"], "collisions": obs["collisions"],
+            "mean_abs_error": prec["mean_abs_error"],
+            "time_open_loop": 0.5 * (obs["time_open_loop"] + prec["time_open_loop"])}
