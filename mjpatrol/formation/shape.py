@@ -8,8 +8,8 @@ from what its sensors can see; here the anchor is part of the formation's data.
 
 The default (:func:`triangle`) is Fig 9.1-a: the leader in front, two followers behind it
 on the left and the right, an equilateral triangle of side 0.6 m. A follower's torso is
-then 0.6 m from the leader's torso and 0.513 m from its rear patch (x = -0.104 m on the
-AIBO model) at a bearing of ±35.8° (the head pans to it: the camera's half field of view
+then 0.6 m from the leader's torso and 0.511 m from its rear patch (x = -0.106 m on the
+AIBO model) at a bearing of ±36.0° (the head pans to it: the camera's half field of view
 is 28.45°); the two followers are 0.6 m apart.
 """
 
@@ -23,7 +23,7 @@ from pathlib import Path
 from ..errors import UserError
 from .geometry import Pose, compose
 
-PATCH_X = -0.104  # m: the rear patch centre in the AIBO body frame (assets/aibo/aibo.xml)
+PATCH_X = -0.106  # m: the rear patch centre in the AIBO body frame (assets/aibo/aibo.xml)
 
 
 @dataclass(frozen=True)

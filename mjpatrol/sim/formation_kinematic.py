@@ -76,7 +76,7 @@ class CameraParams:
     range_min: float = 0.15
     range_max: float = 2.0
     facing: float = math.radians(75.0)
-    half_width: float = 0.035
+    half_width: float = 0.045
     range_rel_std: float = 0.03
     bearing_std: float = math.radians(0.5)
     rel_heading_std: float | None = None
