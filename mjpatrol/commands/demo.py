@@ -10,8 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-HELP = ("plan a patrol on a bundled floor plan (DIAG_labs), run fence and area patrols in "
-        "MuJoCo physics; pictures, videos and metrics to renders/")
+HELP = ("plan a patrol on a bundled floor plan (DIAG_labs), run fence and area patrols and a "
+        "formation of three quadrupeds in MuJoCo physics; pictures, videos and metrics to "
+        "renders/")
 
 DEFAULT_MAP = "DIAG_labs"
 DEFAULT_TOOL_SIZE = 0.25  # metres: corridors of DIAG_labs are ~2 m wide -> 4 blocks across
@@ -27,7 +28,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the robots' start cells")
     parser.add_argument("--out", default="renders", help="folder for pictures (default renders)")
     parser.add_argument("--no-physics", action="store_true",
-                        help="skip the MuJoCo part (fence experiment and area patrol)")
+                        help="skip the MuJoCo part (fence, area patrol, formation)")
     parser.add_argument("--no-video", action="store_true", help="MuJoCo part without videos")
 
 
@@ -57,8 +58,9 @@ def report_step(plan, picture: Path) -> None:
 
 def physics_step(args: argparse.Namespace) -> dict:
     """The plans in MuJoCo physics: three RV-400-like robots on the 5.40 m fence with FOP
-    o = 1 (Chapter 8) and a small hilly area patrol on calibrated costs; videos, plots and
-    a metrics summary (mjpatrol.sim.mujoco.showcase)."""
+    o = 1 (Chapter 8), a small hilly area patrol on calibrated costs, and three AIBO-like
+    quadrupeds walking and turning in formation under multiplexing control (Chapter 9);
+    videos, plots and a metrics summary (mjpatrol.sim.mujoco.showcase)."""
     from ..sim.mujoco.showcase import physics_demo, print_summary
 
     summary = physics_demo(args.out, args.seed, video=not args.no_video, progress=True)

@@ -81,7 +81,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
                   limits: Limits = DEFAULT_LIMITS,
                   correlation_time: float = DEFAULT_CORRELATION_TIME,
                   camera_size: tuple[int, int] = SENSOR_SIZE, scene=None, locomotion=None,
-                  video: str | None = None, progress: bool = False,
+                  video: str | None = None, video_quality: str = "fast",
+                  progress: bool = False,
                   on_step: Callable | None = None, details: bool = False, **params):
     """Run ``formation`` on ``course`` in physics for ``duration`` s with ``controller``.
 
@@ -91,7 +92,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     :class:`~mjpatrol.sim.mujoco.scenes.formation.FormationScene`, reset here),
     ``locomotion`` (a :class:`~mjpatrol.sim.mujoco.robots.aibo_control.LocomotionConfig`;
     its noise level is replaced by ``noise``), ``video`` (.mp4: follow camera with the
-    followers' head views and their detected blobs), ``on_step(k, t)`` after each control
+    followers' head views and their detected blobs; ``video_quality`` "fast" or "nice"
+    with shadows, ~8× the cost), ``on_step(k, t)`` after each control
     step. Returns the FormationLog, or a :class:`PhysicsRun` when ``details``.
     """
     import dataclasses
@@ -134,7 +136,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     anchor = {s.robot: s.anchor for s in formation.slots}
     timing = Timing()
     eyes = FollowerEyes(scene, anchor, camera_size, timing)
-    monitor = _video_monitor(scene, video, duration, dt) if video else None
+    monitor = _video_monitor(scene, video, video_quality) if video else None
 
     steps = int(round(duration / dt))
     N = steps + 1
@@ -293,7 +295,7 @@ def _robot_of_body(scene, body: int) -> int | None:
     return None
 
 
-def _video_monitor(scene, path: str, duration: float, dt: float):
+def _video_monitor(scene, path: str, quality: str):
     from .formation_video import FormationVideo
 
-    return FormationVideo(scene, path)
+    return FormationVideo(scene, path, quality=quality)

@@ -2,7 +2,9 @@
 follower's head-camera view inset (picture-in-picture) and its detected blob drawn.
 
 One :class:`~mjpatrol.sim.mujoco.render.SceneRenderer` (reused), one frame per control
-step (10 Hz video by default); written with mediapy and imageio-ffmpeg's ffmpeg.
+step (10 Hz video by default); written with mediapy and imageio-ffmpeg's ffmpeg. Quality
+"fast" by default: on Mesa's CPU rasterizer a 640 × 360 frame costs ~19 ms CPU without
+shadows and ~150 ms with them (4096² shadow map, 4× multisampling: "nice").
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ class FormationVideo:
     """Collects frames of ``scene``; :meth:`capture` after each control step."""
 
     def __init__(self, scene, path: str, size: tuple[int, int] = (640, 360),
-                 quality: str = "nice", fps: int = 10, distance: float = 2.2,
+                 quality: str = "fast", fps: int = 10, distance: float = 2.2,
                  elevation: float = -35.0) -> None:
         import mujoco
 

@@ -1,5 +1,6 @@
-"""The physics part of ``mjpatrol demo``: the Chapter 8 fence experiment and a small area
-patrol, in MuJoCo, with videos, plots and a metrics summary.
+"""The physics part of ``mjpatrol demo``: the Chapter 8 fence experiment, a small area
+patrol and a formation of three quadrupeds (:mod:`.formation_showcase`), in MuJoCo, with
+videos, plots and a metrics summary.
 
 - :func:`fence_demo`: three RV-400-like robots on the 5.40 m mock fence with FOP o = 1;
   t and d(x) are measured from the run and fed to the kinematic executor; the physics
@@ -213,8 +214,11 @@ def physics_demo(out: str | Path = "renders", seed: int = 0, video: bool = True,
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    from .formation_showcase import formation_demo
+
     summary = {"fence": fence_demo(out, seed, video=video, progress=progress),
-               "area": area_demo(out, seed, video=video, progress=progress)}
+               "area": area_demo(out, seed, video=video, progress=progress),
+               "formation": formation_demo(out, seed, video=video, progress=progress)}
     path = out / "demo_physics_summary.json"
     path.write_text(json.dumps(summary, indent=1))
     summary["summary_path"] = str(path)
@@ -244,4 +248,8 @@ def print_summary(s: dict) -> None:
         for part in (f, a):
             if part.get(k):
                 print(f"{k}: {part[k]}")
+    if "formation" in s:
+        from .formation_showcase import print_formation
+
+        print_formation(s["formation"])
     print(f"summary: {s['summary_path']}")
