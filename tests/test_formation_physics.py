@@ -49,3 +49,29 @@ def test_same_seed_same_numbers():
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.modes == b.modes and a.heads == b.heads
     assert not np.array_equal(a.true, c.true)  # the seed does reach the physics
+
+
+def test_simulate_formation_cli_runs_the_physics_engine(tmp_path, capsys):
+    import json
+
+    from mjpatrol.cli import main
+
+    j = tmp_path / "run.json"
+    rc = main(["simulate", "formation", "--engine", "mujoco", "--controller", "visual",
+               "--course", "straight", "--duration", "6", "--seed", "2", "--json", str(j)])
+    assert rc == 0
+    doc = json.loads(j.read_text())
+    assert doc["engine"] == "mujoco" and doc["controller"] == "visual" and doc["seed"] == 2
+    assert [f["id"] for f in doc["followers"]] == [1, 2]
+    for f in doc["followers"]:
+        assert f["patch_visible"] >= 0.95 and f["mean_abs_error"] < MEAN_ERROR_BOUND
+
+
+def test_demo_formation_segment_writes_video_and_plot(tmp_path):
+    from mjpatrol.sim.mujoco.formation_showcase import formation_demo, print_formation
+
+    s = formation_demo(tmp_path, seed=0, video=True, progress=False, duration=6.0)
+    assert (tmp_path / "demo_formation.mp4").stat().st_size > 10_000
+    assert (tmp_path / "demo_formation.png").stat().st_size > 10_000
+    assert [f["id"] for f in s["followers"]] == [1, 2] and s["controller"] == "multiplexing"
+    print_formation(s)  # a window that has not started yet prints n/a, no crash
