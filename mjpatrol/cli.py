@@ -40,6 +40,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
     ("bench", "formation"): "mjpatrol.commands.bench_formation",
+    ("bench", "vision"): "mjpatrol.commands.bench_vision",
 }
 
 GROUP_HELP = {
