@@ -40,7 +40,11 @@ class Broadcaster:
     def maybe_send(self, t: float, obs: Observation) -> None:
         if t + 1e-9 >= self._next:
             x, y, th = obs.pose
-            self.port.send(t, ODOM, payload=(x, y, th, obs.twist[0], obs.twist[1]))
+            v, w = obs.twist
+            # physics odometry reports NaN speed until its averaging window fills
+            v = v if math.isfinite(v) else 0.0
+            w = w if math.isfinite(w) else 0.0
+            self.port.send(t, ODOM, payload=(x, y, th, v, w))
             while self._next <= t + 1e-9:
                 self._next += self.period
 
@@ -57,19 +61,21 @@ class Broadcasting:
         return cmd
 
     def __getattr__(self, name):
+        if name == "inner":  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
 
 @dataclass(frozen=True)
 class CommParams:
-    """k (1/s): offset-point position gain; d (m): offset point (0.3 m: the slot of a
-    follower swings sideways at ω_L·0.52 m/s while the anchor turns in place, and ω = that
-    / d; a short d spins the body, and every rotation adds heading noise);
+    """k (1/s): offset-point position gain; d (m): offset point (a longer d spins the
+    body less while the slot swings sideways in the anchor's turn, which helps under
+    noise, but leaves larger heading-times-d errors after it: docs/formations.md);
     heading_gain (1/s) and heading_rate (rad/s, the per-step limit of the heading
     correction)."""
 
     k: float = 1.0
-    d: float = 0.30
+    d: float = 0.10
     heading_gain: float = 0.5
     heading_rate: float = 0.15
 

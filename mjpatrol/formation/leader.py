@@ -143,7 +143,8 @@ class LeaderController:
                 # done inside the gait's own turn band (GaitParams.turn_tolerance, 1°): the
                 # physics trot's heading estimate ripples ±0.7° in place, so a tighter
                 # band (0.3° and 0.05 rad/s) never closed there
-                if abs(err) < TURN_TOLERANCE and abs(obs.twist[1]) < 0.15:
+                w_odo = obs.twist[1] if math.isfinite(obs.twist[1]) else 0.0
+                if abs(err) < TURN_TOLERANCE and abs(w_odo) < 0.15:
                     self._heading = self._goal
                     self._end_leg(t)
                     self._start_leg(t, obs)
