@@ -61,3 +61,21 @@ def test_head_steps_stay_within_ers7_speed_limits_without_overshoot():
         # and it is not needlessly slow: 90% of the step within 1.5x the speed-limited time
         t90 = np.argmax(np.abs(q) >= 0.9 * abs(step)) * 0.004
         assert t90 < 1.5 * abs(step) / HEAD_MAX_SPEED[joint] + 0.1, (joint, t90)
+
+
+def test_scalar_limit_motion_equals_the_array_form():
+    """HeadController.step's per-joint float path is limit_motion, joint by joint."""
+    import numpy as np
+
+    from mjpatrol.locomotion.head import limit_motion, limit_motion_joint
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        ref, vel, tgt = rng.normal(0, 1, 3), rng.normal(0, 3, 3), rng.normal(0, 1, 3)
+        if rng.random() < 0.1:
+            tgt = ref.copy()
+        vmax, amax, dt = rng.uniform(1, 10, 3), rng.uniform(10, 100, 3), 0.004 * rng.integers(1, 6)
+        want = limit_motion(ref, vel, tgt, vmax, amax, dt)
+        for j in range(3):
+            got = limit_motion_joint(ref[j], vel[j], tgt[j], vmax[j], amax[j], dt)
+            assert np.allclose(got, [w[j] for w in want], rtol=0, atol=1e-12)

@@ -120,12 +120,16 @@ def run(args: argparse.Namespace) -> int:
                    f"({100 * r.odometry_error / max(r.distance, 1e-9):.1f}%), {r.falls} falls",
                    "", None))
     # --- real-time factor -------------------------------------------------------------
-    bare, loop, cam = _speed(args.speed_seconds, config, args.seed)
-    print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x", "", None))
-    print(_row("rtf gait, no rendering", f"{loop:.1f}x ({loop / bare:.2f} of bare)",
+    sp = _speed(args.speed_seconds, config, args.seed)
+    (bare, bare_c), (loop, loop_c), (cam, cam_c) = sp["bare"], sp["loop"], sp["cam"]
+    print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x wall, {bare_c:.1f}x CPU", "", None))
+    print(_row("rtf gait, no rendering", f"{loop:.1f}x ({loop / bare:.2f} of bare) wall",
                ">= 5x", loop >= 5.0))
-    print(_row("rtf gait + head cam 160x120 10 Hz", f"{cam:.1f}x ({cam / bare:.2f} of bare)",
+    print(_row("  same, CPU time", f"{loop_c:.1f}x ({loop_c / bare_c:.2f} of bare)",
+               ">= 0.4 of bare", loop_c / bare_c >= 0.4))
+    print(_row("rtf gait + head cam 160x120 10 Hz", f"{cam:.1f}x ({cam / bare:.2f} of bare) wall",
                ">= 2x", cam >= 2.0))
+    print(_row("  same, CPU time", f"{cam_c:.1f}x ({cam_c / bare_c:.2f} of bare)", "", None))
     if args.renders:
         from pathlib import Path
 
@@ -138,26 +142,31 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _speed(seconds: float, config, seed: int, rounds: int = 3) -> tuple[float, float, float]:
-    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera.
+def _speed(seconds: float, config, seed: int, rounds: int = 3) -> dict[str, tuple[float, float]]:
+    """Real-time factors (wall, CPU) of bare mj_step, the gait loop, the gait loop + head
+    camera: {"bare": (wall, cpu), "loop": ..., "cam": ...}.
 
     The three are measured in turn, ``rounds`` times, and each keeps its best round: on a
     shared machine another process's burst otherwise lands on one of them and skews the
-    ratio (best-of-n, as timeit does)."""
+    ratio (best-of-n, as timeit does). CPU time (this process, the renderer's threads
+    included) is what an idle core's wall time would be."""
     import mujoco
 
     from mjpatrol.sim.mujoco.robots import aibo_trials as trials
     from mjpatrol.sim.mujoco.robots.aibo_camera import HeadCamera
     from mjpatrol.sim.mujoco.robots.aibo_control import run
 
-    def bare_rtf() -> float:
+    def timed(f) -> tuple[float, float]:
+        t, c = time.perf_counter(), time.process_time()
+        f()
+        return seconds / (time.perf_counter() - t), seconds / (time.process_time() - c)
+
+    def bare_rtf() -> tuple[float, float]:
         rig = trials.make_rig(config, seed)
         m, d = rig.physics.model.ptr, rig.physics.data.ptr
-        t = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep))
-        return seconds / (time.perf_counter() - t)
+        return timed(lambda: mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep)))
 
-    def loop_rtf(camera: bool) -> float:
+    def loop_rtf(camera: bool) -> tuple[float, float]:
         rig = trials.make_rig(config, seed)
         rig.driver.command(0.2, 0.3)
         cam = HeadCamera(rig.physics, 160, 120, quality="sensor") if camera else None
@@ -168,18 +177,18 @@ def _speed(seconds: float, config, seed: int, rounds: int = 3) -> tuple[float, f
                 cam.render(rig.handles, copy=False)
                 next_frame[0] += 0.1
 
-        t = time.perf_counter()
-        run(rig.physics, [rig.driver], seconds, shoot if camera else None)
-        rtf = seconds / (time.perf_counter() - t)
+        rtf = timed(lambda: run(rig.physics, [rig.driver], seconds, shoot if camera else None))
         if cam is not None:
             cam.close()
         return rtf
 
-    best = [0.0, 0.0, 0.0]
+    best = {"bare": (0.0, 0.0), "loop": (0.0, 0.0), "cam": (0.0, 0.0)}
     for _ in range(rounds):
-        for i, f in enumerate((bare_rtf, lambda: loop_rtf(False), lambda: loop_rtf(True))):
-            best[i] = max(best[i], f())
-    return best[0], best[1], best[2]
+        for key, f in (("bare", bare_rtf), ("loop", lambda: loop_rtf(False)),
+                       ("cam", lambda: loop_rtf(True))):
+            w, c = f()
+            best[key] = (max(best[key][0], w), max(best[key][1], c))
+    return best
 
 
 def _calibrate(args: argparse.Namespace) -> int:

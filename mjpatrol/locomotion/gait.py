@@ -326,7 +326,7 @@ def trot_joint_targets(gaits: list[TrotController]) -> np.ndarray:
     c = _leg_constants(n, p.duty, p.frequency)
     rows = [(s.phase, s.twist[0], s.twist[1], s.landing[0], s.lift, s.trim[0], s.trim[1])
             for s in (g.state for g in gaits)]
-    phase, vx, wz, lx, lift, roll, pitch = np.repeat(np.array(rows).T, 4, axis=1)
+    phase, vx, wz, lx, lift, roll, pitch = np.array(rows).T.repeat(4, axis=1)
     ph = (phase + c.offsets) % 1.0
     u = ph * (1.0 / p.duty)
     s_st = np.minimum(u, 1.0)

@@ -74,6 +74,25 @@ def limit_motion(ref: np.ndarray, vel: np.ndarray, target: np.ndarray, vmax: np.
     return (np.where(done, target, nxt), np.where(done, 0.0, vel), np.where(done, 0.0, acc))
 
 
+def limit_motion_joint(ref: float, vel: float, target: float, vmax: float, amax: float,
+                       dt: float) -> tuple[float, float, float]:
+    """:func:`limit_motion` for one joint in plain floats (the per-tick path: numpy's
+    per-call cost on 3-element arrays was ~15 µs a tick per robot)."""
+    e = target - ref
+    if e == 0.0:
+        return target, 0.0, 0.0
+    s = 1.0 if e > 0.0 else -1.0
+    v_want = s * min(vmax, math.sqrt(2.0 * amax * abs(e)))
+    acc = (v_want - vel) / dt
+    acc = amax if acc > amax else (-amax if acc < -amax else acc)
+    vel = vel + acc * dt
+    nxt = ref + vel * dt
+    rest = target - nxt
+    if (1.0 if rest > 0.0 else (-1.0 if rest < 0.0 else 0.0)) != s:  # passes it: land
+        return target, 0.0, 0.0
+    return nxt, vel, acc
+
+
 @dataclass
 class HeadController:
     """Head servo targets (neck tilt, head pan, head tilt) for one of four modes.
@@ -147,6 +166,29 @@ class HeadController:
         want = self.desired(body_yaw)
         if self._ref is None:
             self.reset(want)
-        self._ref, self._vel, acc = limit_motion(self._ref, self._vel, want, self.max_speed,
-                                                 self.max_accel, dt)
-        return self._ref + self.lead * self._vel + self.accel_ff * acc
+        out, ref, vel = [], [], []
+        for r, v, w, vm, am, ld, ff in zip(self._ref.tolist(), self._vel.tolist(),
+                                           want.tolist(), self._vmax, self._amax,
+                                           self._lead, self._ff, strict=True):
+            r, v, a = limit_motion_joint(r, v, w, vm, am, dt)
+            ref.append(r)
+            vel.append(v)
+            out.append(r + ld * v + ff * a)
+        self._ref, self._vel = np.array(ref), np.array(vel)
+        return np.array(out)
+
+    @property
+    def _vmax(self) -> list[float]:
+        return np.asarray(self.max_speed, dtype=float).tolist()
+
+    @property
+    def _amax(self) -> list[float]:
+        return np.asarray(self.max_accel, dtype=float).tolist()
+
+    @property
+    def _lead(self) -> list[float]:
+        return np.asarray(self.lead, dtype=float).tolist()
+
+    @property
+    def _ff(self) -> list[float]:
+        return np.asarray(self.accel_ff, dtype=float).tolist()

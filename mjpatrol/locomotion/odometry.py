@@ -181,7 +181,7 @@ def ground_feet(leg_angles: np.ndarray, tilts: list[tuple[float, float]]) -> np.
     for roll, pitch in tilts:
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
         coef.append((cp, sp * sr, sp * cr, cr, -sr))
-    k = np.repeat(np.array(coef).T, 4, axis=1)
+    k = np.array(coef).T.repeat(4, axis=1)
     out = np.empty((2, 4 * n))
     out[0] = k[0] * x + k[1] * y + k[2] * z
     out[1] = k[3] * y + k[4] * z

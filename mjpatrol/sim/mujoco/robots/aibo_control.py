@@ -164,6 +164,9 @@ class Team:
 
     def __init__(self, physics, drivers: Sequence[AiboDriver]) -> None:
         self.physics = physics
+        # raw pointers, fetched once: dm_control's Physics.model/.data properties cost
+        # microseconds per access, and a tick needs them several times
+        self._m, self._d = physics.model.ptr, physics.data.ptr
         self.drivers = list(drivers)
         self._gyro_z = np.array([drv.h.sensor_adr["imu_gyro"] + 2 for drv in self.drivers])
         # the gyro sums live on the drivers between calls (a new Team picks them up), so
@@ -185,7 +188,7 @@ class Team:
 
     def step_physics(self, nsub: int) -> None:
         """``nsub`` physics steps, summing the gyros' z rates for the next ticks."""
-        m, d = self.physics.model.ptr, self.physics.data.ptr
+        m, d = self._m, self._d
         idx, acc = self._gyro_z, self._gyro_sum
         for _ in range(nsub):
             mujoco.mj_step(m, d)
@@ -202,7 +205,7 @@ class Team:
             self._tick(sub)
 
     def _tick(self, sub: _Subset) -> None:
-        d = self.physics.data.ptr
+        d = self._d
         t = float(d.time)
         quats = d.sensordata[sub.quat].tolist()
         idx = sub.idx_array
