@@ -112,12 +112,23 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
         return w
 
     if engine == "mujoco":
-        raise NotImplementedError("the physics formation executor is not available here")
-    from ..sim.formation_kinematic import run_formation_kinematic
+        from ..sim.mujoco.formation import run_formation
+        from ..sim.mujoco.scenes.formation import OBSTACLE_HEIGHT, build_formation_scene
 
-    log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
-                                  seed=seed, switch=_switch_params(timeout),
-                                  wrap_follower=wrap)
+        heights = {getattr(o, "height", OBSTACLE_HEIGHT) for o in course.obstacles}
+        if len(heights) > 1:
+            raise ValueError("the physics scene builder takes one obstacle height")
+        height = heights.pop() if heights else OBSTACLE_HEIGHT
+        scene = build_formation_scene(formation, obstacles=course.obstacles,
+                                      obstacle_height=min(height, 10.0))
+        log = run_formation(formation, course, controller, duration, noise=noise, seed=seed,
+                            scene=scene, switch=_switch_params(timeout), wrap_follower=wrap)
+    else:
+        from ..sim.formation_kinematic import run_formation_kinematic
+
+        log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
+                                      seed=seed, switch=_switch_params(timeout),
+                                      wrap_follower=wrap)
     n = formation.n
     # open loop: the head is free for the scan (communication mode, or scanning)
     heads = np.array([[m == "communication" or h == "scan"
@@ -201,15 +212,21 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
               for t, r, i, sensor in trial.ir_hits
               if r in names and i >= 0 and sensor in sensors]
     outcomes = judge_detections(course.obstacles, assignment, trajs, events)
-    hits = kinematic_collisions(course.obstacles, trajs)
-    lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
+    if engine == "mujoco":  # physics: MuJoCo contacts between a follower and an obstacle
+        hits = {(names[r], course.obstacles[j].id) for r in names
+                for j in trial.log.contacts[r]}
+        lead_hits = len(trial.log.contacts[trial.leader])
+    else:  # kinematics: robots pass through; the body disc overlapping the footprint
+        hits = kinematic_collisions(course.obstacles, trajs)
+        lead_hits = len(kinematic_collisions(
+            course.obstacles, {"leader": (trial.t, trial.true[trial.leader, :, :2])}))
     doc = _summary(trial, engine, run_seed)
     return {
         "undetected": _finite_or_none(frac(outcomes)),  # None: nothing was assigned
         "assigned": len(outcomes),
         "detected": sum(o.detected for o in outcomes),
         "collisions": len(hits),
-        "leader_collisions": len(kinematic_collisions(course.obstacles, lead)),
+        "leader_collisions": lead_hits,
         "avoided": trial.avoided,
         "mean_abs_error": _mean_error(doc),
         **_common(trial, doc),

@@ -82,7 +82,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
                   correlation_time: float = DEFAULT_CORRELATION_TIME,
                   camera_size: tuple[int, int] = SENSOR_SIZE, scene=None, locomotion=None,
                   video: str | None = None, progress: bool = False,
-                  on_step: Callable | None = None, details: bool = False, **params):
+                  on_step: Callable | None = None, details: bool = False,
+                  wrap_follower: Callable | None = None, **params):
     """Run ``formation`` on ``course`` in physics for ``duration`` s with ``controller``.
 
     Arguments as :func:`~mjpatrol.sim.formation_kinematic.run_formation_kinematic`
@@ -92,7 +93,10 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     ``locomotion`` (a :class:`~mjpatrol.sim.mujoco.robots.aibo_control.LocomotionConfig`;
     its noise level is replaced by ``noise``), ``video`` (.mp4: follow camera with the
     followers' head views and their detected blobs), ``on_step(k, t)`` after each control
-    step. Returns the FormationLog, or a :class:`PhysicsRun` when ``details``.
+    step, ``wrap_follower(robot, controller)`` as in the kinematic engine. Returns the
+    FormationLog (its ``ir_hits``: every valid head IR reading whose ray, cast against
+    floor, obstacles and robots, first meets an obstacle), or a :class:`PhysicsRun` when
+    ``details``.
     """
     import dataclasses
 
@@ -130,6 +134,9 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
                       limits=limits, **params)
+    if wrap_follower is not None:
+        for s in formation.slots:
+            team[s.robot] = wrap_follower(s.robot, team[s.robot])
     ir_rng = np.random.default_rng(kids[2])
     anchor = {s.robot: s.anchor for s in formation.slots}
     timing = Timing()
@@ -150,6 +157,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     inbox: list[list] = [[] for _ in range(n)]
     prev_odo = [drv.odometry.pose.copy() for drv in drivers]
     ob_geoms = {int(g): i for i, g in enumerate(scene.obstacle_geoms)}
+    ir_hits: list = []
     bar = None
     if progress:
         from tqdm import tqdm
@@ -179,6 +187,10 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
             twist = (v if math.isfinite(v) else 0.0, dth / dt if k else 0.0)
             prev_odo[i] = pose.copy()
             ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i])
+            if ob_geoms and (ir[0] < INF or ir[1] < INF):
+                who = _ir_truth(scene, h, ob_geoms)
+                if who is not None:
+                    ir_hits.append((t, i, who, "head"))
             pan = float(d.qpos[h.head_qpos[1]])
             patch = patches.get(i)
             if patch is not None:
@@ -232,7 +244,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     leader = team[formation.leader]
     log = FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                        SEEN, team, list(leader.leg_ends), seen_ob, touched,
-                       (bus.sent, bus.dropped))
+                       (bus.sent, bus.dropped), ir_hits)
     if details:
         return PhysicsRun(log, scene, drivers, timing, out_video,
                           {"blobs": eyes.blob_log})
@@ -250,6 +262,21 @@ def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set) -> tuple[float, floa
         if who is not None:
             seen.add(ob_geoms[who])
     return (near if math.isfinite(near) else INF, far if math.isfinite(far) else INF, INF)
+
+
+def _ir_truth(scene, h, ob_geoms: dict[int, int]) -> int | None:
+    """Index of the obstacle the far ranger's ray meets first, cast against everything an
+    IR ray can hit (floor, obstacles, other robots' collision geoms), or None: ground
+    truth for judging detections (an obstacle behind a robot or the floor is not seen)."""
+    from .scenes.obstacles import ray_obstacle
+
+    d = scene.data
+    site = h.ir_site["ir_far"]
+    vec = d.site_xmat[site].reshape(3, 3)[:, 2].copy()
+    _, who = ray_obstacle(scene.model, d, d.site_xpos[site].copy(), vec,
+                          exclude_body=h.head_body,
+                          obstacle_of={g: str(j) for g, j in ob_geoms.items()})
+    return None if who is None else int(who)
 
 
 def _ray_obstacle(scene, h) -> int | None:
