@@ -79,3 +79,41 @@ def test_bad_parameters_fail():
     with pytest.raises(ValueError, match="controller"):
         ch9_precision({"controller": "magic", "turn": 0.0, "noise": 0.0, "timeout": 8.0,
                        "engine": "kinematic"}, 1)
+
+
+def _engine_course(obstacles, length=3.0):
+    from mjpatrol.formation.course import Course
+    from mjpatrol.formation.obstacle_course import Course as OCourse
+    from mjpatrol.scenarios.ch9 import SPEED, _engine_shapes
+
+    shapes = _engine_shapes(OCourse("t", length, tuple(obstacles)))
+    return Course((("waypoints", ((length, 0.0),)),), SPEED, obstacles=shapes)
+
+
+def test_kinematic_engine_hooks_wrap_followers_and_log_ir_ground_truth():
+    from mjpatrol.formation.obstacle_course import Obstacle
+    from mjpatrol.formation.shape import triangle
+    from mjpatrol.sim.formation_kinematic import run_formation_kinematic
+
+    # a tall box 1 m ahead of the right follower (robot 2, slot y = -0.3) and a low one
+    # ahead of the left follower (robot 1): head rays see the first only
+    tall = Obstacle("tall", "box", 0.5, -0.3, (0.1, 0.1), height=0.35)
+    low = Obstacle("low", "box", 0.5, 0.3, (0.1, 0.1), height=0.08)
+    calls = []
+
+    def wrap(robot, ctl):
+        class Counting:
+            def step(self, t, obs):
+                calls.append(robot)
+                return ctl.step(t, obs)
+
+            def __getattr__(self, name):
+                return getattr(ctl, name)
+        return Counting()
+
+    log = run_formation_kinematic(triangle(), _engine_course([tall, low]), "communication",
+                                  12.0, seed=3, wrap_follower=wrap)
+    assert sorted(set(calls)) == [1, 2] and calls.count(1) == 120
+    hit = {(r, j) for _, r, j, sensor in log.ir_hits if sensor == "head"}
+    assert (2, 0) in hit and all(j != 1 for _, j in hit)  # the low box is never seen
+    assert 1 in log.contacts[1]  # ...but the left follower walks into it
