@@ -31,6 +31,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("simulate", "area"): "mjpatrol.commands.simulate_area",
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
     ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
+    ("simulate", "course"): "mjpatrol.commands.simulate_course",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",

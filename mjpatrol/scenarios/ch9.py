@@ -94,7 +94,8 @@ def _switch_params(timeout: float):
 
 
 def _run(course, controller: str, duration: float, noise: float, seed: int,
-         timeout: float, avoid: bool, engine: str, chest_ir: bool = False) -> Trial:
+         timeout: float, avoid: bool, engine: str, chest_ir: bool = False,
+         video: str | None = None, progress: bool = False) -> Trial:
     """One run of the formation on ``course`` (formation.course.Course)."""
     from ..formation.avoid import AvoidingController
     from ..formation.shape import triangle
@@ -122,7 +123,8 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
         scene = build_formation_scene(formation, obstacles=course.obstacles,
                                       obstacle_height=min(height, 10.0))
         log = run_formation(formation, course, controller, duration, noise=noise, seed=seed,
-                            scene=scene, switch=_switch_params(timeout), wrap_follower=wrap)
+                            scene=scene, switch=_switch_params(timeout), wrap_follower=wrap,
+                            video=video, progress=progress)
     else:
         from ..sim.formation_kinematic import run_formation_kinematic
 
@@ -174,7 +176,8 @@ def _finite_or_none(x: float) -> float | None:
 
 def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
                    timeout: float = 8.0, avoid: bool = True, height: float = 0.0,
-                   engine: str = "kinematic", chest_ir: bool = False) -> dict[str, float]:
+                   engine: str = "kinematic", chest_ir: bool = False,
+                   video: str | None = None, progress: bool = False) -> dict[str, float]:
     """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height.
     ``chest_ir``: the chest ranger looks ahead and counts (for detection and the
     step-around); by default only the head rangers do, as on the seed's robots."""
@@ -198,7 +201,7 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
     duration = course.length / SPEED + follow_lag + 2.0
     run_seed = int(np.random.default_rng(k_run).integers(2**31))
     trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine,
-                 chest_ir)
+                 chest_ir, video, progress)
 
     names = trial.followers
     ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
