@@ -14,8 +14,12 @@ formation precision (Figs. 9.7-9.9) and the timeout trade-off (beyond the seed).
 
 Each run draws everything from its seed: the course jitter from one child seed, the
 engine's motion noise, camera noise and bus from another. ``engine = "kinematic"`` uses
-:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"`` the physics
-formation executor when it is installed (issue #11b), else the run fails as data.
+:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"``
+:func:`mjpatrol.sim.mujoco.formation.run_formation` (three AIBO-like quadrupeds, head
+cameras and the OpenCV tracker) on a scene with the course's obstacles. Both take the
+followers' step-around (:class:`mjpatrol.formation.avoid.AvoidingController`) through
+their ``wrap_follower`` hook and log the ground truth of every IR reading (``ir_hits``).
+Collisions: body-disc overlap in kinematics, MuJoCo contacts in physics.
 """
 
 from __future__ import annotations
