@@ -76,3 +76,18 @@ def test_contacts_between_a_follower_and_an_obstacle_are_counted():
         counts.append(cc.count)
         assert pairs <= {("right", "x")}
     assert counts == [1, 0]
+
+
+def test_physics_run_wraps_followers_and_names_the_obstacle_a_head_ray_hits():
+    """4 s of the physics formation with a box 0.8 m ahead of the right follower: the
+    step-around wrapper is in the loop, and the IR ground truth names that box."""
+    from mjpatrol.formation.course import Course as LegCourse
+    from mjpatrol.scenarios.ch9 import SPEED, _engine_shapes, _run
+
+    box = C.Obstacle("box", "box", 0.3, -0.3, (0.1, 0.1), height=0.35)
+    course = LegCourse((("waypoints", ((3.0, 0.0),)),), SPEED,
+                       obstacles=_engine_shapes(C.Course("t", 3.0, (box,))))
+    trial = _run(course, "communication", 4.0, 0.0, 1, 8.0, True, "mujoco")
+    assert type(trial.log.team[2]).__name__ == "AvoidingController"
+    hits = {(r, j) for _, r, j, sensor in trial.ir_hits}
+    assert (2, 0) in hits
