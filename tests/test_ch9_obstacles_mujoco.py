@@ -91,3 +91,14 @@ def test_physics_run_wraps_followers_and_names_the_obstacle_a_head_ray_hits():
     assert type(trial.log.team[2]).__name__ == "AvoidingController"
     hits = {(r, j) for _, r, j, sensor in trial.ir_hits}
     assert (2, 0) in hits
+
+
+def test_every_obstacle_colour_is_far_from_every_patch_colour():
+    import colorsys
+
+    from mjpatrol.sim.mujoco.scenes import formation as F
+
+    patches = [colorsys.rgb_to_hsv(*c[:3]) for c in F.PATCH_COLOURS]
+    for rgba in (C.OBSTACLE_RGBA, F.OBSTACLE_RGBA):
+        _, s, _ = colorsys.rgb_to_hsv(*rgba[:3])
+        assert s < 0.25 and all(p[1] > 0.6 for p in patches)
