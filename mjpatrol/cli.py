@@ -32,6 +32,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
     ("simulate", "graph"): "mjpatrol.commands.simulate_graph",
     ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
+    ("simulate", "course"): "mjpatrol.commands.simulate_course",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",
