@@ -77,7 +77,13 @@ def test_theorem5_uniform_interval_after_initialization(hh, w, k, seed, integer)
     # cell (then prioritized planning falls back; tests/test_reservation.py: distinct
     # starts never collide)
     assert all(c.time < t0 for c in ex.collisions)
-    if len({tuple(np.asarray(r.path)[0]) for r in plan.robots}) == plan.k:
+    # prioritized planning is complete only when no robot fell back to its old walk
+    # (docs/reliability.md: the guarantee and its limit); seed 5895, 7 robots on a 4x6
+    # grid, is such a dense case
+    from mjpatrol.sim.reservation import placement_walks
+
+    fallback = placement_walks(plan)[2].fallback
+    if len({tuple(np.asarray(r.path)[0]) for r in plan.robots}) == plan.k and not fallback:
         assert ex.collisions == []
     # warm-up: T0 plus the largest start wait, so every robot is on the cycle
     warm = t0 + max(r.start_wait for r in plan.robots)
