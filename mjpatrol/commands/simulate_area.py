@@ -192,9 +192,9 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
     return _clean(out), rp, log
 
 
-#: Bytes the kinematic executor and the metrics keep per visit (measured: ~60 B/visit for
-#: the log's arrays and the metrics' copies, rounded up).
-BYTES_PER_VISIT = 80
+#: Peak bytes per visit of a kinematic run with its metrics (measured: `grid`, k = 2,
+#: 2e6 visits: 292 MB peak against 90 MB for 2e4 visits, ~100 B each; rounded up).
+BYTES_PER_VISIT = 110
 #: Refuse runs whose visit log alone would pass this (bytes).
 MAX_LOG_BYTES = 8 * 2**30
 
