@@ -354,8 +354,10 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
     graph = grid_graph(free, costs) if graph is None else graph
     src = starts[:, 0] * w + starts[:, 1]
     dist_all, pred = shortest_paths(graph, src)
+    del graph  # the caller may keep it; here it is not needed any more (GBs on big maps)
     cyc_ids = cycle.cells[:, 0] * w + cycle.cells[:, 1]
     dist = dist_all[:, cyc_ids]
+    del dist_all  # only the distances to cycle cells matter from here
     stuck = ~np.isfinite(dist).all(axis=1)
     if stuck.any():
         i = int(np.flatnonzero(stuck)[0])
