@@ -238,7 +238,7 @@ def _text(res: dict) -> str:
     for e in res["events"]:
         lines.append(f"  event {tuple(e['cell'])} t={e['duration']:g} T={e['deadline']:g} "
                      f"@{e['arrival']:g}: {e['outcome']}, handled {e['handled']:.6g} s, "
-                     f"finished {e['finished_at']}, recovery {e['recovery_time']}; "
+                     f"finished {_q(e['finished_at'])}, recovery {_q(e['recovery_time'])}; "
                      f"{e['reason']}")
     fallback = (res.get("reservation") or {}).get("fallback", 0)
     if fallback:
