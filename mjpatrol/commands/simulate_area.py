@@ -192,9 +192,9 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
     return _clean(out), rp, log
 
 
-#: Bytes the kinematic executor and the metrics keep per visit (measured: ~60 B/visit for
-#: the log's arrays and the metrics' copies, rounded up).
-BYTES_PER_VISIT = 80
+#: Peak bytes per visit of a kinematic run with its metrics (measured: `grid`, k = 2,
+#: 2e6 visits: 292 MB peak against 90 MB for 2e4 visits, ~100 B each; rounded up).
+BYTES_PER_VISIT = 110
 #: Refuse runs whose visit log alone would pass this (bytes).
 MAX_LOG_BYTES = 8 * 2**30
 
@@ -238,7 +238,7 @@ def _text(res: dict) -> str:
     for e in res["events"]:
         lines.append(f"  event {tuple(e['cell'])} t={e['duration']:g} T={e['deadline']:g} "
                      f"@{e['arrival']:g}: {e['outcome']}, handled {e['handled']:.6g} s, "
-                     f"finished {e['finished_at']}, recovery {e['recovery_time']}; "
+                     f"finished {_q(e['finished_at'])}, recovery {_q(e['recovery_time'])}; "
                      f"{e['reason']}")
     fallback = (res.get("reservation") or {}).get("fallback", 0)
     if fallback:
