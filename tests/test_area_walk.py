@@ -411,3 +411,38 @@ def test_full_plan_is_deterministic():
         a = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
         b = to_json(plan_area(grid.load_map(name, D), k=2, seed=4, coverage="full"))
         assert a == b
+
+
+def test_walk_conflicts_predict_the_executor():
+    """walk_conflicts(k) is empty iff k robots exactly L/k apart on the walk never share a
+    cell in the executor's occupancy model (uniform costs, k | L: every robot on a cell)."""
+    from mjpatrol.sim.kinematic import flat_of_cycle
+    from mjpatrol.sim.schedule import along_cycle, find_collisions
+
+    free = grid.pad_even(dead_end_map())
+    w = free.shape[1]
+    cyc = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
+    L = len(cyc)
+    flat = flat_of_cycle(cyc, w)
+    checked = set()
+    for k in range(1, L + 1):
+        if L % k:
+            continue
+        tls = [along_cycle(cyc, flat, j, j * (L // k), 0.0, 3 * cyc.cost) for j in range(k)]
+        collide = bool(find_collisions(tls, w, 3 * cyc.cost))
+        assert collide == bool(walk.walk_conflicts(cyc, k, w)), k
+        checked.add(collide)
+    assert checked == {True, False}
+
+
+def test_death_to_an_unsafe_count_is_reported():
+    from mjpatrol.commands.simulate_area import simulate
+    from mjpatrol.sim.area_scheduler import Kill
+
+    plan = plan_area(grid.AreaMap(grid.pad_even(dead_end_map())), k=7, seed=0,
+                     coverage="full")
+    assert 6 not in plan.info["safe_robot_counts"] and 7 in plan.info["safe_robot_counts"]
+    C = plan.cycle.cost
+    res, rp, _ = simulate(plan, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
+    assert res["reorganizations"][0]["walk_conflicts"] > 0
+    assert res["collisions"]  # predicted, and the executor sees them

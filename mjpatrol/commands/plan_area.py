@@ -137,13 +137,22 @@ def full_summary(plan) -> list[str]:
     ]
 
 
+def _unsafe_counts(plan) -> list[str]:
+    """A warning line when deaths would leave a robot count the walk cannot hold."""
+    unsafe = sorted(set(range(1, plan.k)) - set(plan.info.get("safe_robot_counts", [])))
+    if not unsafe:
+        return []
+    return [f"  warning: after deaths, {unsafe} robots would meet on this walk "
+            "(simulate reports it as walk_conflicts and collisions)"]
+
+
 def summary(plan) -> str:
     info = plan.info
     if info.get("coverage") == "full":
         return "\n".join(full_summary(plan) + [
             f"robots: {plan.k}, worst visit interval (period) {plan.period:.6g} s, bottleneck "
             f"(last arrival) {plan.bottleneck:.6g} s, total arrival "
-            f"{info['total_arrival']:.6g} s"] + [
+            f"{info['total_arrival']:.6g} s"] + _unsafe_counts(plan) + [
             f"  robot {r.robot}: start {r.start} -> walk[{r.cycle_index}] "
             f"{tuple(int(v) for v in plan.cycle.cells[r.cycle_index])} arrives "
             f"{r.arrival_time:.6g} s, waits {r.start_wait:.3g} s" for r in plan.robots])

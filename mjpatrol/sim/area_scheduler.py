@@ -80,11 +80,12 @@ class Reorganization:
     optimal_wait: float = 0.0
     interrupted: bool = False
     spacing_error_before: float = 0.0
+    walk_conflicts: int = 0
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in (
             "robot", "time", "strategy", "survivors", "duration", "end", "bound",
-            "optimal_wait", "interrupted", "spacing_error_before")}
+            "optimal_wait", "interrupted", "spacing_error_before", "walk_conflicts")}
 
 
 @dataclass
@@ -310,6 +311,11 @@ class AreaScheduler:
             self.commit(i, t)
         reorg = Reorganization(robot, t, self.strategy, len(ids), bound=lemma6_bound(self.C))
         reorg.spacing_error_before = self.spacing_error(t)
+        if self.cycle.direction == "walk" and len(ids) > 1:
+            # a covering walk safe for k robots need not be for k - 1 (a revisit whose
+            # entries fall within one step mod the new spacing): counted, not avoided
+            from ..area.walk import walk_conflicts
+            reorg.walk_conflicts = len(walk_conflicts(self.cycle, len(ids), self.w))
         if self.strategy == "b" or len(ids) <= 1:
             end, d_star = self.respace(t)
             reorg.optimal_wait = d_star
