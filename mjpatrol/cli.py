@@ -32,6 +32,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
     ("simulate", "graph"): "mjpatrol.commands.simulate_graph",
     ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
+    ("simulate", "course"): "mjpatrol.commands.simulate_course",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",
@@ -43,6 +44,7 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "graph"): "mjpatrol.commands.bench_graph",
     ("bench", "fuzz"): "mjpatrol.commands.bench_fuzz",
     ("bench", "formation"): "mjpatrol.commands.bench_formation",
+    ("bench", "vision"): "mjpatrol.commands.bench_vision",
 }
 
 GROUP_HELP = {

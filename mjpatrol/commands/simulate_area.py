@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, emit_json, plan_progress
 from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file
 
 HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
@@ -240,6 +240,10 @@ def _text(res: dict) -> str:
                      f"@{e['arrival']:g}: {e['outcome']}, handled {e['handled']:.6g} s, "
                      f"finished {e['finished_at']}, recovery {e['recovery_time']}; "
                      f"{e['reason']}")
+    fallback = (res.get("reservation") or {}).get("fallback", 0)
+    if fallback:
+        lines.append(f"  reservation: {fallback} of {res['reservation'].get('walks', '?')} "
+                     "walks found no collision-free plan and kept their shortest path")
     if res["collisions"]:
         lines.append(f"  collisions: {len(res['collisions'])} (first: {res['collisions'][0]})")
     return "\n".join(lines)
@@ -281,7 +285,7 @@ def run(args: argparse.Namespace) -> int:
         costs = planning_costs(amap, height)
     starts = parse_starts(args.starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
-                     coverage=args.coverage)
+                     coverage=args.coverage, progress=plan_progress())
     kills = [parse_kill(s, plan.k, args.duration) for s in args.kill]
     events = [parse_event(s, plan, args.duration) for s in args.event]
     res, rp, log = simulate(plan, args.duration, kills, events, args.strategy, args.engine,

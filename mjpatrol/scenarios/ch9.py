@@ -14,8 +14,12 @@ formation precision (Figs. 9.7-9.9) and the timeout trade-off (beyond the seed).
 
 Each run draws everything from its seed: the course jitter from one child seed, the
 engine's motion noise, camera noise and bus from another. ``engine = "kinematic"`` uses
-:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"`` the physics
-formation executor when it is installed (issue #11b), else the run fails as data.
+:func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"``
+:func:`mjpatrol.sim.mujoco.formation.run_formation` (three AIBO-like quadrupeds, head
+cameras and the OpenCV tracker) on a scene with the course's obstacles. Both take the
+followers' step-around (:class:`mjpatrol.formation.avoid.AvoidingController`) through
+their ``wrap_follower`` hook and log the ground truth of every IR reading (``ir_hits``).
+Collisions: body-disc overlap in kinematics, MuJoCo contacts in physics.
 """
 
 from __future__ import annotations
@@ -94,7 +98,8 @@ def _switch_params(timeout: float):
 
 
 def _run(course, controller: str, duration: float, noise: float, seed: int,
-         timeout: float, avoid: bool, engine: str, chest_ir: bool = False) -> Trial:
+         timeout: float, avoid: bool, engine: str, chest_ir: bool = False,
+         video: str | None = None, progress: bool = False) -> Trial:
     """One run of the formation on ``course`` (formation.course.Course)."""
     from ..formation.avoid import AvoidingController
     from ..formation.shape import triangle
@@ -112,12 +117,24 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
         return w
 
     if engine == "mujoco":
-        raise NotImplementedError("the physics formation executor is not available here")
-    from ..sim.formation_kinematic import run_formation_kinematic
+        from ..sim.mujoco.formation import run_formation
+        from ..sim.mujoco.scenes.formation import OBSTACLE_HEIGHT, build_formation_scene
 
-    log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
-                                  seed=seed, switch=_switch_params(timeout),
-                                  wrap_follower=wrap)
+        heights = {getattr(o, "height", OBSTACLE_HEIGHT) for o in course.obstacles}
+        if len(heights) > 1:
+            raise ValueError("the physics scene builder takes one obstacle height")
+        height = heights.pop() if heights else OBSTACLE_HEIGHT
+        scene = build_formation_scene(formation, obstacles=course.obstacles,
+                                      obstacle_height=min(height, 10.0))
+        log = run_formation(formation, course, controller, duration, noise=noise, seed=seed,
+                            scene=scene, switch=_switch_params(timeout), wrap_follower=wrap,
+                            video=video, progress=progress)
+    else:
+        from ..sim.formation_kinematic import run_formation_kinematic
+
+        log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
+                                      seed=seed, switch=_switch_params(timeout),
+                                      wrap_follower=wrap)
     n = formation.n
     # open loop: the head is free for the scan (communication mode, or scanning)
     heads = np.array([[m == "communication" or h == "scan"
@@ -163,7 +180,8 @@ def _finite_or_none(x: float) -> float | None:
 
 def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
                    timeout: float = 8.0, avoid: bool = True, height: float = 0.0,
-                   engine: str = "kinematic", chest_ir: bool = False) -> dict[str, float]:
+                   engine: str = "kinematic", chest_ir: bool = False,
+                   video: str | None = None, progress: bool = False) -> dict[str, float]:
     """One obstacle-course trial, judged. ``height`` > 0 replaces every obstacle's height.
     ``chest_ir``: the chest ranger looks ahead and counts (for detection and the
     step-around); by default only the head rangers do, as on the seed's robots."""
@@ -187,7 +205,7 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
     duration = course.length / SPEED + follow_lag + 2.0
     run_seed = int(np.random.default_rng(k_run).integers(2**31))
     trial = _run(ecourse, controller, duration, noise, run_seed, timeout, avoid, engine,
-                 chest_ir)
+                 chest_ir, video, progress)
 
     names = trial.followers
     ideal = ideal_trajectories(trial.true[trial.leader], _slots(trial.log))
@@ -201,15 +219,21 @@ def obstacle_trial(course_name: str, controller: str, noise: float, seed: int,
               for t, r, i, sensor in trial.ir_hits
               if r in names and i >= 0 and sensor in sensors]
     outcomes = judge_detections(course.obstacles, assignment, trajs, events)
-    hits = kinematic_collisions(course.obstacles, trajs)
-    lead = {"leader": (trial.t, trial.true[trial.leader, :, :2])}
+    if engine == "mujoco":  # physics: MuJoCo contacts between a follower and an obstacle
+        hits = {(names[r], course.obstacles[j].id) for r in names
+                for j in trial.log.contacts[r]}
+        lead_hits = len(trial.log.contacts[trial.leader])
+    else:  # kinematics: robots pass through; the body disc overlapping the footprint
+        hits = kinematic_collisions(course.obstacles, trajs)
+        lead_hits = len(kinematic_collisions(
+            course.obstacles, {"leader": (trial.t, trial.true[trial.leader, :, :2])}))
     doc = _summary(trial, engine, run_seed)
     return {
         "undetected": _finite_or_none(frac(outcomes)),  # None: nothing was assigned
         "assigned": len(outcomes),
         "detected": sum(o.detected for o in outcomes),
         "collisions": len(hits),
-        "leader_collisions": len(kinematic_collisions(course.obstacles, lead)),
+        "leader_collisions": lead_hits,
         "avoided": trial.avoided,
         "mean_abs_error": _mean_error(doc),
         **_common(trial, doc),
