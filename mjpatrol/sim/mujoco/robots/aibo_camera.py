@@ -86,6 +86,11 @@ class HeadCamera:
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
 
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the frames."""
+        return self._out.shape[1], self._out.shape[0]
+
     def render(self, robot: AiboHandles, copy: bool = True) -> np.ndarray:
         """The robot's head-camera image, RGB (convert with cv2.COLOR_RGB2HSV)."""
         self.renderer.update_scene(self.physics.data.ptr, camera=robot.camera,

@@ -66,7 +66,7 @@ def patch_in_view(physics, cam: HeadCamera, follower: AiboHandles,
     pc = d.cam_xmat[follower.camera].reshape(3, 3).T @ p
     if pc[2] >= 0:
         return False
-    h, w = cam._out.shape[:2]
+    w, h = cam.size
     intr = camera_intrinsics(physics, follower, w, h)
     x, y = intr.project(pc)
     return bool(0 <= x < w and 0 <= y < h)
@@ -89,7 +89,7 @@ class VisionSensor:
     def __init__(self, physics, cam: HeadCamera, follower: AiboHandles, colour: PatchColour,
                  params: DetectorParams | None = None) -> None:
         self.physics, self.cam, self.h = physics, cam, follower
-        height, width = cam._out.shape[:2]
+        width, height = cam.size
         self.intr = camera_intrinsics(physics, follower, width, height)
         self.kin = head_kinematics(physics, follower)
         self.colour = colour

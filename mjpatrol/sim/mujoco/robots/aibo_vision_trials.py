@@ -22,7 +22,13 @@ from .aibo import Aibo, AiboHandles, attach, make_arena
 from .aibo_camera import NATIVE_SIZE, HeadCamera
 from .aibo_control import AiboDriver, LocomotionConfig, run
 from .aibo_ir import add_obstacle
-from .aibo_vision import VisionSensor, calibrate, patch_geom, true_patch_polar
+from .aibo_vision import (
+    VisionSensor,
+    calibrate,
+    patch_geom,
+    patch_in_view,
+    true_patch_polar,
+)
 
 CAMERA_X = 0.19  # m, head camera ahead of the torso centre at zero pan (aibo.xml)
 FRAME_DT = 0.032  # s: 31.25 Hz, 8 control ticks (the ERS-7 camera ran at ~30 Hz)
@@ -252,8 +258,6 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
             fol.command(0.0, 0.0)
         rt, bt = true_patch_polar(ph, fol.h, lead.h)
         gaps.append(rt)
-        from .aibo_vision import patch_in_view
-
         views += patch_in_view(ph, cam, fol.h, lead.h)
         full += patch_fully_in_view(ph, fol.h, lead.h, *NATIVE_SIZE)
         if est is not None and est.range_valid:
