@@ -80,3 +80,15 @@ def test_floor_geometry_is_the_ray_plane_intersection():
     # pitching the body nose-down by p tilts a level ray down by p
     _, dz2 = level_ray(np.zeros(3), np.array([1.0, 0, 0]), 0.0, 0.1, 0.15)
     assert math.isclose(dz2, -math.sin(0.1))
+
+
+def test_scanning_while_walking_finds_the_side_obstacles_a_fixed_head_misses():
+    """Chapter 9.1's point: sensors on one pan-tilt head. Sweeping finds all four obstacles
+    beside the path (the 10 cm brick too, the head tilted), with no floor returns;
+    looking straight ahead finds none."""
+    from mjpatrol.sim.mujoco.robots.aibo_vision_trials import ir_scan_trial
+
+    scan = ir_scan_trial(seconds=8.0)
+    assert scan.detected == scan.obstacles == 4 and scan.untagged_events == 0, scan
+    ahead = ir_scan_trial(seconds=8.0, amplitude=1e-3)
+    assert ahead.detected == 0 and ahead.events == 0

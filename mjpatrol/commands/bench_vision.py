@@ -132,6 +132,11 @@ def run(args: argparse.Namespace) -> int:
     print(_row("  detected / gap / range err", f"{100 * g.detected:.1f}%, gap {g.mean_gap:.2f} m,"
                f" med {100 * g.range_err_median:.1f}% p95 {100 * g.range_err_p95:.1f}%, "
                f"bearing p95 {math.degrees(g.bearing_err_p95):.2f}°", "", None))
+    for label, amp in (("IR scan ±1.0 rad / 2 s, walking", 1.0), ("IR head fixed ahead, walking",
+                                                                   0.0)):
+        sc = vt.ir_scan_trial(amplitude=max(amp, 1e-3), seed=args.seed)
+        print(_row(label, f"{sc.detected}/{sc.obstacles} obstacles named, {sc.events} events, "
+                   f"{sc.untagged_events} untagged", "", None))
     if args.renders:
         from mjpatrol.sim.mujoco.robots.aibo_perception_media import (
             render_head_view,

@@ -272,3 +272,47 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
     return GazeResult(n, views / n, full / n, dets / n, float(np.mean(gaps)),
                       float(np.median(r_err)), float(np.percentile(r_err, 95)),
                       float(np.percentile(b_err, 95)))
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    obstacles: int
+    detected: int  # tagged obstacles with at least one valid IR event (truth)
+    events: int
+    untagged_events: int  # valid returns from anything that is not a tagged obstacle
+    first_seen: dict[str, float]
+
+
+def ir_scan_trial(seconds: float = 8.0, speed: float = 0.15, amplitude: float = 1.0,
+                  period: float = 2.0, clear_range: float = 1.0, seed: int = 0,
+                  read_dt: float = FRAME_DT) -> ScanResult:
+    """A robot walks straight past obstacles on both sides (one 10 cm brick among them)
+    with its head sweeping (Chapter 9.3.1's scanning mode); IR read every ``read_dt``.
+    Which obstacles did the events name? The floor must never count."""
+    from mjpatrol.locomotion.head import scan_tilt
+    from mjpatrol.vision.ir import detected
+
+    from .aibo_ir import IrMonitor
+
+    arena = make_arena()
+    robot = Aibo(name="scout")
+    attach(arena, robot)
+    layout = (("left_box", (0.7, 0.45), (0.1, 0.1, 0.15)),
+              ("right_box", (1.1, -0.5), (0.1, 0.1, 0.2)),
+              ("brick", (1.5, 0.3), (0.06, 0.1, 0.05)),
+              ("far_box", (1.9, -0.4), (0.12, 0.12, 0.15)))
+    for name, pos, size in layout:
+        add_obstacle(arena, name, pos, size)
+    physics = mjcf.Physics.from_mjcf_model(arena)
+    h = AiboHandles.from_physics(physics, robot)
+    h.reset_home(physics)
+    drv = AiboDriver(physics, h, seed=seed)
+    drv.head.scan(amplitude, period, tilt=scan_tilt(0.2, clear_range))
+    drv.command(speed, 0.0)
+    mon = IrMonitor(physics, [h], np.random.default_rng(seed))
+    for _ in range(int(round(seconds / read_dt))):
+        run(physics, [drv], read_dt)
+        mon.read()
+    first = detected(mon.events)
+    return ScanResult(len(layout), len(first), len(mon.events),
+                      sum(e.obstacle is None for e in mon.events), first)
