@@ -74,3 +74,13 @@ def test_turn_by_90_at_40_percent_executes_s_times_90_degrees():
     z = np.random.default_rng(0).standard_normal(1_000_000)
     sd = 90.0 * np.maximum(1 + 0.4 * z, 0.05).std()
     assert abs(turned.std() / sd - 1) < 3 / math.sqrt(2 * len(turned)), (turned.std(), sd)
+
+
+def test_true_distance_is_the_command_times_the_worlds_factor():
+    """Per seed, the physics walk covers v ∫ s_v dt over the window (the MotionNoise model),
+    not merely a distance with the right spread."""
+    for seed in range(3):
+        cfg = LocomotionConfig(noise_level=20.0)
+        noise = trials.make_rig(cfg, seed).driver.noise  # the same seeded process
+        r = trials.straight_walk(0.2, 4.0, warmup=2.0, config=cfg, seed=seed)
+        assert abs(r.speed / 0.2 - noise.mean_factors(2.0, 6.0)[0]) < 0.015, (seed, r)
