@@ -148,8 +148,6 @@ class HeadController:
         want = self.desired(body_yaw)
         if self._ref is None:
             self.reset(want)
-        if not self._vel.any() and np.array_equal(want, self._ref):
-            return self._ref.copy()  # settled: the common case in fixed mode, ~10x cheaper
         self._ref, self._vel, acc = limit_motion(self._ref, self._vel, want, self.max_speed,
                                                  self.max_accel, dt)
         return self._ref + self.lead * self._vel + self.accel_ff * acc
