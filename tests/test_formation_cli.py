@@ -67,6 +67,7 @@ def test_mujoco_engine_absent_is_one_line(capsys):
 
 
 def test_bench_formation_prints_rows(capsys):
-    assert main(["bench", "formation", "--duration", "5", "--repeat", "1"]) == 0
+    assert main(["bench", "formation", "--section", "kinematic", "--duration", "5",
+                 "--repeat", "1"]) == 0
     out = capsys.readouterr().out
     assert "bare motion" in out and "visual: 3 robots + camera, CPU" in out
