@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 
 HELP = "quadruped: walking speed error, turn accuracy, falls, odometry, real-time factor"
@@ -102,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes
-        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False) as bar:
+        with tqdm(total=secs, unit="sim s", desc="random commands", leave=False,
+                  disable=not sys.stderr.isatty()) as bar:
             def advance(s: float) -> None:
                 bar.update(min(s, bar.total - bar.n))
 
