@@ -103,6 +103,10 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"bearing {label} 0.3-2.0 m", f"p95 {b95:.2f}°", "p95 <= 2°",
                    b95 <= 2.0 if walking else None))
     everything = results[False] + results[True]
+    det_s = [s for s in everything if s.detected]
+    cover = sum(abs(s.range_est - s.range_true) <= 2 * s.range_std for s in det_s)
+    print(_row("range sigma coverage", f"{100 * cover / max(len(det_s), 1):.1f}% of detections "
+               "within 2 sigma_range", "~95% if calibrated", None))
     full = [s for s in everything if s.in_view]
     rate = sum(s.detected for s in full) / max(len(full), 1)
     print(_row("detection rate, patch fully in view", f"{100 * rate:.1f}% of {len(full)} frames",
@@ -128,6 +132,11 @@ def run(args: argparse.Namespace) -> int:
     print(_row("  detected / gap / range err", f"{100 * g.detected:.1f}%, gap {g.mean_gap:.2f} m,"
                f" med {100 * g.range_err_median:.1f}% p95 {100 * g.range_err_p95:.1f}%, "
                f"bearing p95 {math.degrees(g.bearing_err_p95):.2f}°", "", None))
+    for label, amp in (("IR scan ±1.0 rad / 2 s, walking", 1.0), ("IR head fixed ahead, walking",
+                                                                   0.0)):
+        sc = vt.ir_scan_trial(amplitude=max(amp, 1e-3), seed=args.seed)
+        print(_row(label, f"{sc.detected}/{sc.obstacles} obstacles named, {sc.events} events, "
+                   f"{sc.untagged_events} untagged", "", None))
     if args.renders:
         from mjpatrol.sim.mujoco.robots.aibo_perception_media import (
             render_head_view,

@@ -22,7 +22,13 @@ from .aibo import Aibo, AiboHandles, attach, make_arena
 from .aibo_camera import NATIVE_SIZE, HeadCamera
 from .aibo_control import AiboDriver, LocomotionConfig, run
 from .aibo_ir import add_obstacle
-from .aibo_vision import VisionSensor, calibrate, patch_geom, true_patch_polar
+from .aibo_vision import (
+    VisionSensor,
+    calibrate,
+    patch_geom,
+    patch_in_view,
+    true_patch_polar,
+)
 
 CAMERA_X = 0.19  # m, head camera ahead of the torso centre at zero pan (aibo.xml)
 FRAME_DT = 0.032  # s: 31.25 Hz, 8 control ticks (the ERS-7 camera ran at ~30 Hz)
@@ -80,10 +86,13 @@ def look_tilt(rng: float, cam_height: float = 0.21, patch_height: float = 0.135)
 
 def patch_fully_in_view(physics, follower: AiboHandles, leader: AiboHandles,
                         width: int, height: int, margin: float = 1.0) -> bool:
-    """Ground truth: all four corners of the patch's rear face project inside the image."""
+    """Ground truth: all four corners of the patch's rear face project inside the image,
+    and the face is turned toward the camera."""
     d, m = physics.data.ptr, physics.model.ptr
     g = patch_geom(physics, leader)
     rot, size = d.geom_xmat[g].reshape(3, 3), m.geom_size[g]
+    if float(-rot[:, 0] @ (d.geom_xpos[g] - d.cam_xpos[follower.camera])) >= 0:
+        return False
     f = 0.5 * height / math.tan(math.radians(m.cam_fovy[follower.camera]) / 2)
     crot = d.cam_xmat[follower.camera].reshape(3, 3)
     for sy in (-1, 1):
@@ -202,7 +211,13 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
                gap: float = 0.8, seed: int = 0,
                progress: Callable[[float], None] | None = None) -> GazeResult:
     """The leader walks a curve of ``radius`` at ``speed``; the follower follows at ``gap``
-    by pursuit on its filtered estimate and keeps its head on the patch by visual servoing.
+    along the leader's trail and keeps its head on the patch by visual servoing.
+
+    Trail following, on the robot's own sensing only: each estimate of the patch is put
+    into the follower's odometry frame (odometry pose + range/bearing) and kept as a trail;
+    the follower steers at the first trail point more than 0.25 m ahead of it and sets its
+    speed from the range (pure pursuit at the leader itself would cut inside the curve:
+    on a 0.75 m radius a 0.8 m gap has no steady state heading at the leader).
     """
     scene = make_scene(seed=seed, obstacles=False)
     ph, lead, fol, cam = scene.physics, scene.leader, scene.follower, scene.cam
@@ -215,6 +230,7 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
     run(ph, [lead, fol], 0.5)
     n = int(round(seconds / FRAME_DT))
     views, full, dets, gaps, r_err, b_err = 0, 0, 0, [], [], []
+    trail: list[tuple[float, float]] = []
     for _ in range(n):
         run(ph, [lead, fol], FRAME_DT)
         t = float(ph.data.time)
@@ -226,16 +242,22 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
         q = fol.h.head_angles(ph)
         gaze.on_frame(t, None if blob is None else (blob.x, blob.y), q[1], q[2],
                       None if pred is None else (pred.range, pred.bearing))
-        if pred is not None:  # pursuit on the robot's own estimate
+        ox, oy, oyaw = fol.odometry.pose
+        if est is not None:
+            trail.append((ox + est.range * math.cos(oyaw + est.bearing),
+                          oy + est.range * math.sin(oyaw + est.bearing)))
+        while len(trail) > 1 and math.hypot(trail[0][0] - ox, trail[0][1] - oy) < 0.25:
+            trail.pop(0)
+        if pred is not None and trail:
+            tx, ty = trail[0]
+            aim = (math.atan2(ty - oy, tx - ox) - oyaw + math.pi) % (2 * math.pi) - math.pi
             v = float(np.clip(speed + 0.8 * (pred.range - gap), 0.0, 0.3))
-            w = float(np.clip(1.5 * pred.bearing, -1.0, 1.0))
+            w = float(np.clip(2.0 * aim, -1.0, 1.0))
             fol.command(v, w)
         else:
             fol.command(0.0, 0.0)
         rt, bt = true_patch_polar(ph, fol.h, lead.h)
         gaps.append(rt)
-        from .aibo_vision import patch_in_view
-
         views += patch_in_view(ph, cam, fol.h, lead.h)
         full += patch_fully_in_view(ph, fol.h, lead.h, *NATIVE_SIZE)
         if est is not None and est.range_valid:
@@ -250,3 +272,47 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
     return GazeResult(n, views / n, full / n, dets / n, float(np.mean(gaps)),
                       float(np.median(r_err)), float(np.percentile(r_err, 95)),
                       float(np.percentile(b_err, 95)))
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    obstacles: int
+    detected: int  # tagged obstacles with at least one valid IR event (truth)
+    events: int
+    untagged_events: int  # valid returns from anything that is not a tagged obstacle
+    first_seen: dict[str, float]
+
+
+def ir_scan_trial(seconds: float = 8.0, speed: float = 0.15, amplitude: float = 1.0,
+                  period: float = 2.0, clear_range: float = 1.0, seed: int = 0,
+                  read_dt: float = FRAME_DT) -> ScanResult:
+    """A robot walks straight past obstacles on both sides (one 10 cm brick among them)
+    with its head sweeping (Chapter 9.3.1's scanning mode); IR read every ``read_dt``.
+    Which obstacles did the events name? The floor must never count."""
+    from mjpatrol.locomotion.head import scan_tilt
+    from mjpatrol.vision.ir import detected
+
+    from .aibo_ir import IrMonitor
+
+    arena = make_arena()
+    robot = Aibo(name="scout")
+    attach(arena, robot)
+    layout = (("left_box", (0.7, 0.45), (0.1, 0.1, 0.15)),
+              ("right_box", (1.1, -0.5), (0.1, 0.1, 0.2)),
+              ("brick", (1.5, 0.3), (0.06, 0.1, 0.05)),
+              ("far_box", (1.9, -0.4), (0.12, 0.12, 0.15)))
+    for name, pos, size in layout:
+        add_obstacle(arena, name, pos, size)
+    physics = mjcf.Physics.from_mjcf_model(arena)
+    h = AiboHandles.from_physics(physics, robot)
+    h.reset_home(physics)
+    drv = AiboDriver(physics, h, seed=seed)
+    drv.head.scan(amplitude, period, tilt=scan_tilt(0.2, clear_range))
+    drv.command(speed, 0.0)
+    mon = IrMonitor(physics, [h], np.random.default_rng(seed))
+    for _ in range(int(round(seconds / read_dt))):
+        run(physics, [drv], read_dt)
+        mon.read()
+    first = detected(mon.events)
+    return ScanResult(len(layout), len(first), len(mon.events),
+                      sum(e.obstacle is None for e in mon.events), first)
