@@ -10,6 +10,8 @@ the diagonal pairs) and the gait's speed loop settles within ~1 % of its command
 + a few mm of lag: about 4-5 cm. Measured: ~2 cm (docs/formations.md).
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -75,3 +77,22 @@ def test_demo_formation_segment_writes_video_and_plot(tmp_path):
     assert (tmp_path / "demo_formation.png").stat().st_size > 10_000
     assert [f["id"] for f in s["followers"]] == [1, 2] and s["controller"] == "multiplexing"
     print_formation(s)  # a window that has not started yet prints n/a, no crash
+
+
+def test_obstacles_are_seen_by_the_ir_and_followers_can_be_wrapped():
+    from mjpatrol.formation.course import Circle, Course
+
+    course = Course((("straight", math.inf),), 0.15, obstacles=(Circle(1.2, 0.0, 0.1),),
+                    name="obstacle ahead")
+    wrapped = []
+
+    def wrap(robot, ctl):
+        wrapped.append(robot)
+        return ctl
+
+    log = run_formation(triangle(), course, "visual", 6.0, seed=0, wrap_follower=wrap)
+    assert sorted(wrapped) == [1, 2]
+    # the leader's scanning head IR found the obstacle (ground truth names it)
+    assert any(r == 0 and ob == 0 for _, r, ob, _ in log.ir_hits), log.ir_hits[:5]
+    assert 0 in log.obstacle_seen[0]
+    assert all(0 <= t <= 6.0 for t, *_ in log.ir_hits)

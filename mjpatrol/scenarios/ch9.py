@@ -15,7 +15,8 @@ formation precision (Figs. 9.7-9.9) and the timeout trade-off (beyond the seed).
 Each run draws everything from its seed: the course jitter from one child seed, the
 engine's motion noise, camera noise and bus from another. ``engine = "kinematic"`` uses
 :func:`mjpatrol.sim.formation_kinematic.run_formation_kinematic`; ``"mujoco"`` the physics
-formation executor when it is installed (issue #11b), else the run fails as data.
+formation executor :func:`mjpatrol.sim.mujoco.formation.run_formation` (same arguments,
+same log).
 """
 
 from __future__ import annotations
@@ -111,13 +112,13 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
         wrapped[robot] = w
         return w
 
-    if engine == "mujoco":
-        raise NotImplementedError("the physics formation executor is not available here")
-    from ..sim.formation_kinematic import run_formation_kinematic
+    if engine == "mujoco":  # the physics executor takes the same arguments and log
+        from ..sim.mujoco.formation import run_formation as run_engine
+    else:
+        from ..sim.formation_kinematic import run_formation_kinematic as run_engine
 
-    log = run_formation_kinematic(formation, course, controller, duration, noise=noise,
-                                  seed=seed, switch=_switch_params(timeout),
-                                  wrap_follower=wrap)
+    log = run_engine(formation, course, controller, duration, noise=noise, seed=seed,
+                     switch=_switch_params(timeout), wrap_follower=wrap)
     n = formation.n
     # open loop: the head is free for the scan (communication mode, or scanning)
     heads = np.array([[m == "communication" or h == "scan"

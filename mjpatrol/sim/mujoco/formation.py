@@ -83,7 +83,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
                   camera_size: tuple[int, int] = SENSOR_SIZE, scene=None, locomotion=None,
                   video: str | None = None, video_quality: str = "fast",
                   progress: bool = False,
-                  on_step: Callable | None = None, details: bool = False, **params):
+                  on_step: Callable | None = None, details: bool = False,
+                  wrap_follower: Callable | None = None, **params):
     """Run ``formation`` on ``course`` in physics for ``duration`` s with ``controller``.
 
     Arguments as :func:`~mjpatrol.sim.formation_kinematic.run_formation_kinematic`
@@ -93,7 +94,9 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     ``locomotion`` (a :class:`~mjpatrol.sim.mujoco.robots.aibo_control.LocomotionConfig`;
     its noise level is replaced by ``noise``), ``video`` (.mp4: follow camera with the
     followers' head views and their detected blobs; ``video_quality`` "fast" or "nice"
-    with shadows, ~8× the cost), ``on_step(k, t)`` after each control
+    with shadows, ~8× the cost), ``wrap_follower(robot, controller)`` as in the kinematic
+    engine (e.g. obstacle avoidance around a follower's controller), ``on_step(k, t)`` after
+    each control
     step. Returns the FormationLog, or a :class:`PhysicsRun` when ``details``.
     """
     import dataclasses
@@ -132,6 +135,9 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
                       limits=limits, **params)
+    if wrap_follower is not None:
+        for s in formation.slots:
+            team[s.robot] = wrap_follower(s.robot, team[s.robot])
     ir_rng = np.random.default_rng(kids[2])
     anchor = {s.robot: s.anchor for s in formation.slots}
     timing = Timing()
@@ -149,6 +155,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
     touched = [set() for _ in range(n)]
+    ir_hits: list = []  # (t, robot, obstacle index, "head"): ground truth for judging
     inbox: list[list] = [[] for _ in range(n)]
     prev_odo = [drv.odometry.pose.copy() for drv in drivers]
     ob_geoms = {int(g): i for i, g in enumerate(scene.obstacle_geoms)}
@@ -180,7 +187,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
             v = drv.odometry.forward_speed
             twist = (v if math.isfinite(v) else 0.0, dth / dt if k else 0.0)
             prev_odo[i] = pose.copy()
-            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i])
+            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i], ir_hits, t, i)
             pan = float(d.qpos[h.head_qpos[1]])
             patch = patches.get(i)
             if patch is not None:
@@ -234,23 +241,26 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     leader = team[formation.leader]
     log = FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                        SEEN, team, list(leader.leg_ends), seen_ob, touched,
-                       (bus.sent, bus.dropped))
+                       (bus.sent, bus.dropped), ir_hits)
     if details:
         return PhysicsRun(log, scene, drivers, timing, out_video,
                           {"blobs": eyes.blob_log})
     return log
 
 
-def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set) -> tuple[float, float, float]:
+def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set, hits: list, t: float,
+        robot: int) -> tuple[float, float, float]:
     """(near, far, chest) ranges: the head rangers of the model (NaN -> inf), no chest IR
     (the model has none: inf). Which obstacle a valid return came from is ground truth
-    for the log (``obstacle_seen``), found with the same ray restricted to obstacles."""
+    for the log (``obstacle_seen``, ``ir_hits``), found with the same ray restricted to
+    obstacles."""
     near = h.ir(scene.physics, "ir_near", rng)
     far = h.ir(scene.physics, "ir_far", rng)
     if ob_geoms and (math.isfinite(near) or math.isfinite(far)):
         who = _ray_obstacle(scene, h)
         if who is not None:
             seen.add(ob_geoms[who])
+            hits.append((t, robot, ob_geoms[who], "head"))
     return (near if math.isfinite(near) else INF, far if math.isfinite(far) else INF, INF)
 
 

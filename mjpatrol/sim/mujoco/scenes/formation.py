@@ -101,7 +101,8 @@ def build_formation_scene(formation: Formation, leader_pose: Pose = (0.0, 0.0, 0
     """Compile a scene with ``formation.n`` AIBOs at their ideal poses and ``obstacles``.
 
     ``obstacles``: objects with ``(x, y, r)`` (a cylinder) or ``(cx, cy, hx, hy, yaw)``
-    (a box), as :class:`~mjpatrol.formation.course.Circle` / ``Rect``. ``patch_colours``:
+    (a box), as :class:`~mjpatrol.formation.course.Circle` / ``Rect``, optionally with a
+    ``height`` (m; else ``obstacle_height``). ``patch_colours``:
     RGBA per robot id (default :data:`PATCH_COLOURS`, cycled).
     """
     from dm_control import mjcf
@@ -137,16 +138,18 @@ def _add_obstacles(arena, obstacles: Sequence, height: float) -> list[str]:
 
     names = []
     for i, ob in enumerate(obstacles):
+        h = getattr(ob, "height", height)  # a shape may carry its own (finite) height
+        height_i = float(h) if math.isfinite(h) and h > 0 else height
         if hasattr(ob, "r"):
             if not ob.r > 0:
                 raise UserError(f"obstacle {i}: radius {ob.r} m", "give a radius > 0")
-            geom = add_obstacle(arena, str(i), (ob.x, ob.y), (ob.r, height / 2),
+            geom = add_obstacle(arena, str(i), (ob.x, ob.y), (ob.r, height_i / 2),
                                 OBSTACLE_RGBA, kind="cylinder")
         elif hasattr(ob, "hx"):
             if not (ob.hx > 0 and ob.hy > 0):
                 raise UserError(f"obstacle {i}: half sizes {ob.hx}, {ob.hy} m",
                                 "give half sizes > 0")
-            geom = add_obstacle(arena, str(i), (ob.cx, ob.cy), (ob.hx, ob.hy, height / 2),
+            geom = add_obstacle(arena, str(i), (ob.cx, ob.cy), (ob.hx, ob.hy, height_i / 2),
                                 OBSTACLE_RGBA, kind="box")
             yaw = getattr(ob, "yaw", 0.0)
             geom.quat = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
