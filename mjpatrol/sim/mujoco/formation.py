@@ -156,10 +156,10 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
     touched = [set() for _ in range(n)]
+    ir_hits: list = []  # (t, robot, obstacle index, "head"): ground truth for judging
     inbox: list[list] = [[] for _ in range(n)]
     prev_odo = [drv.odometry.pose.copy() for drv in drivers]
     ob_geoms = {int(g): i for i, g in enumerate(scene.obstacle_geoms)}
-    ir_hits: list = []
     bar = None
     if progress:
         from tqdm import tqdm
@@ -188,11 +188,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
             v = drv.odometry.forward_speed
             twist = (v if math.isfinite(v) else 0.0, dth / dt if k else 0.0)
             prev_odo[i] = pose.copy()
-            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i])
-            if ob_geoms and (ir[0] < INF or ir[1] < INF):
-                who = _ir_truth(scene, h, ob_geoms)
-                if who is not None:
-                    ir_hits.append((t, i, who, "head"))
+            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i], ir_hits, t, i)
             pan = float(d.qpos[h.head_qpos[1]])
             patch = patches.get(i)
             if patch is not None:
@@ -253,16 +249,18 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     return log
 
 
-def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set) -> tuple[float, float, float]:
+def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set, hits: list, t: float,
+        robot: int) -> tuple[float, float, float]:
     """(near, far, chest) ranges: the head rangers of the model (NaN -> inf), no chest IR
     (the model has none: inf). Which obstacle a valid return came from is ground truth
-    for the log (``obstacle_seen``), found with the same ray restricted to obstacles."""
+    for the log (``obstacle_seen``, ``ir_hits``), never for control."""
     near = h.ir(scene.physics, "ir_near", rng)
     far = h.ir(scene.physics, "ir_far", rng)
     if ob_geoms and (math.isfinite(near) or math.isfinite(far)):
-        who = _ray_obstacle(scene, h)
+        who = _ir_truth(scene, h, ob_geoms)
         if who is not None:
-            seen.add(ob_geoms[who])
+            seen.add(who)
+            hits.append((t, robot, who, "head"))
     return (near if math.isfinite(near) else INF, far if math.isfinite(far) else INF, INF)
 
 
@@ -279,21 +277,6 @@ def _ir_truth(scene, h, ob_geoms: dict[int, int]) -> int | None:
                           exclude_body=h.head_body,
                           obstacle_of={g: str(j) for g, j in ob_geoms.items()})
     return None if who is None else int(who)
-
-
-def _ray_obstacle(scene, h) -> int | None:
-    import mujoco
-
-    from .robots.aibo_ir import OBSTACLE_GROUP
-
-    m, d = scene.model, scene.data
-    group = np.zeros(6, dtype=np.uint8)
-    group[OBSTACLE_GROUP] = 1
-    geom = np.zeros(1, dtype=np.int32)
-    site = h.ir_site["ir_far"]
-    vec = d.site_xmat[site].reshape(3, 3)[:, 2].copy()
-    dist = mujoco.mj_ray(m, d, d.site_xpos[site].copy(), vec, group, 1, h.head_body, geom)
-    return int(geom[0]) if dist >= 0 else None
 
 
 def _contacts(scene, ob_geoms: dict[int, int], touched: list[set]) -> None:
