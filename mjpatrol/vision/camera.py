@@ -95,6 +95,10 @@ class HeadKinematics:
     cam_pos: tuple[float, float, float]  # camera in the last link's body
     cam_quat: tuple[float, float, float, float]
 
+    def pan_axis_x(self) -> float:
+        """How far ahead of the torso centre the pan axis sits at zero neck tilt (m)."""
+        return float(self.links[0].pos[0] + self.links[1].pos[0])
+
     def camera_pose(self, angles: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """(R, t): camera frame -> torso frame for the joint ``angles`` (one per link)."""
         rot, pos = np.eye(3), np.zeros(3)

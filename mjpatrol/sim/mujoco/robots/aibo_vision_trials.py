@@ -30,7 +30,8 @@ from .aibo_vision import (
     true_patch_polar,
 )
 
-CAMERA_X = 0.19  # m, head camera ahead of the torso centre at zero pan (aibo.xml)
+CAMERA_X = 0.19  # m, head camera ahead of the torso centre at zero pan (the sweep reads it
+# from the model; this is the value for docs and defaults)
 FRAME_DT = 0.032  # s: 31.25 Hz, 8 control ticks (the ERS-7 camera ran at ~30 Hz)
 # Obstacles of other colours, and a distractor close in hue to the patch's rendered hue 20
 # (OpenCV units): (1, 0.87, 0) lit renders near hue 26.
@@ -130,14 +131,16 @@ def sweep(scene: Scene, ranges, bearings, walking: bool, frames: int = 1,
     """
     ph, lead, fol, cam = scene.physics, scene.leader, scene.follower, scene.cam
     sensor = VisionSensor(ph, cam, fol.h, scene.colour)
+    cam_x = float(sensor.kin.camera_pose([0.0, 0.0, 0.0])[1][0])  # CAMERA_X, from the model
+    axis_x = sensor.kin.pan_axis_x()
     out = []
     for r in ranges:
         for b in bearings:
-            px, py = CAMERA_X + r * math.cos(b), r * math.sin(b)  # the patch
+            px, py = cam_x + r * math.cos(b), r * math.sin(b)  # the patch
             fol.h.reset_home(ph, 0.0, 0.0, 0.0)
             lead.h.reset_home(ph, px + 0.108, py, 0.0)  # leader centre ahead of its patch
             rt = math.hypot(px, py)
-            pan, tilt = pan_for(math.atan2(py, px), rt, 0.095), look_tilt(r)
+            pan, tilt = pan_for(math.atan2(py, px), rt, axis_x), look_tilt(r)
             ph.data.qpos[fol.h.head_qpos] = [0.0, pan, tilt]
             ph.forward()
             fol.head.reset(fol.h.head_angles(ph))
@@ -224,7 +227,7 @@ def gaze_trial(seconds: float = 30.0, radius: float = 0.75, speed: float = 0.15,
     sensor = VisionSensor(ph, cam, fol.h, scene.colour)
     tracker = PatchTracker()
     gaze = GazeController(fol.head, sensor.intr.f, sensor.intr.cx, sensor.intr.cy,
-                          GazeParams())
+                          GazeParams(pan_axis_x=sensor.kin.pan_axis_x()))
     fol.head.look(0.0, look_tilt(gap))
     lead.command(speed, speed / radius)
     run(ph, [lead, fol], 0.5)
