@@ -103,3 +103,28 @@ def test_run_ticks_each_driver_at_its_own_control_rate():
     assert counts == {"fast": 250, "slow": 100}
     with pytest.raises(UserError):
         run(physics, [AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.003))], 0.1)
+
+
+def test_open_loop_speed_excess_comes_from_soft_leg_servos():
+    """The docs blamed foot slip for the ~13% open-loop speed excess; stiffer leg servos
+    (kp 40 instead of 12) remove most of it, so it is servo compliance (defect 1f)."""
+    import numpy as np
+
+    from mjpatrol.locomotion.gait import GaitParams
+    from mjpatrol.sim.mujoco.robots.aibo_control import run
+
+    cfg = LocomotionConfig(speed_feedback=False,
+                           gait=GaitParams(calibration=((0.0, 1.0), (1.0, 1.0))))
+    ratio = {}
+    for kp in (12.0, 40.0):
+        rig = trials.make_rig(cfg)
+        m = rig.physics.model.ptr
+        for a in rig.handles.leg_ctrl:
+            m.actuator_gainprm[a, 0], m.actuator_biasprm[a, 1] = kp, -kp
+        rig.driver.command(0.15, 0.0)
+        run(rig.physics, [rig.driver], 2.0)
+        p0 = np.array(rig.handles.pose2d(rig.physics)[:2])
+        run(rig.physics, [rig.driver], 3.0)
+        p1 = np.array(rig.handles.pose2d(rig.physics)[:2])
+        ratio[kp] = float(np.hypot(*(p1 - p0))) / (0.15 * 3.0)
+    assert ratio[12.0] > 1.08 and ratio[40.0] < 1.06, ratio
