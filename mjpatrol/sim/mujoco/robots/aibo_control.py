@@ -106,7 +106,7 @@ class AiboDriver:
                                  slip=cfg.odometry_slip)
         self._rng = np.random.default_rng(seed + 1_000_003)
         self.gyro_bias = float(self._rng.normal(0.0, cfg.gyro_bias_std))
-        self._gyro = (0.0, 0)  # z rate summed over physics steps since the last tick, steps
+        self._gyro_yaw: float | None = None  # IMU yaw at this robot's previous tick
         m = physics.model.ptr
         self._mass = float(m.body_subtreemass[handles.torso_body])
         self._izz = 0.012  # kg m², torso + legs about z (assisted yaw servo scale)
@@ -156,10 +156,10 @@ class Team:
 
     Per tick and robot only the scalar feedback loops (heading, speed, attitude, head)
     run in Python (``mjpatrol bench quadruped`` prints the real-time factor). The gyro is
-    rate-integrating: :meth:`step_physics` sums its z rate over every physics step, and a
-    tick reads the average since that robot's previous tick (one sample per 8-10 ms tick
-    aliased the footfall spikes into a heading bias of ~3° per 20 s, phase-locked to the
-    gait).
+    rate-integrating (a MEMS gyro's delta-angle output): a tick reads the angle the IMU
+    turned about the vertical since that robot's previous tick, over dt, plus the bias
+    and noise (one rate sample per 8-10 ms tick aliased the footfall spikes into a
+    heading bias of ~3° per 20 s, phase-locked to the gait).
     """
 
     def __init__(self, physics, drivers: Sequence[AiboDriver]) -> None:
@@ -168,11 +168,6 @@ class Team:
         # microseconds per access, and a tick needs them several times
         self._m, self._d = physics.model.ptr, physics.data.ptr
         self.drivers = list(drivers)
-        self._gyro_z = np.array([drv.h.sensor_adr["imu_gyro"] + 2 for drv in self.drivers])
-        # the gyro sums live on the drivers between calls (a new Team picks them up), so
-        # running in pieces is the same as running at once
-        self._gyro_sum = np.array([drv._gyro[0] for drv in self.drivers], dtype=float)
-        self._gyro_steps = np.array([drv._gyro[1] for drv in self.drivers], dtype=int)
         self._subsets: dict[tuple[int, ...], list[_Subset]] = {}
 
     def _batches(self, idx: tuple[int, ...]) -> list[_Subset]:
@@ -187,16 +182,8 @@ class Team:
         return subs
 
     def step_physics(self, nsub: int) -> None:
-        """``nsub`` physics steps, summing the gyros' z rates for the next ticks."""
-        m, d = self._m, self._d
-        idx, acc = self._gyro_z, self._gyro_sum
-        for _ in range(nsub):
-            mujoco.mj_step(m, d)
-            acc += d.sensordata[idx]
-        self._gyro_steps += nsub
-        for drv, a, k in zip(self.drivers, acc.tolist(), self._gyro_steps.tolist(),
-                             strict=True):
-            drv._gyro = (a, k)
+        """``nsub`` physics steps (one call)."""
+        mujoco.mj_step(self._m, self._d, nstep=nsub)
 
     def tick(self, due: tuple[int, ...] | None = None) -> None:
         """One control tick of the drivers ``due`` (default all): read the IMUs and
@@ -208,20 +195,21 @@ class Team:
         d = self._d
         t = float(d.time)
         quats = d.sensordata[sub.quat].tolist()
-        idx = sub.idx_array
-        steps = self._gyro_steps[idx]
-        raw = np.where(steps > 0, self._gyro_sum[idx] / np.maximum(steps, 1),
-                       d.sensordata[self._gyro_z[idx]]).tolist()
-        self._gyro_sum[idx] = 0.0
-        self._gyro_steps[idx] = 0
-        for drv in sub.drivers:
-            drv._gyro = (0.0, 0)
+        gyro_now = d.sensordata[sub.gyro_z].tolist()
         tilts, rates = [], []
-        for drv, (w, x, y, z), gz in zip(sub.drivers, quats, raw, strict=True):
+        for drv, (w, x, y, z), g0 in zip(sub.drivers, quats, gyro_now, strict=True):
             roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
             pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
             cfg = drv.config
             dt = cfg.control_dt
+            # rate-integrating gyro: the angle turned since this robot's last tick / dt
+            yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            prev, drv._gyro_yaw = drv._gyro_yaw, yaw
+            gz = g0
+            if prev is not None:
+                turned = (yaw - prev + math.pi) % (2 * math.pi) - math.pi
+                if abs(turned) <= MAX_GYRO_RATE * dt:  # else the body was put elsewhere
+                    gz = turned / dt
             v_odo = drv.odometry.forward_speed if drv._speed_feedback else float("nan")
             # heading on the robot's own estimate; legs driven with the world's noise factors
             drv.gait.plan(dt, drv.odometry.yaw, v_odo, roll, pitch, drv.noise.factors(t))
@@ -247,6 +235,7 @@ class Team:
 
 
 GYRO_NOISE_DT = 0.004  # s: the read interval LocomotionConfig.gyro_noise is quoted for
+MAX_GYRO_RATE = 20.0  # rad/s: a larger turn between ticks is a reset, not a motion
 
 
 class _Subset:
@@ -260,6 +249,7 @@ class _Subset:
                             "tick robots with different rates separately (run does)")
         hs = [drv.h for drv in self.drivers]
         self.quat = np.array([h.sensor_adr["imu_quat"] for h in hs])[:, None] + np.arange(4)
+        self.gyro_z = np.array([h.sensor_adr["imu_gyro"] + 2 for h in hs])
         self.leg_q = np.concatenate([h.leg_qpos for h in hs])
         self.leg_ctrl = np.concatenate([h.leg_ctrl for h in hs])
         self.head_ctrl = np.concatenate([h.head_ctrl for h in hs])
