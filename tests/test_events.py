@@ -274,3 +274,230 @@ def test_lemma11_fails_and_a_crossing_free_detour_is_chosen():
             assert [c for c in ex.collisions if c.time >= tau] == []
     assert printed_collides >= 5       # counterexamples to Lemma 11
     assert avoided >= 1
+
+
+def _centre(tl, w: int, t: np.ndarray) -> np.ndarray:
+    """Continuous (row, col) of a robot at times t: in its cell from arrive to depart,
+    then moving at constant speed to the next cell until it arrives there."""
+    r, c = np.divmod(tl.flat, w)
+    i = np.clip(np.searchsorted(tl.arrive, t, side="right") - 1, 0, len(tl.flat) - 1)
+    j = np.minimum(i + 1, len(tl.flat) - 1)
+    f = np.where((t > tl.depart[i]) & (j > i),
+                 (t - tl.depart[i]) / np.maximum(tl.arrive[j] - tl.depart[i], 1e-12), 0.0)
+    return np.stack([r[i] + f * (r[j] - r[i]), c[i] + f * (c[j] - c[i])], axis=-1)
+
+
+def test_lemma11_conflicts_split_into_handover_and_en_route():
+    """The fastest robot's shortest-path detour, checked against the others' timelines
+    (a cell is held from entry until the next cell is entered, plus one largest edge at
+    l): of 233 detour-forcing events 56 are flagged, but 46 of those are only the
+    intended hand-over (the next cycle robot enters l within one edge after the detour
+    robot arrived). 10 conflict en route. In 8 the detour robot enters a cell that a
+    cycle robot is already moving into (mid-edge), 2 of them from the opposite side
+    (head-on); 2 are other overlaps. With point robots at constant speed along each
+    edge the centres never coincide (closest 0.08 cells), but they pass 0.08-0.69 cells
+    apart: cell-sized robots overlap. What fails is the proof's notion of meeting (the
+    same place, compared by the distance to l), not the distance argument itself."""
+    from mjpatrol.area.placement import shortest_paths
+    from mjpatrol.sim.schedule import Timeline, find_collisions
+
+    n_events = flagged = handover = 0
+    en_route = []
+    for plan, tau, cell, t, _rng in small_grid_events(400):
+        C, w = plan.cycle.cost, plan.area.shape[1]
+        n = _numbers(plan, tau, cell, t)
+        if n["d_nmin"] - n["d_min"] < 1e-6:
+            continue
+        n_events += 1
+        T = t + n["d_min"] + 0.5 * (n["d_nmin"] - n["d_min"])
+        ctl = area_scheduler.AreaScheduler(plan, tau + T + 2 * C)
+        ids = ctl.alive()
+        for i in ids:
+            ctl.commit(i, tau)
+        src = np.array([ctl.state(i)[2] for i in ids])
+        dist, pred = shortest_paths(ctl.graph, src)
+        lf = cell[0] * w + cell[1]
+        j = int(np.argmin([ctl.state(i)[1] - tau + dist[q, lf] for q, i in enumerate(ids)]))
+        leg = ctl._detour(ids[j], pred[j], int(src[j]), lf, int(ctl.index[lf]))
+        if not ctl._detour_collides(ids[j], leg):
+            continue
+        flagged += 1
+        at_l = float(leg.arrive[-1])
+        until = at_l + float(np.max(plan.cycle.edge_cost))
+        probe = Timeline(ids[j], leg.flat, leg.arrive, leg.depart, leg.step, death=until)
+        others = [ctl.timeline(q, until) for q in ids if q != ids[j]]
+        cols = find_collisions([probe, *others], w, until, limit=1000)
+        if all(c.cell == cell and c.time >= at_l - 1e-9 for c in cols):
+            handover += 1
+            continue
+        ts = np.linspace(float(leg.arrive[0]), at_l, 4001)
+        p = _centre(probe, w, ts)
+        gap = min(float(np.linalg.norm(_centre(o, w, ts) - p, axis=1).min()) for o in others)
+        # the first shared cell off l: is the other robot already moving into it when the
+        # detour robot enters, and from the opposite side (head-on)?
+        c0 = next(c for c in cols if c.cell != cell)
+        cf = c0.cell[0] * w + c0.cell[1]
+        other = next(o for o in others if o.robot in c0.robots)
+        k = int(np.flatnonzero(probe.flat == cf)[0])
+        t_in = float(probe.arrive[k])
+        i = int(np.searchsorted(other.arrive, t_in, side="right")) - 1
+        into = t_in > other.depart[i] and i + 1 < len(other.flat) and other.flat[i + 1] == cf
+        mine = np.subtract(divmod(int(cf), w), divmod(int(probe.flat[k - 1]), w))
+        theirs = np.subtract(divmod(int(cf), w), divmod(int(other.flat[i]), w))
+        en_route.append((gap, "head-on" if into and (mine == -theirs).all()
+                         else "into" if into else "other"))
+    assert (n_events, flagged, handover, len(en_route)) == (233, 56, 46, 10)
+    gaps = np.array([g for g, _ in en_route])
+    assert gaps.min() > 0.05 and gaps.max() < 1.0      # no exact meeting; bodies overlap
+    assert (gaps.min(), gaps.max()) == (pytest.approx(0.083, abs=0.005),
+                                        pytest.approx(0.688, abs=0.005))
+    kinds = [k for _, k in en_route]
+    assert (kinds.count("head-on"), kinds.count("into"), kinds.count("other")) == (2, 6, 2)
+
+
+def printed_cooperate(C: float, k: int, d: float, t: float, T: float) -> dict:
+    """Algorithm 4 exactly as printed, in continuous time (point robots, spacing C/k):
+    r = ⌊(T - t)/HC⌋, x = t/(r k); if x <= HC/k every robot stands x at each of r visits,
+    else each robot counts visitCounter = r x down by min(HC/k, visitCounter) per visit
+    (the counter read per robot: "for each robot R_i"). A robot is back at l C after it
+    left, and never passes the one ahead (it waits for it to leave l)."""
+    s = C / k
+    r = math.floor((T - t) / C)
+    x = t / (r * k)
+    capped = x > s
+    left = [r * x] * k                           # each robot's share, t/k
+    stands, last_leave, prev_leave = [], [None] * k, -math.inf
+    i = 0
+    while any(v > 1e-12 for v in left):
+        if left[i] > 1e-12:
+            arrive = d + i * s if last_leave[i] is None else last_leave[i] + C
+            arrive = max(arrive, prev_leave)
+            h = min(s, left[i]) if capped else x
+            left[i] -= h
+            stands.append((i, arrive, arrive + h))
+            last_leave[i] = prev_leave = arrive + h
+        i = (i + 1) % k
+    return {"r": r, "x": x, "capped": capped, "end": max(e for _, _, e in stands),
+            "stands": stands}
+
+
+def test_printed_lemma7_fails_in_the_capped_branch():
+    """C = 100, k = 2, t = 500, T = 650: NoDivision is false (50 + 0 + 500 <= 650), the
+    printed r = 1 gives x = 250 > HC/k = 50, and in the capped branch each robot's own
+    stand delays its return: a round of k stands of HC/k takes C + HC/k, so the relay
+    loses HC/k per round and the last stand ends at 700 > 650."""
+    C, k, d, t, T = 100.0, 2, 0.0, 500.0, 650.0
+    assert not (C * (1 - 1 / k) + d + t > T)
+    out = printed_cooperate(C, k, d, t, T)
+    assert (out["r"], out["x"], out["capped"]) == (1, 250.0, True)
+    assert sum(e - a for _, a, e in out["stands"]) == pytest.approx(t)
+    assert out["end"] == pytest.approx(700.0) and out["end"] > T
+    # ours: no equal division fits (x(r_max) = 62.5 > x_cap), so the event is shared
+    # by a relay, which loses only c_l per hand-over (and falls back to a hold if late)
+    c_l = 1.0
+    assert cooperate_rounds(t, T, d, k, C) == 4 and t / (4 * k) > C / k - c_l
+    dec = patrol_event(Event((0, 0), t, T, 0.0), k, C, c_l, np.array([0, 50.0]),
+                       np.array([0, 50.0]))
+    assert dec.outcome == "relay"
+
+
+def test_printed_lemma9_round_count_is_not_maximal():
+    """C = 100, k = 4, d = 0, t = 8, T = 180: the printed r = ⌊(T - t)/HC⌋ = 1 (x = 2),
+    but two equal rounds (x = 1) end at 177 <= 180 with recovery 0: a division with a
+    smaller x exists, so the printed Lemma 9 is false; our r_max = 2 is the maximum."""
+    C, k, d, t, T = 100.0, 4, 0.0, 8.0, 180.0
+    printed = printed_cooperate(C, k, d, t, T)
+    assert (printed["r"], printed["x"], printed["capped"]) == (1, 2.0, False)
+    assert cooperate_rounds(t, T, d, k, C) == 2
+
+    def equal_rounds(r: int) -> float:           # the last stand's end with r rounds
+        x, end, prev = t / (r * k), 0.0, -math.inf
+        for rho in range(r):
+            for i in range(k):
+                a = max(d + i * C / k + rho * (C + x), prev)
+                end = prev = a + x
+        return end
+
+    assert equal_rounds(1) == pytest.approx(printed["end"]) == pytest.approx(77.0)
+    assert equal_rounds(2) == pytest.approx(177.0) and equal_rounds(2) <= T
+    assert equal_rounds(3) > T                   # 3 rounds are late: 2 is the maximum
+    dec = patrol_event(Event((0, 0), t, T, 0.0), k, C, 1.0, np.array([0, 25, 50, 75.0]),
+                       np.array([0, 25, 50, 75.0]))
+    assert dec.outcome == "cooperate" and dec.rounds == 2 and dec.share == pytest.approx(1.0)
+    assert dec.predicted_finish == pytest.approx(177.0)
+
+
+def test_isolated_recovery_as_printed_on_the_figures():
+    """Algorithm 7 on the configurations of Figs. 4.2 and 4.3 (C = 60, k = 6, s = 10):
+    it restores equidistance, waiting s (d <= s) or d - s (d > s), as Lemma 12 says."""
+    from mjpatrol.area.reorganize import isolated_recovery, respace_waits, spacing_error
+
+    fig42 = np.array([0.0, 4.0, 14.0, 24.0, 44.0, 54.0])     # A at l, D 4 ahead, empty 24-44
+    w, m = isolated_recovery(fig42, 60.0, 0)
+    assert m == pytest.approx(10.0) and w.tolist() == pytest.approx([6, 0, 0, 0, 10, 10])
+    assert spacing_error(fig42 - w, 60.0) == pytest.approx(0.0, abs=1e-12)
+    assert respace_waits(fig42, 60.0)[1] == pytest.approx(10.0)   # ours: the same here
+    fig43 = np.array([0.0, 14.0, 24.0, 34.0, 44.0, 54.0])    # E at l, F 14 ahead
+    w, m = isolated_recovery(fig43, 60.0, 0)
+    assert m == pytest.approx(4.0) and spacing_error(fig43 - w, 60.0) == pytest.approx(0.0)
+
+
+def test_isolated_recovery_as_printed_after_our_relays():
+    """Algorithm 7 run in the controller after each IsolatedEvent relay (80 seeds of the
+    'isolated' regime, 51 relays): its largest wait stays <= HC/k (Lemma 12's bound holds
+    for the waits), but it leaves the team unevenly spaced in 19 of 51 (spacing error up to
+    0.080 HC/k: it assumes one empty segment and every other gap HC/k, while relay stands
+    differ) and waits longer than the optimal respacing in 11 (e.g. 1.0 vs 0.942 HC/k).
+    Ours: always equidistant, wait <= HC/k."""
+    n = uneven = longer = 0
+    worst_err = worst_printed = worst_ours = 0.0
+    for seed in range(80):
+        got = _event_in_regime(seed, "isolated")
+        if got is None:
+            continue
+        plan, ev = got
+        s = plan.cycle.cost / plan.k
+        res = {}
+        for rec in ("optimal", "printed"):
+            ctl = area_scheduler.AreaScheduler(plan, ev.arrival + ev.deadline + 3 * plan.cycle.cost,
+                                        recovery=rec)
+            rep = ctl.run([], [ev]).events[0]
+            end = rep.finished_at + rep.recovery_time + 1e-6
+            for i in ctl.alive():
+                ctl.commit(i, end)
+            res[rec] = (rep.outcome, rep.recovery_wait / s, ctl.spacing_error(end) / s)
+        if res["optimal"][0] != "isolated":
+            continue
+        assert res["printed"][0] == "isolated"
+        n += 1
+        worst_ours = max(worst_ours, res["optimal"][1])
+        worst_printed = max(worst_printed, res["printed"][1])
+        assert res["optimal"][2] < 1e-9
+        uneven += res["printed"][2] > 1e-6
+        worst_err = max(worst_err, res["printed"][2])
+        longer += res["printed"][1] > res["optimal"][1] + 1e-9
+    assert n == 51 and (uneven, longer) == (19, 11)
+    assert worst_ours <= 1 + 1e-9 and worst_printed <= 1 + 1e-9
+    assert worst_err == pytest.approx(0.0798, abs=1e-3)
+
+
+def test_single_round_no_bump_claim_needs_the_edge_out_of_l():
+    """Seed line 539: SingleRoundEvent's robots "will not bump into" their neighbour since
+    a stand is at most HC/k, the time between neighbours. With a stand of exactly HC/k
+    the follower enters l the moment the leader starts leaving it: the centres coincide
+    at l (distance 0) and the cell is shared for the leader's edge out of l (c_l). A
+    stand of x_cap = HC/k - c_l is the largest that shares nothing."""
+    from mjpatrol.sim.schedule import Timeline, find_collisions
+
+    s, c_in, c_l, w = 10.0, 2.0, 3.0, 3          # cells (0,0) -> (0,1) = l -> (0,2)
+    for stand, meets in ((s, True), (s - c_l, False)):
+        lead = Timeline(0, np.array([1, 2]), np.array([0.0, stand + c_l]),
+                        np.array([stand, 1e9]), np.array([1, 2]))
+        follow = Timeline(1, np.array([0, 1]), np.array([s - c_in, s]),
+                          np.array([s - c_in, 1e9]), np.array([0, 1]))
+        shared = find_collisions([lead, follow], w, 50.0)
+        ts = np.linspace(0.0, 20.0, 2001)
+        gap = np.linalg.norm(_centre(lead, w, ts) - _centre(follow, w, ts), axis=1).min()
+        assert bool(shared) == meets and (gap < 1e-9) == meets
+        if meets:
+            assert shared[0].cell == (0, 1) and shared[0].time == pytest.approx(s)

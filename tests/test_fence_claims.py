@@ -7,6 +7,8 @@ fails, the test asserts that the counterexample exists (docs/fence-model.md has 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -241,20 +243,132 @@ def test_theorem15_sync_has_only_the_two_ends(r: int) -> None:
     assert worst[mid].max() <= ts / 2 + 1e-9
 
 
-def test_theorem13_equal_time_is_optimal_but_not_the_only_optimum() -> None:
-    """Theorem 13: an edge segment longer than t_s makes its end point wait longer
-    ([2.5, 1.5, 2.0] m: 12.5 s > t_s = 10 s); but the minimizer is not unique: with
-    [1.5, 2.5, 2.0] m the worst case stays t_s (the long middle segment is helped by its
-    short neighbour). Non-synchronized robots with drifting phases, a long run."""
-    r = 3
-    ts = FenceLayout(Polyline.straight(6.0), V, r).segment_time
-    out = {}
-    for b in ((0.0, 2.5, 4.0, 6.0), (0.0, 1.5, 4.0, 6.0)):
-        lay = FenceLayout(Polyline.straight(6.0), V, r)
-        object.__setattr__(lay, "boundaries", np.array(b))
-        robots = [NonSyncRobot(i, lay, 0.0 if i % 2 == 0 else 0.5) for i in range(r)]
-        pts = np.linspace(0, 6.0, 121)
-        run = run_fence(robots, lay, MotionModel(V), pts, 3000.0, Bus(r))
-        out[b] = run.response_times(pts, 0.0, 3000.0, n_samples=30000).max()
-    assert out[(0.0, 2.5, 4.0, 6.0)] == pytest.approx(12.5, abs=1e-6) and 12.5 > ts
-    assert out[(0.0, 1.5, 4.0, 6.0)] == pytest.approx(ts, abs=1e-3)
+def _worst_over_phases(b: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Worst arrival at points x over all start phases of non-synchronized robots (t = 0):
+    each robot can be at its farthest turning point at once, so the worst case at x is
+    min over robots of the distance to the robot's farther segment end, over v."""
+    far = np.maximum(np.abs(x[:, None] - b[None, :-1]), np.abs(x[:, None] - b[None, 1:]))
+    return far.min(axis=1) / V
+
+
+def _run_worst(b, phases, horizon: float = 80.0) -> tuple[float, float]:
+    """(worst arrival, where) of one executor run with given boundaries and phases."""
+    r = len(b) - 1
+    lay = FenceLayout(Polyline.straight(float(b[-1])), V, r)
+    object.__setattr__(lay, "boundaries", np.array(b, dtype=float))
+    robots = [NonSyncRobot(i, lay, ph) for i, ph in enumerate(phases)]
+    pts = np.linspace(0, float(b[-1]), 121)
+    run = run_fence(robots, lay, MotionModel(V), pts, horizon, Bus(r))
+    w = run.response_times(pts, 0.0, horizon, n_samples=2000)
+    return float(w.max()), float(pts[w.argmax()])
+
+
+def test_theorem13_equal_split_is_the_unique_worst_case_optimum_r3() -> None:
+    """Theorem 13 is a worst case over phases. [1.5, 2.5, 2.0] m on 6 m reaches t_s = 10 s
+    only for phases (0, 0.5, 0); with (0, 0, 0.5) it gives 11.25 s at x = 3.75 m. Over
+    every split on a 0.1 m grid the worst-over-phases arrival is minimal (10 s) only for
+    the equal split."""
+    ts = FenceLayout(Polyline.straight(6.0), V, 3).segment_time
+    assert ts == pytest.approx(10.0)
+    b = (0.0, 1.5, 4.0, 6.0)
+    lucky, _ = _run_worst(b, (0.0, 0.5, 0.0), horizon=600.0)  # periods 15/25/20 s: LCM 300
+    assert lucky == pytest.approx(ts, abs=1e-3)          # the old "not unique" example
+    worst, at = _run_worst(b, (0.0, 0.0, 0.5))
+    assert worst == pytest.approx(11.25, abs=1e-6) and at == pytest.approx(3.75)
+    # the closed form = the executor's maximum over a grid of phases (turning points)
+    x = np.linspace(0.0, 6.0, 121)
+    grid = max(_run_worst(b, ph)[0] for ph in itertools.product((0.0, 0.5), repeat=3))
+    assert grid == pytest.approx(_worst_over_phases(np.array(b), x).max(), abs=1e-6)
+    eq = max(_run_worst((0.0, 2.0, 4.0, 6.0), ph)[0]
+             for ph in itertools.product((0.0, 0.5), repeat=3))
+    assert eq == pytest.approx(ts, abs=1e-6)
+    # every split (b1, b2) on a 0.1 m grid; x on 0.05 m holds every breakpoint
+    x = np.linspace(0.0, 6.0, 121)
+    best = []
+    for b1 in np.arange(1, 60) / 10:
+        for b2 in np.arange(int(round(b1 * 10)) + 1, 60) / 10:
+            val = _worst_over_phases(np.array([0.0, b1, b2, 6.0]), x).max()
+            best.append((round(val, 9), b1, b2))
+    best.sort()
+    assert best[0] == (pytest.approx(ts), pytest.approx(2.0), pytest.approx(4.0))
+    assert best[1][0] == pytest.approx(ts + 0.25)         # a 0.1 m shift costs 0.25 s
+    assert sum(v <= ts + 1e-9 for v, _, _ in best) == 1   # the optimum is unique
+
+
+# ---------------------------------------------------------------- audit: unchecked claims
+def test_lemma20_holds_at_o_minus_s_equal_1() -> None:
+    """Lemma 20's proof uses 2T(o-s) + 2T(1-p) > 2T + 2T(1-p), which is an equality at
+    o - s = 1; the conclusion still holds there: the edge max 2T(2-p) exceeds o = 1's
+    max(2p, 2(1-p)) T by 2T (p <= 1/2) or 4T(1-p) (p > 1/2), strictly for p < 1."""
+    for r in range(2, 9):
+        for o in range(2, r + 1):
+            s = o - 1
+            a = _point_stats(r, o, 0.0, s - 1, P_GRID)
+            b = _point_stats(r, 1, 0.0, s - 1, P_GRID)
+            T = a["T"]
+            np.testing.assert_allclose(a["max"], 2 * T + 2 * T * (1 - P_GRID), atol=1e-9)
+            margin = np.where(P_GRID <= 0.5, 2 * T, 4 * T * (1 - P_GRID))
+            np.testing.assert_allclose(a["max"] - b["max"], margin, atol=1e-9)
+            assert np.all(a["max"] > b["max"])
+
+
+def test_corollary23_uniformity_part_fails_pointwise() -> None:
+    """Corollary 23 says edge-segment uniformity worsens as o grows. Per point it does not
+    even change monotonically: leftmost segment (s = 1), p = 0.9: sigma = 0.8 T (o = 1),
+    0.2 T (o = 2), 1.2 T (o = 3). Per segment (pooled) it grows with o for fixed s, but
+    against o = 1 it fails at o = 8, s = 7 (Lemma 22's failure, inherited)."""
+    p = np.array([0.9])
+    sig = [_point_stats(4, o, 0.0, 0, p)["std"][0] / _point_stats(4, o, 0.0, 0, p)["T"]
+           for o in (1, 2, 3)]
+    np.testing.assert_allclose(sig, [0.8, 0.2, 1.2], atol=1e-9)
+    lay = FenceLayout(Polyline.straight(16.0), V, 8)
+    seg = {o: model.criteria(lay, MotionModel(V), o)["segments"]["std"] for o in range(1, 9)}
+    for i in range(7):                                  # segment i is edge for o > i + 1
+        vals = [seg[o][i] for o in range(i + 2, 9)]
+        assert np.all(np.diff(vals) > 0)
+    assert seg[8][6] / seg[1][6] == pytest.approx(0.969, abs=1e-3)
+
+
+def test_eq_6_12_divides_by_length_a_unit_slip() -> None:
+    """Eq 6.12: avg = sum / l with sum (6.11) = sum_i int_0^1 sum_p dp, sum_p = the period
+    (seconds). Dividing by l (metres) gives s/m: the same fence in time (T = 10 s) at
+    l = 6 m and l = 12 m (v doubled) has the same intervals, but "avg" halves. The
+    interval-weighted mean is sum / sum_i 2 s_i (6.13's normalization): 12 s for r = 3,
+    o = 2."""
+    out = []
+    for length in (6.0, 12.0):
+        v = length / 30.0                                   # T = l / (r v) = 10 s
+        lay = FenceLayout(Polyline.straight(length), v, 3)
+        mm = MotionModel(v)
+        total = 0.0
+        for i in range(3):
+            ser = model.series(lay, mm, 2, np.array([lay.boundaries[i] + 0.3 * length / 3]))
+            total += float(ser.period[0])                   # sum_p, p-independent here
+        weight = sum(2 * min(i + 1, 2) for i in range(3))
+        measured = model.criteria(lay, mm, 2)["fence"]["mean"]
+        out.append((total / length, total / weight, measured))
+    (a6, w6, m6), (a12, w12, m12) = out
+    assert w6 == pytest.approx(12.0) and m6 == pytest.approx(12.0, rel=1e-6)
+    assert m12 == pytest.approx(m6, rel=1e-6)
+    assert a6 == pytest.approx(20.0) and a12 == pytest.approx(10.0)     # printed 6.12
+
+
+def test_section_6_2_2_item2_lists_only_rightward_gaps() -> None:
+    """Section 6.2.2 item 2 takes the largest inter-robot gap in a middle segment over
+    the rightward gaps T + d((i+p)L) - d((i-1+p)L) only; the leftward gaps are
+    T + d((o-k+1-p)L) - d((o-k-p)L) (the slip of 6.8). For d = 0.8 x^0.5 (r = 5, o = 3,
+    L = 2 m, v = 0.2 m/s, t = 3 s, segment 3, p = 0.8) the largest gap is 10.733 s,
+    item 2 gives 10.506 s. For linear d they agree."""
+    L, r, o, p = 2.0, 5, 3, 0.8
+    for d, expect in ((PowerError(0.8, 0.5), (10.733, 10.506)), (PowerError(0.5, 1.0), None)):
+        lay = FenceLayout(Polyline.straight(r * L), V, r)
+        iv = model.series(lay, MotionModel(V, 3.0, d), o,
+                          np.array([lay.boundaries[2] + p * L])).intervals[0]
+        T = lay.segment_time
+        gaps = np.r_[iv[1:o], iv[o + 1:2 * o]]
+        item2 = max(T + float(d((i + p) * L) - d((i - 1 + p) * L)) for i in range(1, o))
+        if expect is None:
+            assert gaps.max() == pytest.approx(item2, abs=1e-9)
+        else:
+            assert (gaps.max(), item2) == (pytest.approx(expect[0], abs=1e-3),
+                                           pytest.approx(expect[1], abs=1e-3))

@@ -31,6 +31,7 @@ tests as a reference with exact Python integers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -47,16 +48,26 @@ def grid_graph(free: np.ndarray, costs: np.ndarray):
     from scipy.sparse import csr_matrix
 
     h, w = free.shape
+    n = h * w
     ok = move_mask(free)
-    src, dst, wt = [], [], []
-    ids = np.arange(h * w).reshape(h, w)
-    for d, (dr, dc) in enumerate(STEPS):
-        x = ids[ok[d]]
-        src.append(x)
-        dst.append(x + dr * w + dc)
-        wt.append(costs[d][ok[d]])
-    return csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))),
-                      shape=(h * w, h * w))
+    # CSR built directly, each row's moves in column order (N, W, E, S): no COO triplets
+    # and no int64 copies (a 4000 x 4000 grid took 5 GB through coo -> csr).
+    order = [0, 3, 1, 2]
+    itype = np.int32 if n < 2**31 - 1 else np.int64
+    mask = np.stack([ok[d].ravel() for d in order], axis=1)  # (n, 4)
+    indptr = np.zeros(n + 1, dtype=itype)
+    np.cumsum(mask.sum(axis=1), out=indptr[1:])
+    ids = np.arange(n, dtype=itype)
+    indices = np.empty(int(indptr[-1]), dtype=itype)
+    data = np.empty(int(indptr[-1]), dtype=float)
+    pos = indptr[:-1].astype(np.int64)
+    for d in order:  # fill slot by slot: row x's k-th allowed move goes to pos[x] + k
+        m = ok[d].ravel()
+        dr, dc = STEPS[d]
+        indices[pos[m]] = ids[m] + dr * w + dc
+        data[pos[m]] = costs[d].ravel()[m]
+        pos[m] += 1
+    return csr_matrix((data, indices, indptr), shape=(n, n))
 
 
 def shortest_paths(graph, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,6 +109,13 @@ class Assignment:
     total: float
 
 
+@lru_cache(maxsize=8)
+def _permutations(k: int) -> np.ndarray:
+    import itertools
+
+    return np.array(list(itertools.permutations(range(k))), dtype=np.intp).reshape(-1, k)
+
+
 def _perfect(rows: np.ndarray, cols: np.ndarray, k: int) -> bool:
     """Hopcroft–Karp: does the bipartite graph with these edges match all k rows?"""
     from scipy.sparse import csr_matrix
@@ -105,6 +123,11 @@ def _perfect(rows: np.ndarray, cols: np.ndarray, k: int) -> bool:
 
     if rows.size < k:
         return False
+    if k <= 6:  # small teams: try every permutation at once (scipy's setup costs ~1 ms)
+        m = np.zeros((k, k), dtype=bool)
+        m[rows, cols] = True
+        perms = _permutations(k)
+        return bool(m[np.arange(k), perms].all(axis=1).any())
     graph = csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(k, k))
     return bool((maximum_bipartite_matching(graph, perm_type="column") >= 0).all())
 
@@ -190,13 +213,21 @@ def bottleneck_assignment(weights: np.ndarray) -> Assignment:
 
 
 def default_bw(edge_cost: np.ndarray) -> float:
-    """The dissertation's BW when none is given: 1 if every step cost is an integer
-    (its default), else the mean step cost len(HC) / L, which gives L / k rotations as in
-    the uniform case."""
+    """The dissertation's BW when none is given: its default 1 if every step cost is an
+    integer, in the unit of the costs (their greatest common divisor: 1 for 1-s cells,
+    1e5 for 1e5-s cells, so the phase count does not grow with the unit), else the mean
+    step cost len(HC) / L, which gives L / k rotations as in the uniform case."""
     edge_cost = np.asarray(edge_cost, dtype=float)
-    if np.allclose(edge_cost, np.round(edge_cost), rtol=0, atol=1e-9):
-        return 1.0
+    if np.allclose(edge_cost, np.round(edge_cost), rtol=0, atol=1e-9) and \
+            edge_cost.max(initial=0) < 2**53:
+        return float(max(1, np.gcd.reduce(np.round(edge_cost).astype(np.int64))))
     return float(edge_cost.sum() / edge_cost.size)
+
+
+#: The default BW grid may hold at most this many phases per cycle cell; a finer grid
+#: (costs like 100000 and 100001 s: gcd 1) falls back to "exact" (at most L phases, the
+#: optimum over all real phases, so never worse than any grid).
+MAX_GRID_PHASES_PER_CELL = 8
 
 
 def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | str
@@ -247,8 +278,8 @@ class Initialization:
 
 
 def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
-                   bw: float | str) -> tuple[int, np.ndarray, Assignment, np.ndarray,
-                                                      np.ndarray, int, int]:
+                   bw: float | str, progress=None
+                   ) -> tuple[int, np.ndarray, Assignment, np.ndarray, np.ndarray, int, int]:
     """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
 
     Returns ``(phase_index, phases, assignment, goals, waits_and_tau, n_phases, n_evaluated)``
@@ -261,9 +292,11 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
     best: tuple[float, float, int] = (np.inf, np.inf, -1)
     best_assign: Assignment | None = None
     evaluated = 0
-    for p in np.argsort(lower, kind="stable"):
+    for i, p in enumerate(np.argsort(lower, kind="stable")):
         if lower[p] > best[0]:
             break  # sorted: every later phase is worse
+        if progress is not None and i % 4096 == 0:
+            progress("placement: phases", i / lower.size)
         Wp = dist[:, goals[p]]
         lb = max(Wp.min(axis=1).max(), Wp.min(axis=0).max())
         if lb > best[0]:
@@ -288,8 +321,8 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
 
 
 def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
-                   starts: np.ndarray, bw: float | str | None = None, graph=None
-                   ) -> Initialization:
+                   starts: np.ndarray, bw: float | str | None = None, graph=None,
+                   progress=None) -> Initialization:
     """Initialization (Algorithm 2): equidistant positions and the robots' paths to them.
 
     Args:
@@ -300,6 +333,7 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
         bw: the dissertation's BW (phase step); None: :func:`default_bw`; ``"exact"``:
             every phase at which a position meets a cell (exact over all real phases).
         graph: the directed grid from :func:`grid_graph` (built if None).
+        progress: optional ``progress(stage, fraction)`` callback (no I/O here).
     """
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     k = starts.shape[0]
@@ -320,17 +354,29 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
     graph = grid_graph(free, costs) if graph is None else graph
     src = starts[:, 0] * w + starts[:, 1]
     dist_all, pred = shortest_paths(graph, src)
+    del graph  # the caller may keep it; here it is not needed any more (GBs on big maps)
     cyc_ids = cycle.cells[:, 0] * w + cycle.cells[:, 1]
     dist = dist_all[:, cyc_ids]
+    del dist_all  # only the distances to cycle cells matter from here
     stuck = ~np.isfinite(dist).all(axis=1)
     if stuck.any():
         i = int(np.flatnonzero(stuck)[0])
-        raise UserError(f"robot {i} at {tuple(starts[i])} cannot reach the patrolled area",
+        raise UserError(f"robot {i} at {tuple(int(v) for v in starts[i])} cannot reach the "
+                        "patrolled area",
                         "start every robot in the free space connected to the patrolled blocks")
     offsets = cycle.offsets[:L]
     length = cycle.cost
-    bw = default_bw(cycle.edge_cost) if bw is None else bw
-    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw)
+    if bw is None:
+        bw = default_bw(cycle.edge_cost)
+        if length / k / bw > MAX_GRID_PHASES_PER_CELL * L:
+            bw = "exact"
+    elif bw != "exact" and length / k / float(bw) > 10_000_000:
+        raise UserError(f"BW {float(bw):g} s gives {length / k / float(bw):.3g} phases to try",
+                        f"give --bw >= {length / k / 1e7:.3g} or --bw exact")
+    if progress is not None:
+        progress("placement: phases", 0.0)
+    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw,
+                                                         progress)
     tau, wait = tw
     placements = []
     for robot in range(k):

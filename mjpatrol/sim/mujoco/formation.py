@@ -81,7 +81,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
                   limits: Limits = DEFAULT_LIMITS,
                   correlation_time: float = DEFAULT_CORRELATION_TIME,
                   camera_size: tuple[int, int] = SENSOR_SIZE, scene=None, locomotion=None,
-                  video: str | None = None, progress: bool = False,
+                  video: str | None = None, video_quality: str = "fast",
+                  progress: bool = False,
                   on_step: Callable | None = None, details: bool = False,
                   wrap_follower: Callable | None = None, **params):
     """Run ``formation`` on ``course`` in physics for ``duration`` s with ``controller``.
@@ -92,7 +93,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     :class:`~mjpatrol.sim.mujoco.scenes.formation.FormationScene`, reset here),
     ``locomotion`` (a :class:`~mjpatrol.sim.mujoco.robots.aibo_control.LocomotionConfig`;
     its noise level is replaced by ``noise``), ``video`` (.mp4: follow camera with the
-    followers' head views and their detected blobs), ``on_step(k, t)`` after each control
+    followers' head views and their detected blobs; ``video_quality`` "fast" or "nice"
+    with shadows, ~8× the cost), ``on_step(k, t)`` after each control
     step, ``wrap_follower(robot, controller)`` as in the kinematic engine. Returns the
     FormationLog (its ``ir_hits``: every valid head IR reading whose ray, cast against
     floor, obstacles and robots, first meets an obstacle), or a :class:`PhysicsRun` when
@@ -141,7 +143,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     anchor = {s.robot: s.anchor for s in formation.slots}
     timing = Timing()
     eyes = FollowerEyes(scene, anchor, camera_size, timing)
-    monitor = _video_monitor(scene, video, duration, dt) if video else None
+    monitor = _video_monitor(scene, video, video_quality) if video else None
 
     steps = int(round(duration / dt))
     N = steps + 1
@@ -154,10 +156,10 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
     touched = [set() for _ in range(n)]
+    ir_hits: list = []  # (t, robot, obstacle index, "head"): ground truth for judging
     inbox: list[list] = [[] for _ in range(n)]
     prev_odo = [drv.odometry.pose.copy() for drv in drivers]
     ob_geoms = {int(g): i for i, g in enumerate(scene.obstacle_geoms)}
-    ir_hits: list = []
     bar = None
     if progress:
         from tqdm import tqdm
@@ -186,11 +188,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
             v = drv.odometry.forward_speed
             twist = (v if math.isfinite(v) else 0.0, dth / dt if k else 0.0)
             prev_odo[i] = pose.copy()
-            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i])
-            if ob_geoms and (ir[0] < INF or ir[1] < INF):
-                who = _ir_truth(scene, h, ob_geoms)
-                if who is not None:
-                    ir_hits.append((t, i, who, "head"))
+            ir = _ir(scene, h, ir_rng, ob_geoms, seen_ob[i], ir_hits, t, i)
             pan = float(d.qpos[h.head_qpos[1]])
             patch = patches.get(i)
             if patch is not None:
@@ -251,16 +249,18 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     return log
 
 
-def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set) -> tuple[float, float, float]:
+def _ir(scene, h, rng, ob_geoms: dict[int, int], seen: set, hits: list, t: float,
+        robot: int) -> tuple[float, float, float]:
     """(near, far, chest) ranges: the head rangers of the model (NaN -> inf), no chest IR
     (the model has none: inf). Which obstacle a valid return came from is ground truth
-    for the log (``obstacle_seen``), found with the same ray restricted to obstacles."""
+    for the log (``obstacle_seen``, ``ir_hits``), never for control."""
     near = h.ir(scene.physics, "ir_near", rng)
     far = h.ir(scene.physics, "ir_far", rng)
     if ob_geoms and (math.isfinite(near) or math.isfinite(far)):
-        who = _ray_obstacle(scene, h)
+        who = _ir_truth(scene, h, ob_geoms)
         if who is not None:
-            seen.add(ob_geoms[who])
+            seen.add(who)
+            hits.append((t, robot, who, "head"))
     return (near if math.isfinite(near) else INF, far if math.isfinite(far) else INF, INF)
 
 
@@ -277,21 +277,6 @@ def _ir_truth(scene, h, ob_geoms: dict[int, int]) -> int | None:
                           exclude_body=h.head_body,
                           obstacle_of={g: str(j) for g, j in ob_geoms.items()})
     return None if who is None else int(who)
-
-
-def _ray_obstacle(scene, h) -> int | None:
-    import mujoco
-
-    from .robots.aibo_ir import OBSTACLE_GROUP
-
-    m, d = scene.model, scene.data
-    group = np.zeros(6, dtype=np.uint8)
-    group[OBSTACLE_GROUP] = 1
-    geom = np.zeros(1, dtype=np.int32)
-    site = h.ir_site["ir_far"]
-    vec = d.site_xmat[site].reshape(3, 3)[:, 2].copy()
-    dist = mujoco.mj_ray(m, d, d.site_xpos[site].copy(), vec, group, 1, h.head_body, geom)
-    return int(geom[0]) if dist >= 0 else None
 
 
 def _contacts(scene, ob_geoms: dict[int, int], touched: list[set]) -> None:
@@ -320,7 +305,7 @@ def _robot_of_body(scene, body: int) -> int | None:
     return None
 
 
-def _video_monitor(scene, path: str, duration: float, dt: float):
+def _video_monitor(scene, path: str, quality: str):
     from .formation_video import FormationVideo
 
-    return FormationVideo(scene, path)
+    return FormationVideo(scene, path, quality=quality)
