@@ -335,3 +335,21 @@ def test_simulate_graph_on_a_graph_built_from_the_grid(capsys):
     res = json.loads(capsys.readouterr().out)
     assert res["graph"] == "grid@2m" and res["vertices"] > 25
     assert res["metrics"]["n_unrevisited"] == 0
+
+
+def test_bounds_on_two_far_clusters_partition_beats_the_one_cycle_bound():
+    # two unit triangles 50 m apart: one robot per triangle patrols it in 3 s, while the
+    # shortest closed walk through everything is 2 x 50 + 2 x 3 long
+    xy = [(0, 0), (1, 0), (0.5, np.sqrt(0.75)), (50, 0), (51, 0), (50.5, np.sqrt(0.75))]
+    g = make_graph(xy, [(0, 1), (1, 2), (0, 2), (3, 4), (4, 5), (3, 5), (1, 3)])
+    from mjpatrol.graph.run import simulate
+
+    res, _ = simulate(g, "msp", 2, 2000.0, starts=[0, 5], warmup=200.0)
+    worst = res["metrics"]["idleness_max"]
+    assert res["walk_lower_bound"] == pytest.approx(2 * 49 + 6, rel=1e-6)
+    assert worst == pytest.approx(3.0, rel=1e-9)
+    assert worst < res["cycle_bound"] / 10                              # not a bound
+    assert res["lower_bound"] <= worst                                  # the valid one
+    for name in ("cr", "cgg", "stp", "sebs", "dtap"):
+        r, _ = simulate(g, name, 2, 2000.0, starts=[0, 5], warmup=200.0, seed=3)
+        assert r["metrics"]["idleness_max"] >= r["lower_bound"] - 1e-9
