@@ -106,7 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:  # --help, --version, or a one-line usage error (exit 2)
+        code = exit_.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
     args.verbose = bool(getattr(args, "verbose", False) or getattr(args, "verbose_root", False))
     run = getattr(args, "_run", None)
     if run is None:

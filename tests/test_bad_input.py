@@ -266,12 +266,37 @@ def test_reported_internal_errors_are_one_line(capsys, argv):
     assert "internal error" not in err[0] and "np." not in err[0]
 
 
-def test_warmup_message_names_the_warmup(capsys):
+def test_messages_point_at_the_culprit(capsys):
     rc, _, err = main(capsys, "simulate", "area", "grid", "-D", "1", "-k", "2", "--duration",
-                      "300", "--warmup", "299.5", "--seed", "0")
-    # accepted or refused, a refusal must point at --warmup, never at --duration > start
-    if rc == 2:
-        assert "--warmup" in err[0]
+                      "300", "--warmup", "500")
+    one_line(rc, err, "--warmup 500")  # was: "give --duration > 36"
+    rc, _, err = main(capsys, "simulate", "area", "grid", "-D", "1", "-k", "2", "--duration",
+                      "inf")
+    one_line(rc, err, "not a finite number")  # was: "negative or zero"
+
+
+def test_event_with_nan_handling_is_not_called_negative(capsys):
+    from mjpatrol.area import grid
+    from mjpatrol.area.plan import plan_area
+
+    plan = plan_area(grid.load_map("grid", 1.0), k=2)
+    r, c = (int(v) for v in plan.cycle.cells[0])
+    rc, _, err = main(capsys, "simulate", "area", "grid", "-D", "1", "-k", "2", "--duration",
+                      "300", "--event", f"{r},{c},nan,100@10")
+    one_line(rc, err, "not a finite number")
+    assert "negative" not in err[0]
+
+
+@pytest.mark.parametrize("opt", ["--out", "--figures"])
+def test_experiment_output_folders_are_checked_first(tmp_path, capsys, opt):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    spec = _spec(tmp_path, "a.toml", 1)
+    argv = (["experiment", "run", str(spec), "--no-progress", "--out", str(afile)]
+            if opt == "--out" else ["experiment", "report", str(tmp_path), "--figures", str(afile)])
+    rc, out, err = main(capsys, *argv)
+    one_line(rc, err, opt, "is a file")
+    assert out == ""
 
 
 @pytest.mark.parametrize("kind", ["npy", "notzip", "folder", "huge"])

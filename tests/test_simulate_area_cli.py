@@ -108,12 +108,7 @@ def test_bad_input_is_one_line_exit_2(capsys, extra, words):
     if extra[0] == "--event" and "1,2,-5" in extra[1]:
         extra[1] = extra[1].replace("1,2", f"{r},{c}")
     argv = ["simulate", "area", *MAP, "--duration", "500", *extra]
-    if extra[0] in ("--strategy", "--duration"):  # argparse's own check: SystemExit(2)
-        with pytest.raises(SystemExit) as err:
-            main(argv)
-        assert err.value.code == 2
-    else:
-        assert main(argv) == 2
+    assert main(argv) == 2  # argparse's own checks too: main returns their exit code
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err
 
