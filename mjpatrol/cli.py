@@ -30,6 +30,9 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("plan", "fence"): "mjpatrol.commands.plan_fence",
     ("simulate", "area"): "mjpatrol.commands.simulate_area",
     ("simulate", "fence"): "mjpatrol.commands.simulate_fence",
+    ("simulate", "graph"): "mjpatrol.commands.simulate_graph",
+    ("simulate", "formation"): "mjpatrol.commands.simulate_formation",
+    ("simulate", "course"): "mjpatrol.commands.simulate_course",
     ("experiment", "run"): "mjpatrol.commands.experiment_run",
     ("experiment", "report"): "mjpatrol.commands.experiment_report",
     ("bench", "plan"): "mjpatrol.commands.bench_plan",
@@ -38,7 +41,10 @@ COMMANDS: dict[tuple[str | None, str], str] = {
     ("bench", "runner"): "mjpatrol.commands.bench_runner",
     ("bench", "mujoco"): "mjpatrol.commands.bench_mujoco",
     ("bench", "quadruped"): "mjpatrol.commands.bench_quadruped",
+    ("bench", "graph"): "mjpatrol.commands.bench_graph",
     ("bench", "fuzz"): "mjpatrol.commands.bench_fuzz",
+    ("bench", "formation"): "mjpatrol.commands.bench_formation",
+    ("bench", "vision"): "mjpatrol.commands.bench_vision",
 }
 
 GROUP_HELP = {

@@ -64,8 +64,12 @@ def test_assisted_fallback_tracks_speed_exactly():
 
 
 def test_bench_rejects_bad_speeds(capsys):
-    assert main(["bench", "quadruped", "--speeds", "0.5"]) == 2
-    assert "speeds" in capsys.readouterr().err
+    # checked while parsing (the shared validation layer): argparse exits 2 with one line
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "quadruped", "--speeds", "0.5"])
+    assert err.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "speeds" in lines[0], lines
 
 
 def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
@@ -80,3 +84,52 @@ def test_gaze_lock_holds_the_camera_on_a_bearing_while_the_body_turns():
     assert abs(math.degrees(math.atan2(view[1], view[0]))) < 3.0
     assert abs(math.degrees(rig.handles.head_angles(rig.physics)[1]) + 60) < 6.0
     assert np.isfinite(rig.handles.imu_gyro(rig.physics)).all()
+
+
+def test_run_ticks_each_driver_at_its_own_control_rate():
+    """run() used the first driver's control_dt for every robot (defect 1f)."""
+    from mjpatrol.sim.mujoco.robots.aibo_control import AiboDriver, run
+    from mjpatrol.sim.mujoco.robots.aibo_media import leader_follower
+
+    physics, (a, b) = leader_follower()
+    fast = AiboDriver(physics, a.h, LocomotionConfig(control_dt=0.004), seed=0)
+    slow = AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.01), seed=1)
+    counts = {"fast": 0, "slow": 0}
+
+    def count(name, f):  # a tick plans the gait once (Team ticks robots in one pass)
+        def g(*args, **kw):
+            counts[name] += 1
+            return f(*args, **kw)
+        return g
+
+    fast.gait.plan = count("fast", fast.gait.plan)
+    slow.gait.plan = count("slow", slow.gait.plan)
+    run(physics, [fast, slow], 1.0)
+    assert counts == {"fast": 250, "slow": 100}
+    with pytest.raises(UserError):
+        run(physics, [AiboDriver(physics, b.h, LocomotionConfig(control_dt=0.003))], 0.1)
+
+
+def test_open_loop_speed_excess_comes_from_soft_leg_servos():
+    """The docs blamed foot slip for the ~13% open-loop speed excess; stiffer leg servos
+    (kp 40 instead of 12) remove most of it, so it is servo compliance (defect 1f)."""
+    import numpy as np
+
+    from mjpatrol.locomotion.gait import GaitParams
+    from mjpatrol.sim.mujoco.robots.aibo_control import run
+
+    cfg = LocomotionConfig(speed_feedback=False,
+                           gait=GaitParams(calibration=((0.0, 1.0), (1.0, 1.0))))
+    ratio = {}
+    for kp in (12.0, 40.0):
+        rig = trials.make_rig(cfg)
+        m = rig.physics.model.ptr
+        for a in rig.handles.leg_ctrl:
+            m.actuator_gainprm[a, 0], m.actuator_biasprm[a, 1] = kp, -kp
+        rig.driver.command(0.15, 0.0)
+        run(rig.physics, [rig.driver], 2.0)
+        p0 = np.array(rig.handles.pose2d(rig.physics)[:2])
+        run(rig.physics, [rig.driver], 3.0)
+        p1 = np.array(rig.handles.pose2d(rig.physics)[:2])
+        ratio[kp] = float(np.hypot(*(p1 - p0))) / (0.15 * 3.0)
+    assert ratio[12.0] > 1.08 and ratio[40.0] < 1.06, ratio

@@ -87,20 +87,24 @@ def run(args: argparse.Namespace) -> int:
         print(_row(f"turn {a:.0f}°", f"{math.degrees(r.turned):7.2f}° err "
                    f"{math.degrees(r.error):.2f}° in {r.seconds:.1f} s, drift {r.drift:.3f} m",
                    "err <= 5°", math.degrees(r.error) <= 5.0))
-    # --- odometry noise levels (Chapter 9.3.2) ------------------------------------------
-    # One straight segment per walk; its translation factor is 1 + N(0, level), so the
-    # relative end error should average E|N(0, s)| = s·sqrt(2/pi) on top of the base error.
+    # --- executed-motion noise (Chapter 9.3.2, MotionNoise) -----------------------------
+    # The robot walks on its own (noisy) belief, so the TRUE distance carries the error:
+    # its relative std over T seconds is distance_std(level, v, T) / (v T) (docs/perception.md).
+    from mjpatrol.locomotion.noise import distance_std
+
     walks = 3 if args.quick else 8
+    v, secs = 0.2, 5.0
     for level in (0.0, 20.0, 40.0):
         errs = []
         for s in range(walks):
-            cfg = LocomotionConfig(mode=args.mode, noise_level=level, speed_feedback=False)
-            r = trials.straight_walk(0.2, 5.0, config=cfg, seed=args.seed + s)
-            errs.append(r.odometry_error / max(r.speed * r.seconds, 1e-9))
-        model = level * math.sqrt(2 / math.pi)
-        print(_row(f"odometry noise {level:.0f}%",
-                   f"end error {100 * sum(errs) / len(errs):.1f}% of distance ({walks} walks)",
-                   f"model ~{model:.0f}%", None))
+            cfg = LocomotionConfig(mode=args.mode, noise_level=level)
+            r = trials.straight_walk(v, secs, config=cfg, seed=args.seed + s)
+            errs.append((r.speed - v) / v)
+        model = 100 * distance_std(level, v, secs) / (v * secs)
+        rms = 100 * math.sqrt(sum(e * e for e in errs) / len(errs))
+        print(_row(f"motion noise {level:.0f}%",
+                   f"true distance error rms {rms:.1f}% ({walks} walks of {secs:g} s)",
+                   f"model {model:.1f}%", None))
     # --- falls under random commands --------------------------------------------------
     if args.random_minutes > 0:
         secs = 60.0 * args.random_minutes
@@ -123,12 +127,16 @@ def run(args: argparse.Namespace) -> int:
                    f"({100 * r.odometry_error / max(r.distance, 1e-9):.1f}%), {r.falls} falls",
                    "", None))
     # --- real-time factor -------------------------------------------------------------
-    bare, loop, cam = _speed(args.speed_seconds, config, args.seed)
-    print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x", "", None))
-    print(_row("rtf gait, no rendering", f"{loop:.1f}x ({loop / bare:.2f} of bare)",
+    sp = _speed(args.speed_seconds, config, args.seed)
+    (bare, bare_c), (loop, loop_c), (cam, cam_c) = sp["bare"], sp["loop"], sp["cam"]
+    print(_row("rtf bare mj_step (baseline)", f"{bare:.1f}x wall, {bare_c:.1f}x CPU", "", None))
+    print(_row("rtf gait, no rendering", f"{loop:.1f}x ({loop / bare:.2f} of bare) wall",
                ">= 5x", loop >= 5.0))
-    print(_row("rtf gait + head cam 160x120 10 Hz", f"{cam:.1f}x ({cam / bare:.2f} of bare)",
+    print(_row("  same, CPU time", f"{loop_c:.1f}x ({loop_c / bare_c:.2f} of bare)",
+               ">= 0.4 of bare", loop_c / bare_c >= 0.4))
+    print(_row("rtf gait + head cam 160x120 10 Hz", f"{cam:.1f}x ({cam / bare:.2f} of bare) wall",
                ">= 2x", cam >= 2.0))
+    print(_row("  same, CPU time", f"{cam_c:.1f}x ({cam_c / bare_c:.2f} of bare)", "", None))
     if args.renders:
         from pathlib import Path
 
@@ -141,43 +149,53 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _speed(seconds: float, config, seed: int) -> tuple[float, float, float]:
-    """Real-time factors: bare mj_step, the gait loop, the gait loop + head camera."""
+def _speed(seconds: float, config, seed: int, rounds: int = 3) -> dict[str, tuple[float, float]]:
+    """Real-time factors (wall, CPU) of bare mj_step, the gait loop, the gait loop + head
+    camera: {"bare": (wall, cpu), "loop": ..., "cam": ...}.
+
+    The three are measured in turn, ``rounds`` times, and each keeps its best round: on a
+    shared machine another process's burst otherwise lands on one of them and skews the
+    ratio (best-of-n, as timeit does). CPU time (this process, the renderer's threads
+    included) is what an idle core's wall time would be."""
     import mujoco
 
     from mjpatrol.sim.mujoco.robots import aibo_trials as trials
     from mjpatrol.sim.mujoco.robots.aibo_camera import HeadCamera
     from mjpatrol.sim.mujoco.robots.aibo_control import run
 
-    rig = trials.make_rig(config, seed)
-    m, d = rig.physics.model.ptr, rig.physics.data.ptr
-    n = int(seconds / m.opt.timestep)
-    t = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=n)
-    bare = seconds / (time.perf_counter() - t)
+    def timed(f) -> tuple[float, float]:
+        t, c = time.perf_counter(), time.process_time()
+        f()
+        return seconds / (time.perf_counter() - t), seconds / (time.process_time() - c)
 
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    t = time.perf_counter()
-    run(rig.physics, [rig.driver], seconds)
-    loop = seconds / (time.perf_counter() - t)
+    def bare_rtf() -> tuple[float, float]:
+        rig = trials.make_rig(config, seed)
+        m, d = rig.physics.model.ptr, rig.physics.data.ptr
+        return timed(lambda: mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep)))
 
-    rig = trials.make_rig(config, seed)
-    rig.driver.command(0.2, 0.3)
-    frames = [0]
-    with HeadCamera(rig.physics, 160, 120, quality="sensor") as camera:
+    def loop_rtf(camera: bool) -> tuple[float, float]:
+        rig = trials.make_rig(config, seed)
+        rig.driver.command(0.2, 0.3)
+        cam = HeadCamera(rig.physics, 160, 120, quality="sensor") if camera else None
         next_frame = [0.0]
 
         def shoot(now: float) -> None:
             if now >= next_frame[0]:
-                camera.render(rig.handles, copy=False)
-                frames[0] += 1
+                cam.render(rig.handles, copy=False)
                 next_frame[0] += 0.1
 
-        t = time.perf_counter()
-        run(rig.physics, [rig.driver], seconds, shoot)
-        cam = seconds / (time.perf_counter() - t)
-    return bare, loop, cam
+        rtf = timed(lambda: run(rig.physics, [rig.driver], seconds, shoot if camera else None))
+        if cam is not None:
+            cam.close()
+        return rtf
+
+    best = {"bare": (0.0, 0.0), "loop": (0.0, 0.0), "cam": (0.0, 0.0)}
+    for _ in range(rounds):
+        for key, f in (("bare", bare_rtf), ("loop", lambda: loop_rtf(False)),
+                       ("cam", lambda: loop_rtf(True))):
+            w, c = f()
+            best[key] = (max(best[key][0], w), max(best[key][1], c))
+    return best
 
 
 def _calibrate(args: argparse.Namespace) -> int:

@@ -70,6 +70,10 @@ def add_map_arguments(parser: argparse.ArgumentParser,
                         help="uphill slow-down exponent for --heightmap (default 2)")
     parser.add_argument("--cell-size", type=positive_float("m"), default=None,
                         help="ASCII maps: metres per character (default: D)")
+    parser.add_argument("--coverage", choices=("full", "stc"), default="full",
+                        help="full (default): a closed walk covering every free cell of the "
+                        "robots' component (docs/area-planner.md); stc: the dissertation's "
+                        "spanning-tree cycle over complete 2Dx2D blocks only")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -78,6 +82,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="Initialization's phase step BW in seconds (default: 1 for integer "
                         "costs, else the mean step cost); 'exact' tries every phase where a "
                         "position meets a cell")
+    parser.add_argument("--components", choices=("robots", "all"), default="robots",
+                        help="--coverage full: patrol the component the robots stand in "
+                        "(default), or every free component, each with its own walk and "
+                        "robots allocated to minimize the worst visit interval")
     add_json_argument(parser, "the plan", "docs/plan-schema.md")
     parser.add_argument("--plot", metavar="PATH", help="save a picture of the plan (PNG)")
 
@@ -114,8 +122,40 @@ def load_inputs(args: argparse.Namespace):
     return amap, costs
 
 
+def full_summary(plan) -> list[str]:
+    """The first lines of the summary of a ``--coverage full`` plan."""
+    info = plan.info
+    return [
+        f"map {plan.area.name}: {plan.area.shape[0]}x{plan.area.shape[1]} fine cells of "
+        f"{plan.area.tool_size:g} m; coverage full: {plan.covered.sum()} of "
+        f"{info['reachable_cells']} reachable free cells patrolled (stc: {info['stc_cells']}); "
+        f"{info['unreachable_cells']} free cells in {info['unreachable_components']} "
+        "components no robot can reach",
+        f"walk: {len(plan.cycle)} steps ({info['walk_revisits']} revisits), cost "
+        f"{plan.cycle.cost:.6g} s = {info['cost_over_lower_bound']:.4g} x lower bound "
+        f"{info['lower_bound']:.6g} s ({info['walk_method']}; stc cycle {info['stc_cost']:.6g} s)",
+    ]
+
+
+def _unsafe_counts(plan) -> list[str]:
+    """A warning line when deaths would leave a robot count the walk cannot hold."""
+    unsafe = sorted(set(range(1, plan.k)) - set(plan.info.get("safe_robot_counts", [])))
+    if not unsafe:
+        return []
+    return [f"  warning: after deaths, {unsafe} robots would meet on this walk "
+            "(simulate reports it as walk_conflicts and collisions)"]
+
+
 def summary(plan) -> str:
     info = plan.info
+    if info.get("coverage") == "full":
+        return "\n".join(full_summary(plan) + [
+            f"robots: {plan.k}, worst visit interval (period) {plan.period:.6g} s, bottleneck "
+            f"(last arrival) {plan.bottleneck:.6g} s, total arrival "
+            f"{info['total_arrival']:.6g} s"] + _unsafe_counts(plan) + [
+            f"  robot {r.robot}: start {r.start} -> walk[{r.cycle_index}] "
+            f"{tuple(int(v) for v in plan.cycle.cells[r.cycle_index])} arrives "
+            f"{r.arrival_time:.6g} s, waits {r.start_wait:.3g} s" for r in plan.robots])
     lines = [
         f"map {plan.area.name}: {plan.area.shape[0]}x{plan.area.shape[1]} fine cells of "
         f"{plan.area.tool_size:g} m; {plan.covered.sum()} patrolled, {plan.uncovered.sum()} "
@@ -147,8 +187,10 @@ def run(args: argparse.Namespace) -> int:
     plot = output_file(args.plot, "--plot", PLOT_EXTS, default_ext=".png")
     amap, costs = load_inputs(args)
     starts = parse_starts(args.starts)
+    if args.components == "all":
+        return run_components(args, amap, costs, starts)
     plan = plan_area(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
-                     bw=args.bw, progress=plan_progress())
+                     bw=args.bw, coverage=args.coverage, progress=plan_progress())
     if args.json != "-":
         print(summary(plan), flush=True)
     outputs = Outputs()
@@ -161,4 +203,35 @@ def run(args: argparse.Namespace) -> int:
                 and args.json != "-":
             print(f"plot: {plot}")
     outputs.finish()
+    return 0
+
+
+def run_components(args: argparse.Namespace, amap, costs, starts) -> int:
+    """``--components all``: one walk per free component, min-max robot allocation."""
+    from ..area.allocate import plan_components
+    from ..area.plan import to_json
+    from ..errors import UserError
+
+    if args.coverage != "full":
+        raise UserError("--components all needs --coverage full", "drop --coverage stc")
+    cp = plan_components(amap, k=args.robots, starts=starts, costs=costs, seed=args.seed,
+                         bw=args.bw)
+    if args.json:
+        emit_json({"schema": "mjpatrol.area-plan-components", "version": 1, **cp.info,
+                   "plans": [to_json(p) for p in cp.plans]}, args.json)
+    if args.json != "-":
+        info = cp.info
+        print(f"map {amap.name}: {len(cp.plans)} components patrolled "
+              f"({sum(info['component_cells'])} cells), {info['unpatrolled_cells']} free cells "
+              f"in {info['unpatrolled_components']} components left out")
+        walks = [round(c, 6) for c in info["walk_costs"]]
+        print(f"allocation {info['allocation']} of walks {walks} s: worst visit interval "
+              f"{cp.worst_interval:.6g} s (min-max allocation "
+              f"{info['minmax_allocation']}: {cp.minmax_worst:.6g} s)")
+        for i, p in enumerate(cp.plans):
+            print(f"component {i}: " + "; ".join(full_summary(p)[:2]).split("; ", 1)[1])
+    if args.plot:
+        from ..plots.area import plot_plan
+
+        plot_plan(cp.plans[0], args.plot)
     return 0

@@ -1,4 +1,4 @@
-"""The patrol controller: placement, deaths and events turned into robot timelines.
+"""The area scheduler: placement, deaths and events turned into robot timelines.
 
 Shared by the kinematic and MuJoCo executors: every decision (Initialization, robot death
 reorganization, PatrolEvent) is taken here, on :class:`~mjpatrol.sim.schedule.Timeline`
@@ -34,7 +34,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..area.events import Event, EventDecision, patrol_event
-from ..area.reorganize import lemma6_bound, reinitialize, respace_waits, spacing_error
+from ..area.reorganize import (
+    isolated_recovery,
+    lemma6_bound,
+    reinitialize,
+    respace_waits,
+    spacing_error,
+)
 from ..area.types import AreaPlan
 from ..errors import UserError
 from .kinematic import flat_of_cycle, legs_of_walks
@@ -42,6 +48,7 @@ from .reservation import Grid, Reservations, WalkRequest, placement_walks, plan_
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
+RECOVERIES = ("optimal", "printed")
 HOLD_REASON = "; a relay would finish late, so one robot handles the rest and its " \
     "followers wait behind it"
 
@@ -73,11 +80,12 @@ class Reorganization:
     optimal_wait: float = 0.0
     interrupted: bool = False
     spacing_error_before: float = 0.0
+    walk_conflicts: int = 0
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in (
             "robot", "time", "strategy", "survivors", "duration", "end", "bound",
-            "optimal_wait", "interrupted", "spacing_error_before")}
+            "optimal_wait", "interrupted", "spacing_error_before", "walk_conflicts")}
 
 
 @dataclass
@@ -113,7 +121,7 @@ class EventReport:
 
 @dataclass
 class RunPlan:
-    """Timelines of every robot plus what the controller decided."""
+    """Timelines of every robot plus what the scheduler decided."""
 
     timelines: list[Timeline]
     t_start_patrol: float
@@ -142,13 +150,17 @@ def _decision_dict(d: EventDecision) -> dict:
                         for k, v in d.numbers.items()}}
 
 
-class Controller:
+class AreaScheduler:
     """Builds the run's timelines decision by decision (see the module docstring)."""
 
-    def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None):
+    def __init__(self, plan: AreaPlan, t_end: float, strategy: str = "b", graph=None,
+                 recovery: str = "optimal"):
         if strategy not in STRATEGIES:
             raise UserError(f"unknown strategy {strategy!r}", "use --strategy a or b")
+        if recovery not in RECOVERIES:
+            raise UserError(f"unknown recovery {recovery!r}", "use optimal or printed")
         self.plan, self.t_end, self.strategy = plan, float(t_end), strategy
+        self.recovery = recovery
         self.cycle = plan.cycle
         self.L = len(plan.cycle)
         self.C = plan.cycle.cost
@@ -248,10 +260,12 @@ class Controller:
             s += self.L
 
     # ------------------------------------------------------------------ respacing
-    def respace(self, t: float) -> tuple[float, float]:
-        """Optimal wait-only respacing of the living robots from time t.
+    def respace(self, t: float, printed_r0: int | None = None) -> tuple[float, float]:
+        """Optimal wait-only respacing of the living robots from time t; with
+        ``printed_r0`` (the robot at the event) IsolatedRecovery (Alg. 7) as printed.
 
-        Returns (end of the last wait, D*). Waits are taken at each robot's committed cell.
+        Returns (end of the last wait, largest wait). Waits are taken at each robot's
+        committed cell.
         """
         ids = self.alive()
         for i in ids:
@@ -259,7 +273,10 @@ class Controller:
         if len(ids) <= 1:
             return t, 0.0
         x = np.array([self.virtual(i, t) for i in ids])
-        waits, d_star = respace_waits(x, self.C)
+        if printed_r0 is not None and printed_r0 in ids:
+            waits, d_star = isolated_recovery(x, self.C, ids.index(printed_r0))
+        else:
+            waits, d_star = respace_waits(x, self.C)
         end = t
         tol = 1e-9 * max(self.C, 1.0)
         for i, wj in zip(ids, waits):
@@ -294,6 +311,11 @@ class Controller:
             self.commit(i, t)
         reorg = Reorganization(robot, t, self.strategy, len(ids), bound=lemma6_bound(self.C))
         reorg.spacing_error_before = self.spacing_error(t)
+        if self.cycle.direction == "walk" and len(ids) > 1:
+            # a covering walk safe for k robots need not be for k - 1 (a revisit whose
+            # entries fall within one step mod the new spacing): counted, not avoided
+            from ..area.walk import walk_conflicts
+            reorg.walk_conflicts = len(walk_conflicts(self.cycle, len(ids), self.w))
         if self.strategy == "b" or len(ids) <= 1:
             end, d_star = self.respace(t)
             reorg.optimal_wait = d_star
@@ -384,6 +406,12 @@ class Controller:
                             "cycle",
                             "put events on patrolled cells")
         k = len(ids)
+        x_cap = None
+        if self.cycle.direction == "walk":  # a covering walk may enter l several times
+            from ..area.walk import event_occurrence, spacing_slack
+            l_idx, gap = event_occurrence(self.cycle, l_flat, k, self.w)
+            c_l = float(self.cycle.edge_cost[l_idx])
+            x_cap = max(0.0, min(gap - c_l, spacing_slack(self.cycle, k, self.w)))
         c_l = float(self.cycle.edge_cost[l_idx])
         nv = [self.next_visit(i, l_idx, t) for i in ids]
         cycle_eta = np.array([tv - t for _, tv in nv])
@@ -412,7 +440,7 @@ class Controller:
         # rounds that fit in the deadline *and* in the run (a horizon of 1e9 s is legal)
         horizon = min(sub.deadline, self.t_end - t)
         d = patrol_event(sub, k, self.C, c_l, cycle_eta, direct_eta, overlap,
-                         horizon=horizon)
+                         horizon=horizon, x_cap=x_cap)
         rep.decisions.append({"at": t, **_decision_dict(d)})
         d_short = float(np.min(np.minimum(shortest_eta, cycle_eta)))
         rep.decisions[-1]["numbers"]["d_min_shortest_path"] = d_short
@@ -450,7 +478,10 @@ class Controller:
         rep.handlers = rep.handlers + handlers
         rep.finished_at = finish
         self._active, self._active_until = rep, finish
-        end, d_star = self.respace(finish)
+        r0 = None
+        if self.recovery == "printed" and rep.outcome.startswith("isolated") and handlers:
+            r0 = max(handlers, key=lambda h: h[1] + h[2])[0]    # the robot at l at the end
+        end, d_star = self.respace(finish, r0)
         # respace() committed at finish: handling waits before it are in the pasts
         rep.recovery_time = end - finish
         rep.recovery_wait = d_star
@@ -714,7 +745,10 @@ class Controller:
 
 
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),
-             strategy: str = "b", graph=None) -> RunPlan:
-    """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first)."""
-    ctl = Controller(plan, duration, strategy, graph)
+             strategy: str = "b", graph=None, recovery: str = "optimal") -> RunPlan:
+    """All robots' timelines for a run of ``duration`` seconds from t = 0 (placement first).
+
+    ``recovery``: after an IsolatedEvent, "optimal" wait-only respacing (default) or
+    "printed" IsolatedRecovery (Algorithm 7, a reference to compare against)."""
+    ctl = AreaScheduler(plan, duration, strategy, graph, recovery)
     return ctl.run(list(kills), list(events))
