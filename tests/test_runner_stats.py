@@ -20,7 +20,8 @@ def test_z_test_is_its_definition(a, mu):
     a = np.asarray(a)
     res = z_test(a, mu)
     s = a.std(ddof=1)
-    if s == 0:
+    if np.ptp(a) == 0:  # equal values: the variance is exactly 0 (numpy may give 5e-15)
+        assert res.note == "zero variance"
         return
     z = (a.mean() - mu) / (s / math.sqrt(a.size))
     assert res.statistic == pytest.approx(z, rel=1e-9, abs=1e-9)
