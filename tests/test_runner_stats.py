@@ -20,7 +20,7 @@ def test_z_test_is_its_definition(a, mu):
     a = np.asarray(a)
     res = z_test(a, mu)
     s = a.std(ddof=1)
-    if np.ptp(a) == 0:  # equal values: the variance is exactly 0 (numpy may give 5e-15)
+    if np.ptp(a) == 0 or s == 0:  # equal values (numpy may give 5e-15) or an underflow
         assert res.note == "zero variance"
         return
     z = (a.mean() - mu) / (s / math.sqrt(a.size))
