@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import time
 
+from .validate import duration, positive_float, positive_int
+
 HELP = "benchmark the graph executor (12 robots, 1e5 s, broughton) and the TSP solver"
 
 TARGET_S = 2.0
@@ -14,12 +16,13 @@ TARGET_S = 2.0
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="broughton", help="graph for the executor rows")
-    parser.add_argument("--robots", type=int, default=12)
-    parser.add_argument("--duration", type=float, default=1e5, help="simulated seconds")
-    parser.add_argument("--speed", type=float, default=1.0, help="m/s")
+    parser.add_argument("--robots", type=positive_int(), default=12)
+    parser.add_argument("--duration", type=duration(), default=1e5, help="simulated seconds")
+    parser.add_argument("--speed", type=positive_float("m/s"), default=1.0, help="m/s")
     parser.add_argument("--strategies", default="cgg,stp,cr,gbs,sebs,hcr",
                         help="comma-separated strategies to time (first one is the headline)")
-    parser.add_argument("--repeats", type=int, default=2, help="best of this many runs")
+    parser.add_argument("--repeats", type=positive_int(100), default=2,
+                        help="best of this many runs")
     parser.add_argument("--no-tsp", action="store_true", help="skip the TSP table")
 
 
@@ -49,13 +52,18 @@ def run(args: argparse.Namespace) -> int:
     from ..graph.executor import execute
     from ..graph.io import load_map_graph
     from ..graph.run import Prepared, random_starts
-    from ..graph.strategies import make_policy
+    from ..graph.strategies import STRATEGIES, make_policy
     from ..graph.tsp import held_karp_bound, metric_closure, solve_tsp, walk_lower_bound
     from ..paths import MAPS_DIR
+    from .simulate_graph import check_log_size
 
-    if args.robots < 1 or not args.duration > 0 or not args.speed > 0:
-        raise UserError("robots, duration and speed must be > 0", "check the arguments")
+    names = args.strategies.split(",")
+    unknown = [n for n in names if n not in STRATEGIES]
+    if unknown:  # before the tour is prepared, not after the first rows
+        raise UserError(f"--strategies: unknown strategy {unknown[0]!r}",
+                        f"choose from {','.join(STRATEGIES)}")
     g, _ = load_map_graph(args.map)
+    check_log_size(g, args.robots, args.duration, args.speed)
     t = time.perf_counter()
     prep = Prepared(g)
     print(f"{g.name}: {g.n} vertices, {g.n_edges} edges; tour {prep.tour.length:.6g} m "
@@ -66,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"\n{'strategy':>9} {'events':>9} {'wall s':>8} {'CPU s':>8} {'+metrics s':>10} "
           f"{'us/event':>9} {'bare s':>7} {'x bare':>7} {'x real time':>11}  target")
     headline = None
-    for i, name in enumerate(args.strategies.split(",")):
+    for i, name in enumerate(names):
         best = cpu = None
-        for _ in range(max(1, args.repeats)):
+        for _ in range(args.repeats):
             pol = make_policy(name, prep.tour)
             t, c = time.perf_counter(), time.process_time()
             r = execute(g, pol, starts, args.duration, speed=args.speed, interference=False)
@@ -89,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
               f"{1e6 * best / max(r.events, 1):9.2f} {base:7.3f} {best / base:7.1f} "
               f"{args.duration / (best + dm):11.0f}  "
               f"{verdict}")
-    r = execute(g, make_policy(args.strategies.split(",")[0], prep.tour), starts,
+    r = execute(g, make_policy(names[0], prep.tour), starts,
                 args.duration, speed=args.speed, interference=True)
     print(f"(with --interference on: {r.events:,} events, {r.interference} interferences)")
     print(f"headline: {args.duration:g} simulated s with {args.robots} robots in <= "

@@ -6,7 +6,16 @@ from __future__ import annotations
 import argparse
 import math
 
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .validate import (
+    Outputs,
+    duration,
+    nonneg_float,
+    output_file,
+    positive_float,
+    positive_int,
+    seed,
+)
 
 HELP = "run a graph-patrol strategy (RR, CR, ..., CGG, STP) on a patrolling_sim graph"
 
@@ -18,18 +27,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="bundled map name (e.g. DIAG_labs), a .graph file (its .yaml "
                         "beside it gives the origin and the free-space check), or with "
                         "--grid-spacing a map YAML")
-    parser.add_argument("--grid-spacing", type=float, default=None, metavar="M",
+    parser.add_argument("--grid-spacing", type=positive_float("m"), default=None, metavar="M",
                         help="patrol a graph built from the map's free cells instead: one "
                         "vertex per free M x M block, 4-connected")
     parser.add_argument("--strategy", choices=ALL_STRATEGIES, required=True,
                         help="rr cr hcr hpcc cgg msp gbs sebs cbls dtag dtap stp, or stp-grid "
                         "(the area planner on the map, read at the graph's vertices)")
-    parser.add_argument("--robots", type=int, required=True, metavar="K")
+    parser.add_argument("--robots", type=positive_int(), required=True, metavar="K")
     parser.add_argument("--starts", metavar="v1,v2,...",
                         help="start vertex of each robot (default: K distinct seeded ones)")
-    parser.add_argument("--duration", type=float, required=True, metavar="T",
+    parser.add_argument("--duration", type=duration(), required=True, metavar="T",
                         help="simulated seconds")
-    parser.add_argument("--speed", type=float, default=1.0, metavar="V",
+    parser.add_argument("--speed", type=positive_float("m/s"), default=1.0, metavar="V",
                         help="robot speed in m/s (default 1)")
     parser.add_argument("--kill", action="append", default=[], metavar="ID@T",
                         help="robot ID dies at time T (repeatable)")
@@ -38,14 +47,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "respacing, none = carry on (default a)")
     parser.add_argument("--interference", action="store_true",
                         help="count interferences as patrolling_sim does")
-    parser.add_argument("--wait-penalty", type=float, default=0.0, metavar="S",
+    parser.add_argument("--wait-penalty", type=nonneg_float("s"), default=0.0, metavar="S",
                         help="with --interference: seconds the robot that counts one waits")
-    parser.add_argument("--warmup", type=float, default=None, metavar="S",
+    parser.add_argument("--warmup", type=nonneg_float("s"), default=None, metavar="S",
                         help="seconds left out of the metrics (default: one tour time, at "
                         "most T/2; for stp not before its patrol starts)")
-    parser.add_argument("--tool-size", type=float, default=0.5,
+    parser.add_argument("--tool-size", type=positive_float("m"), default=0.5,
                         help="stp-grid: fine cell side in metres (default 0.5)")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=seed(), default=0,
                         help="seed of the default starts and of random choices")
     add_json_argument(parser, "the results", "docs/baselines.md")
     parser.add_argument("--plot", metavar="PNG", help="save the map, graph and per-vertex "
@@ -95,6 +104,31 @@ def _grid_graph(source: str, spacing: float):
                            name=f"{image.name}@{spacing:g}m"), image
 
 
+#: Peak bytes per visit of a graph run with its metrics (measured: `grid`, cgg, 2 robots,
+#: 1.75e6 visits: 274 MB peak against 80 MB for a 60 s run, ~110 B each; rounded up).
+BYTES_PER_VISIT = 120
+#: Refuse runs whose visit log alone would pass this (bytes), as `simulate area` does.
+MAX_LOG_BYTES = 8 * 2**30
+
+
+def check_log_size(graph, k: int, duration: float, speed: float,
+                   step: float | None = None) -> None:
+    """Refuse a run whose events and visit log cannot fit in memory, before the work: each
+    robot reaches a vertex (one event, one visit) per edge it walks, so visits ~
+    k * duration * speed / mean edge length (``step``: the length of one move instead,
+    e.g. stp-grid's fine cell)."""
+    from ..errors import UserError
+
+    mean_edge = step or (float(graph.length.mean()) if graph.n_edges else 1.0)
+    visits = k * duration * speed / mean_edge
+    need = visits * BYTES_PER_VISIT
+    if need > MAX_LOG_BYTES:
+        fit = MAX_LOG_BYTES / BYTES_PER_VISIT * mean_edge / (k * speed)
+        raise UserError(f"--duration {duration:g} s means about {visits:.3g} visits "
+                        f"({need / 2**30:.3g} GiB of events and visit log)",
+                        f"give --duration <= {fit:.3g} s")
+
+
 def _text(res: dict) -> str:
     m = res["metrics"]
     tl = res["tour_length"]
@@ -122,26 +156,20 @@ def run(args: argparse.Namespace) -> int:
     from ..graph.io import load_map_graph
     from ..graph.run import simulate
 
-    for name in ("duration", "speed"):
-        v = getattr(args, name)
-        if not (v > 0 and math.isfinite(v)):
-            raise UserError(f"--{name} {v:g}", f"give a finite --{name} > 0")
-    if not (args.wait_penalty >= 0 and math.isfinite(args.wait_penalty)):
-        raise UserError(f"--wait-penalty {args.wait_penalty:g}", "give a penalty >= 0 s")
-    if args.robots < 1:
-        raise UserError(f"--robots {args.robots}", "give --robots K >= 1")
-    for path in (args.plot, args.json if args.json not in (None, "-") else None):
-        if path and not Path(path).resolve().parent.is_dir():
-            raise UserError(f"cannot write {path!r}: its folder does not exist",
-                            "create the folder or choose another path")
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise UserError(f"--plot {args.plot!r} is not a .png path", "give a PNG file name")
+    args.json = check_json_path(args.json)  # outputs checked before the work
+    plot = output_file(args.plot, "--plot", (".png",), default_ext=".png")
+    if args.warmup is not None and args.warmup >= args.duration:
+        raise UserError(f"--warmup {args.warmup:g} s leaves nothing of the {args.duration:g} s "
+                        "run to measure", f"give --warmup < {args.duration:g} or a longer "
+                        "--duration")
     kills = [parse_kill(s) for s in args.kill]
     starts = parse_starts(args.starts) if args.starts else None
     if args.grid_spacing is not None:
         graph, image = _grid_graph(args.map, args.grid_spacing)
     else:
         graph, image = load_map_graph(args.map)
+    check_log_size(graph, args.robots, args.duration, args.speed,
+                   args.tool_size if args.strategy == "stp-grid" else None)
     yaml = None
     if args.strategy == "stp-grid":
         p = Path(args.map)
@@ -154,14 +182,17 @@ def run(args: argparse.Namespace) -> int:
                         wait_penalty=args.wait_penalty, seed=args.seed, warmup=args.warmup,
                         death_strategy=args.death_strategy, tool_size=args.tool_size,
                         map_yaml=yaml)
-    if args.json:
-        emit_json(res, args.json)
     if args.json != "-":
-        print(_text(res))
-    if args.plot:
+        print(_text(res), flush=True)
+    outputs = Outputs()
+    if args.json:
+        outputs.attempt(f"--json {args.json}", lambda: emit_json(res, args.json))
+    if plot:
         from ..plots.graph import plot_graph_run
 
-        plot_graph_run(graph, image, log, res, args.plot)
-        if args.json != "-":
-            print(f"plot: {args.plot}")
+        done = outputs.attempt(f"--plot {plot}",
+                               lambda: plot_graph_run(graph, image, log, res, plot))
+        if done is not None and args.json != "-":
+            print(f"plot: {plot}")
+    outputs.finish()
     return 0
