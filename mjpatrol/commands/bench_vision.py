@@ -16,19 +16,21 @@ from __future__ import annotations
 import argparse
 import math
 
+from .validate import output_dir, positive_float, positive_int, seed
+
 HELP = "vision: patch range/bearing accuracy, detector speed, false positives, gaze tracking"
 
 BANDS = ((0.3, 0.5), (0.6, 1.0), (1.1, 1.5), (1.6, 2.0))  # m from the camera
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed(), default=0)
     parser.add_argument("--quick", action="store_true",
                         help="coarse sweep (0.3 m, 3 bearings), 500 distractor frames, "
                              "10 s gaze")
-    parser.add_argument("--fp-frames", type=int, default=10_000,
+    parser.add_argument("--fp-frames", type=positive_int(), default=10_000,
                         help="distractor frames for the false-positive count (default 10000)")
-    parser.add_argument("--gaze-seconds", type=float, default=30.0,
+    parser.add_argument("--gaze-seconds", type=positive_float("s", max=3600.0), default=30.0,
                         help="seconds of the curve-following gaze trial (default 30)")
     parser.add_argument("--renders", default="renders/showcase",
                         help="folder for vision_head_view.png and ir_top_view.png ('' skips)")
@@ -53,17 +55,7 @@ def _stats(samples, lo: float, hi: float):
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjpatrol.errors import UserError
-
-    if args.fp_frames < 1 or not (math.isfinite(args.gaze_seconds) and args.gaze_seconds > 0):
-        raise UserError("--fp-frames and --gaze-seconds must be positive",
-                        "pass e.g. --fp-frames 10000 --gaze-seconds 30")
-    if args.renders:
-        from pathlib import Path
-
-        out = Path(args.renders)
-        if out.exists() and not out.is_dir():
-            raise UserError(f"{out} is not a folder", "pass a folder to --renders, or ''")
+    out = output_dir(args.renders, "--renders") if args.renders else None  # before the work
     if args.quick:
         args.fp_frames, args.gaze_seconds = min(args.fp_frames, 500), min(args.gaze_seconds, 10)
 
@@ -137,13 +129,12 @@ def run(args: argparse.Namespace) -> int:
         sc = vt.ir_scan_trial(amplitude=max(amp, 1e-3), seed=args.seed)
         print(_row(label, f"{sc.detected}/{sc.obstacles} obstacles named, {sc.events} events, "
                    f"{sc.untagged_events} untagged", "", None))
-    if args.renders:
+    if out is not None:
         from mjpatrol.sim.mujoco.robots.aibo_perception_media import (
             render_head_view,
             render_ir_top_view,
         )
 
-        out.mkdir(parents=True, exist_ok=True)
         print(f"wrote {render_head_view(out / 'vision_head_view.png')}")
         print(f"wrote {render_ir_top_view(out / 'ir_top_view.png')}")
     return 0
