@@ -63,10 +63,16 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"mjpatrol: error: {message} (see '{self.prog} --help')\n")
 
 
-def _common() -> argparse.ArgumentParser:
+def _common(dest: str = "verbose") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--verbose", action="store_true", help="print tracebacks on errors")
+    p.add_argument("--verbose", dest=dest, action="store_true",
+                   help="print tracebacks on errors")
     return p
+
+
+#: Where each level's --verbose lands: a subparser copies all its defaults over its
+#: parent's namespace, so one shared dest would let the leaf's False erase a group's True.
+VERBOSE_DESTS = ("verbose", "verbose_group", "verbose_root")
 
 
 def _available(module: str) -> bool:
@@ -77,7 +83,7 @@ def _available(module: str) -> bool:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    common = _common()
+    common, group_common = _common(), _common("verbose_group")
     root = OneLineParser(
         prog="mjpatrol",
         description="A MuJoCo physics testbed for multi-robot frequency-based patrolling.",
@@ -98,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             if group not in groups:
                 gp = top.add_parser(group, help=GROUP_HELP[group],
-                                    description=GROUP_HELP[group], parents=[common])
+                                    description=GROUP_HELP[group], parents=[group_common])
                 groups[group] = gp.add_subparsers(dest="subcommand", metavar="SUBCOMMAND",
                                                   parser_class=OneLineParser)
                 gp.set_defaults(_group_parser=gp)
@@ -117,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exit_:  # --help, --version, or a one-line usage error (exit 2)
         code = exit_.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    args.verbose = bool(getattr(args, "verbose", False) or getattr(args, "verbose_root", False))
+    args.verbose = any(getattr(args, d, False) for d in VERBOSE_DESTS)
     run = getattr(args, "_run", None)
     if run is None:
         (getattr(args, "_group_parser", None) or parser).print_help()
