@@ -30,6 +30,8 @@ import math
 import os
 import time
 
+from .validate import finite_float, integer
+
 HELP = ("benchmark formation engines (kinematic: 3 robots with the synthetic camera; "
         "physics: 3 AIBOs, head cameras, OpenCV)")
 KINEMATIC_TARGET = 5000.0
@@ -37,10 +39,11 @@ KINEMATIC_TARGET = 5000.0
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--section", choices=("all", *SECTIONS), default="all")
-    parser.add_argument("--duration", type=float, default=300.0,
+    parser.add_argument("--duration", type=finite_float(1.0, 36000.0, unit="s"), default=300.0,
                         help="simulated seconds per kinematic run (300)")
-    parser.add_argument("--repeat", type=int, default=3, help="best of N timings (3)")
-    parser.add_argument("--physics-duration", type=float, default=20.0,
+    parser.add_argument("--repeat", type=integer(1, 100), default=3, help="best of N timings (3)")
+    parser.add_argument("--physics-duration", type=finite_float(6.0, 3600.0, unit="s"),
+                        default=20.0,
                         help="simulated seconds of the physics run (20)")
 
 
@@ -209,16 +212,6 @@ SECTIONS = {"kinematic": kinematic_section, "physics": physics_section}
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import UserError
-
-    if not (math.isfinite(args.duration) and 1.0 <= args.duration <= 36000):
-        raise UserError(f"--duration {args.duration!r} is out of range",
-                        "give 1..36000 simulated seconds")
-    if not (math.isfinite(args.physics_duration) and 6.0 <= args.physics_duration <= 3600):
-        raise UserError(f"--physics-duration {args.physics_duration!r} is out of range",
-                        "give 6..3600 simulated seconds (the window starts at 5 s)")
-    if not 1 <= args.repeat <= 100:
-        raise UserError(f"--repeat {args.repeat} is out of range", "give 1..100")
     ok = True
     for name, fn in SECTIONS.items():
         if args.section in ("all", name):
