@@ -28,7 +28,8 @@ from pathlib import Path
 
 #: Commands cheap enough to run with valid values (the others get hostile values only).
 LIGHT = {("plan", "area"), ("plan", "fence"), ("simulate", "area"), ("simulate", "fence"),
-         ("experiment", "report")}
+         ("experiment", "report"), ("simulate", "graph"), ("simulate", "formation"),
+         ("simulate", "course")}
 
 NUM_VALID = ["1", "2", "3", "0.5", "10"]
 NUM_BOUNDARY = ["0", "-0", "-1", "1e-9", "1e9", "1e12", "100000"]
@@ -40,7 +41,8 @@ REFUSED_BY_ALL = ["nan", "inf", "-inf", "abc", "", "1e400"]
 DEST_VALID = {"tool_size": ["0.5", "1"], "robots": ["1", "2", "3"], "duration": ["60", "300"],
               "length": ["2", "5.4"], "warmup": ["0", "10"], "seed": ["0", "1", "7"],
               "cell_size": ["0.5", "1"], "overlap": ["1", "2"], "bw": ["1", "exact", "0.5"],
-              "robot_size": ["0", "0.1"]}
+              "robot_size": ["0", "0.1"], "grid_spacing": ["2", "3"],
+              "strategy": ["cgg", "cr", "stp", "rr", "a", "b"]}
 #: Arguments a valid invocation usually needs although argparse does not require them.
 USUALLY_NEEDED = {"robots"}
 
@@ -160,7 +162,9 @@ def _values(action: argparse.Action, fx: Fixtures) -> tuple[list, list, list]:
     if dest == "engine":  # physics runs take minutes: fuzzed through their validation only
         return ["kinematic"], [], ["bogus", ""]
     if action.choices is not None and not isinstance(action.choices, dict):
-        return [str(c) for c in action.choices], [], ["bogus", ""]
+        valid = [c for c in DEST_VALID.get(dest, []) if c in action.choices] or \
+            [str(c) for c in action.choices]
+        return valid, [str(c) for c in action.choices], ["bogus", ""]
     if _is_number(action) or dest in ("bw",):
         return DEST_VALID.get(dest, NUM_VALID), NUM_BOUNDARY, NUM_HOSTILE
     if dest == "json":
@@ -184,6 +188,9 @@ def _values(action: argparse.Action, fx: Fixtures) -> tuple[list, list, list]:
         return [str(r / "spec.toml")], [str(r / "bad.toml")], fx.files_in()
     if dest == "dir":
         return [str(r / "sweep")], [str(r / "dir")], fx.files_in()
+    if dest == "course":  # `simulate formation` takes the first two, `simulate course` the rest
+        return ["straight", "turn:90", "diagonal", "right"], ["turn:0", "turn:720"], \
+            fx.files_in() + ["turn:nan", "turn:", "no_such_course"]
     if dest == "starts":
         return ["1,1", "3,4", "2,6"], ["0,0", "8,8"], ["a,b", "-1,-1", "1e9,0", "nan,1", ""]
     if dest == "kill":

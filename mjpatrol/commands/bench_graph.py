@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from .simulate_graph import MAX_ROBOTS, MAX_SPEED
 from .validate import duration, positive_float, positive_int
 
 HELP = "benchmark the graph executor (12 robots, 1e5 s, broughton) and the TSP solver"
@@ -16,9 +17,9 @@ TARGET_S = 2.0
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="broughton", help="graph for the executor rows")
-    parser.add_argument("--robots", type=positive_int(), default=12)
+    parser.add_argument("--robots", type=positive_int(MAX_ROBOTS), default=12)
     parser.add_argument("--duration", type=duration(), default=1e5, help="simulated seconds")
-    parser.add_argument("--speed", type=positive_float("m/s"), default=1.0, help="m/s")
+    parser.add_argument("--speed", type=positive_float("m/s", MAX_SPEED), default=1.0, help="m/s")
     parser.add_argument("--strategies", default="cgg,stp,cr,gbs,sebs,hcr",
                         help="comma-separated strategies to time (first one is the headline)")
     parser.add_argument("--repeats", type=positive_int(100), default=2,

@@ -17,6 +17,11 @@ from .validate import (
     seed,
 )
 
+#: A team or a pace beyond these is a typo, not an experiment (patrolling_sim robots walk
+#: below 1 m/s in teams of a dozen); they also keep a run's event count in reach.
+MAX_ROBOTS = 10_000
+MAX_SPEED = 1000.0
+
 HELP = "run a graph-patrol strategy (RR, CR, ..., CGG, STP) on a patrolling_sim graph"
 
 
@@ -33,12 +38,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", choices=ALL_STRATEGIES, required=True,
                         help="rr cr hcr hpcc cgg msp gbs sebs cbls dtag dtap stp, or stp-grid "
                         "(the area planner on the map, read at the graph's vertices)")
-    parser.add_argument("--robots", type=positive_int(), required=True, metavar="K")
+    parser.add_argument("--robots", type=positive_int(MAX_ROBOTS), required=True, metavar="K")
     parser.add_argument("--starts", metavar="v1,v2,...",
                         help="start vertex of each robot (default: K distinct seeded ones)")
     parser.add_argument("--duration", type=duration(), required=True, metavar="T",
                         help="simulated seconds")
-    parser.add_argument("--speed", type=positive_float("m/s"), default=1.0, metavar="V",
+    parser.add_argument("--speed", type=positive_float("m/s", MAX_SPEED), default=1.0, metavar="V",
                         help="robot speed in m/s (default 1)")
     parser.add_argument("--kill", action="append", default=[], metavar="ID@T",
                         help="robot ID dies at time T (repeatable)")
@@ -129,6 +134,26 @@ def check_log_size(graph, k: int, duration: float, speed: float,
                         f"give --duration <= {fit:.3g} s")
 
 
+#: Bytes per vertex pair of the metric closure (float64 lengths + int32 predecessors,
+#: with a copy's headroom).
+BYTES_PER_PAIR = 24
+#: Refuse graphs whose all-pairs closure alone would pass this (bytes).
+MAX_CLOSURE_BYTES = 2 * 2**30
+
+
+def check_graph_size(graph, option: str = "--grid-spacing") -> None:
+    """Refuse a graph whose all-pairs metric closure (n^2 pairs) cannot fit, before it is
+    computed: a fine --grid-spacing makes one vertex per free cell."""
+    from ..errors import UserError
+
+    need = graph.n ** 2 * BYTES_PER_PAIR
+    if need > MAX_CLOSURE_BYTES:
+        fit = int(math.sqrt(MAX_CLOSURE_BYTES / BYTES_PER_PAIR))
+        raise UserError(f"the graph has {graph.n:,} vertices: its all-pairs distances need "
+                        f"{need / 2**30:.3g} GiB", f"use a graph of at most {fit:,} vertices"
+                        + (f" (a larger {option})" if option else ""))
+
+
 def _text(res: dict) -> str:
     m = res["metrics"]
     tl = res["tour_length"]
@@ -168,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
         graph, image = _grid_graph(args.map, args.grid_spacing)
     else:
         graph, image = load_map_graph(args.map)
+    check_graph_size(graph, "--grid-spacing" if args.grid_spacing is not None else "")
     check_log_size(graph, args.robots, args.duration, args.speed,
                    args.tool_size if args.strategy == "stp-grid" else None)
     yaml = None
