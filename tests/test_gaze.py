@@ -65,4 +65,5 @@ def test_gaze_trial_keeps_the_patch_in_view_on_a_curve():
 @pytest.mark.parametrize("argv", [["--fp-frames", "0"], ["--gaze-seconds", "nan"]])
 def test_bench_vision_rejects_bad_numbers(argv, capsys):
     assert main(["bench", "vision", *argv]) == 2
-    assert "positive" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and argv[0] in err[0] and "give" in err[0], err
