@@ -1,11 +1,16 @@
 """Writing files so that a crash never leaves half of one: write a temporary file in the
-same folder, then rename it over the target (``os.replace`` is atomic on POSIX)."""
+same folder, then rename it over the target (``os.replace`` is atomic on POSIX); and
+reading TOML/YAML/JSON data files so that any parser's error is one UserError line."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
+
+from .errors import UserError
 
 
 def atomic_write(path: str | Path, text: str) -> Path:
@@ -26,3 +31,40 @@ def atomic_write(path: str | Path, text: str) -> Path:
             pass
         raise
     return path
+
+
+def toml_module(alternative: str = "JSON"):
+    """``tomllib`` (Python >= 3.11) or ``tomli``; UserError naming ``alternative`` (the
+    format to write instead) when neither is installed."""
+    try:
+        import tomllib  # Python >= 3.11
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError as err:
+            raise UserError("reading TOML on Python 3.10 needs tomli",
+                            f"pip install tomli, or write the file in {alternative}") from err
+    return tomllib
+
+
+def parse_data(path: str | Path, fmt: str, text: str | None = None,
+               toml_alternative: str = "JSON") -> Any:
+    """Parse ``text`` (``None``: read ``path``) as ``fmt`` ("toml", "yaml" or "json").
+    Any reader's or parser's error becomes one UserError line ``<path>: cannot parse: ...``."""
+    if fmt not in ("toml", "yaml", "json"):
+        raise ValueError(f"unknown data format {fmt!r}")  # a caller's bug, not the user's
+    try:
+        if text is None:
+            text = Path(path).read_text()
+        if fmt == "toml":
+            return toml_module(toml_alternative).loads(text)
+        if fmt == "yaml":
+            import yaml
+
+            return yaml.safe_load(text)
+        return json.loads(text)
+    except UserError:
+        raise
+    except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
+        raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
+                        "fix the syntax") from err

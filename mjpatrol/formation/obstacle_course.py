@@ -37,7 +37,6 @@ Three pure steps turn a course into a trial (no MuJoCo here; the physics arena i
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -47,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UserError
+from ..fileio import parse_data
 from ..paths import DATA_DIR
 
 COURSES_DIR = DATA_DIR / "courses"
@@ -140,27 +140,9 @@ def load_course(name_or_path: str | Path) -> Course:
         path = bundled
     if not path.exists():
         raise UserError(f"course file {path} does not exist", "check the path")
-    try:
-        text = path.read_text()
-        data = json.loads(text) if path.suffix.lower() == ".json" else _toml().loads(text)
-    except UserError:
-        raise
-    except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
-        raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
-                        "fix the syntax") from err
+    data = parse_data(path, "json" if path.suffix.lower() == ".json" else "toml",
+                      toml_alternative="JSON")
     return course_from_dict(data, source=str(path), default_name=path.stem)
-
-
-def _toml():
-    try:
-        import tomllib  # Python >= 3.11
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError as err:
-            raise UserError("reading TOML on Python 3.10 needs tomli",
-                            "pip install tomli, or write the course in JSON") from err
-    return tomllib
 
 
 def _number(value: Any, where: str, source: str, positive: bool = False) -> float:

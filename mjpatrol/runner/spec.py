@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from ..fileio import parse_data
 from . import registry
 from .seeds import canonical_json, run_id, run_seed
 
@@ -118,36 +119,11 @@ def load_spec(path: str | Path) -> Spec:
         raise UserError(f"cannot read spec {str(path)!r} ({type(err).__name__})",
                         "give a text .toml or .yaml spec") from None
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".toml":
-            data = _toml().loads(text)
-        elif suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text)
-        elif suffix == ".json":
-            data = json.loads(text)
-        else:
-            raise UserError(f"{path}: unknown spec format {suffix!r}",
-                            "use a .toml or .yaml file")
-    except UserError:
-        raise
-    except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
-        raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
-                        "fix the syntax") from err
+    fmt = {".toml": "toml", ".yaml": "yaml", ".yml": "yaml", ".json": "json"}.get(suffix)
+    if fmt is None:
+        raise UserError(f"{path}: unknown spec format {suffix!r}", "use a .toml or .yaml file")
+    data = parse_data(path, fmt, text=text, toml_alternative="YAML")
     return spec_from_dict(data, source=str(path), default_name=path.stem)
-
-
-def _toml():
-    try:
-        import tomllib  # Python >= 3.11
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError as err:
-            raise UserError("reading TOML on Python 3.10 needs tomli",
-                            "pip install tomli, or write the spec in YAML") from err
-    return tomllib
 
 
 def spec_from_dict(data: Any, source: str = "spec", default_name: str = "experiment") -> Spec:
