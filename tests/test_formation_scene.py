@@ -82,3 +82,23 @@ def test_a_column_formation_and_bad_inputs():
         build_formation_scene(triangle(), patch_colours=[(1, 0, 0, 1)])
     with pytest.raises(UserError):
         build_formation_scene(triangle(), obstacles=[Circle(1.0, 1.0, 0.0)])
+
+
+def test_each_obstacle_stands_at_its_own_height():
+    """Shapes that carry a height keep it (a course may mix low and tall obstacles); the
+    others get the scene's default. The geom's top is at its height, its bottom on the
+    floor."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class TallCircle(Circle):
+        height: float = math.inf
+
+    obstacles = (TallCircle(2.0, 1.0, 0.1, height=0.1), TallCircle(2.0, -1.0, 0.1, height=0.4),
+                 Rect(3.0, 0.0, 0.1, 0.1))
+    scene = build_formation_scene(triangle(), obstacles=obstacles, obstacle_height=0.25)
+    m, d = scene.model, scene.data
+    for g, want in zip(scene.obstacle_geoms, (0.1, 0.4, 0.25), strict=True):
+        half = m.geom_size[g][1] if m.geom_type[g] == 5 else m.geom_size[g][2]  # 5: cylinder
+        assert math.isclose(2 * half, want)
+        assert math.isclose(d.geom_xpos[g][2], want / 2)

@@ -7,7 +7,8 @@ import numpy as np
 from dm_control import mjcf
 
 from mjpatrol.sim.mujoco.robots.aibo import Aibo, AiboHandles, attach, make_arena
-from mjpatrol.sim.mujoco.robots.aibo_ir import IrMonitor, add_obstacle
+from mjpatrol.sim.mujoco.robots.aibo_ir import IrMonitor
+from mjpatrol.sim.mujoco.scenes.obstacles import add_obstacle
 from mjpatrol.vision.ir import detected, floor_range, is_floor_return, level_ray
 
 
@@ -15,8 +16,8 @@ def _scene(obstacles=(), tilt=0.0, other_robot_at=None):
     arena = make_arena()
     robot = Aibo(name="a")
     attach(arena, robot)
-    for name, pos, size in obstacles:
-        add_obstacle(arena, name, pos, size, rgba=(0.1, 0.5, 0.9, 1))
+    for name, (x, y), (hx, hy, hz) in obstacles:  # box half sizes, hz half the height
+        add_obstacle(arena, name, "box", x, y, (hx, hy), 2 * hz, rgba=(0.1, 0.5, 0.9, 1))
     if other_robot_at is not None:
         attach(arena, Aibo(name="b"), x=other_robot_at)
     ph = mjcf.Physics.from_mjcf_model(arena)

@@ -118,14 +118,10 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
 
     if engine == "mujoco":
         from ..sim.mujoco.formation import run_formation
-        from ..sim.mujoco.scenes.formation import OBSTACLE_HEIGHT, build_formation_scene
+        from ..sim.mujoco.scenes.formation import build_formation_scene
 
-        heights = {getattr(o, "height", OBSTACLE_HEIGHT) for o in course.obstacles}
-        if len(heights) > 1:
-            raise ValueError("the physics scene builder takes one obstacle height")
-        height = heights.pop() if heights else OBSTACLE_HEIGHT
-        scene = build_formation_scene(formation, obstacles=course.obstacles,
-                                      obstacle_height=min(height, 10.0))
+        # every obstacle keeps its own height (the shapes carry it, _engine_shapes)
+        scene = build_formation_scene(formation, obstacles=course.obstacles)
         log = run_formation(formation, course, controller, duration, noise=noise, seed=seed,
                             scene=scene, switch=_switch_params(timeout), wrap_follower=wrap,
                             video=video, progress=progress)

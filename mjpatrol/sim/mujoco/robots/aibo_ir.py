@@ -1,7 +1,8 @@
 """IR obstacle sensing in the MuJoCo scene: tagged obstacles and detection events.
 
-Obstacles are geoms named ``obstacle_<id>`` in geom group :data:`OBSTACLE_GROUP`
-(:func:`add_obstacle`). Each read, a robot gets only its (noisy, floor-rejected) ranges
+Obstacles are geoms named ``obstacle_<id>`` in geom group :data:`OBSTACLE_GROUP`, placed
+by :func:`mjpatrol.sim.mujoco.scenes.obstacles.add_obstacle` (the one tagging scheme).
+Each read, a robot gets only its (noisy, floor-rejected) ranges
 (:meth:`AiboHandles.ir`); for judging, :class:`IrMonitor` casts the same ray with
 ``mujoco.mj_ray`` restricted to the obstacle group and names the obstacle when it is the
 first thing the sensor's own ray hit.
@@ -18,34 +19,10 @@ from dm_control import mjcf
 
 from mjpatrol.vision.ir import IrEvent
 
+from ..scenes.obstacles import OBSTACLE_GROUP, obstacle_ids
 from .aibo import IR_SENSORS, AiboHandles
 
-OBSTACLE_GROUP = 1
-OBSTACLE_PREFIX = "obstacle_"
-
-
-def add_obstacle(arena: mjcf.RootElement, name: str, pos: Sequence[float],
-                 size: Sequence[float], rgba: Sequence[float] = (0.2, 0.6, 0.2, 1.0),
-                 kind: str = "box") -> mjcf.Element:
-    """A static obstacle (box half-sizes or cylinder (radius, half-height)) standing on the
-    floor at ``pos`` (x, y), tagged for ground-truth judging."""
-    half_h = size[2] if kind == "box" else size[1]
-    return arena.worldbody.add("geom", name=OBSTACLE_PREFIX + name, type=kind,
-                               size=list(size), pos=[pos[0], pos[1], half_h],
-                               rgba=list(rgba), group=OBSTACLE_GROUP)
-
-
-def obstacle_names(physics: mjcf.Physics) -> dict[int, str]:
-    """Geom id -> obstacle id for every tagged obstacle in the compiled model."""
-    m = physics.model.ptr
-    out = {}
-    for g in range(m.ngeom):
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-        base = name.rsplit("/", 1)[-1]
-        if base.startswith(OBSTACLE_PREFIX) and m.geom_group[g] == OBSTACLE_GROUP:
-            out[g] = base[len(OBSTACLE_PREFIX):]
-    return out
-
+__all__ = ["OBSTACLE_GROUP", "IrMonitor"]
 
 class IrMonitor:
     """Reads every robot's IR rangers and records :class:`IrEvent` for valid returns."""
@@ -55,7 +32,7 @@ class IrMonitor:
         self.physics = physics
         self.robots = list(robots)
         self.rng = rng
-        self.names = obstacle_names(physics)
+        self.names = obstacle_ids(physics.model.ptr)
         self._group = np.zeros(6, dtype=np.uint8)
         self._group[OBSTACLE_GROUP] = 1
         self._geomid = np.zeros(1, dtype=np.int32)

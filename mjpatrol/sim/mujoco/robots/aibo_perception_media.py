@@ -13,8 +13,9 @@ from dm_control import mjcf
 
 from mjpatrol.locomotion.head import scan_tilt
 
+from ..scenes.obstacles import add_obstacle
 from .aibo import Aibo, AiboHandles, attach, make_arena
-from .aibo_ir import IrMonitor, add_obstacle
+from .aibo_ir import IrMonitor
 from .aibo_vision import VisionSensor, true_patch_polar
 from .aibo_vision_trials import look_tilt, make_scene
 
@@ -58,9 +59,9 @@ def render_ir_top_view(path: Path, size: int = 360) -> Path:
     arena = make_arena()
     robot = Aibo(name="scout")
     attach(arena, robot)
-    add_obstacle(arena, "box", (0.75, 0.35), (0.1, 0.1, 0.15), (0.2, 0.6, 0.9, 1))
-    add_obstacle(arena, "brick", (0.7, -0.05), (0.05, 0.12, 0.05), (0.9, 0.2, 0.2, 1))
-    add_obstacle(arena, "post", (0.9, -0.5), (0.06, 0.2), (0.3, 0.8, 0.3, 1), kind="cylinder")
+    add_obstacle(arena, "box", "box", 0.75, 0.35, (0.1, 0.1), 0.3, rgba=(0.2, 0.6, 0.9, 1))
+    add_obstacle(arena, "brick", "box", 0.7, -0.05, (0.05, 0.12), 0.1, rgba=(0.9, 0.2, 0.2, 1))
+    add_obstacle(arena, "post", "cylinder", 0.9, -0.5, (0.06,), 0.4, rgba=(0.3, 0.8, 0.3, 1))
     ph = mjcf.Physics.from_mjcf_model(arena)
     h = AiboHandles.from_physics(ph, robot)
     h.reset_home(ph)

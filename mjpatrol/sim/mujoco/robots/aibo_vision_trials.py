@@ -18,10 +18,10 @@ from mjpatrol.locomotion.gaze import GazeController, GazeParams, pan_for
 from mjpatrol.vision.detector import PatchColour, find_blobs
 from mjpatrol.vision.tracker import PatchTracker
 
+from ..scenes.obstacles import add_obstacle
 from .aibo import Aibo, AiboHandles, attach, make_arena
 from .aibo_camera import NATIVE_SIZE, HeadCamera
 from .aibo_control import AiboDriver, LocomotionConfig, run
-from .aibo_ir import add_obstacle
 from .aibo_vision import (
     VisionSensor,
     calibrate,
@@ -63,8 +63,8 @@ def make_scene(config: LocomotionConfig | None = None, seed: int = 0,
     if obstacles:
         for i, (name, rgba) in enumerate(DISTRACTORS):
             ang = 2 * math.pi * i / len(DISTRACTORS)
-            add_obstacle(arena, name, (3.0 * math.cos(ang), 3.0 * math.sin(ang)),
-                         (0.12, 0.12, 0.1 + 0.03 * i), rgba)
+            add_obstacle(arena, name, "box", 3.0 * math.cos(ang), 3.0 * math.sin(ang),
+                         (0.12, 0.12), 2 * (0.1 + 0.03 * i), rgba=rgba)
     physics = mjcf.Physics.from_mjcf_model(arena)
     drivers = []
     for i, r in enumerate((leader, follower)):
@@ -300,12 +300,12 @@ def ir_scan_trial(seconds: float = 8.0, speed: float = 0.15, amplitude: float = 
     arena = make_arena()
     robot = Aibo(name="scout")
     attach(arena, robot)
-    layout = (("left_box", (0.7, 0.45), (0.1, 0.1, 0.15)),
-              ("right_box", (1.1, -0.5), (0.1, 0.1, 0.2)),
-              ("brick", (1.5, 0.3), (0.06, 0.1, 0.05)),
-              ("far_box", (1.9, -0.4), (0.12, 0.12, 0.15)))
-    for name, pos, size in layout:
-        add_obstacle(arena, name, pos, size)
+    layout = (("left_box", (0.7, 0.45), (0.1, 0.1), 0.3),  # name, centre, half sizes, height
+              ("right_box", (1.1, -0.5), (0.1, 0.1), 0.4),
+              ("brick", (1.5, 0.3), (0.06, 0.1), 0.1),
+              ("far_box", (1.9, -0.4), (0.12, 0.12), 0.3))
+    for name, (x, y), half, height in layout:
+        add_obstacle(arena, name, "box", x, y, half, height, rgba=(0.2, 0.6, 0.2, 1.0))
     physics = mjcf.Physics.from_mjcf_model(arena)
     h = AiboHandles.from_physics(physics, robot)
     h.reset_home(physics)

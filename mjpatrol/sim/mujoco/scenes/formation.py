@@ -30,7 +30,7 @@ import numpy as np
 from ....formation.geometry import Pose
 from ....formation.shape import Formation
 from ..robots.aibo import Aibo, AiboHandles, attach, make_arena
-from ..robots.aibo_ir import OBSTACLE_GROUP, add_obstacle
+from .obstacles import OBSTACLE_GROUP, add_obstacle
 
 #: Rear-patch colours (RGBA, emission 1) by robot id: orange (the leader of Fig 9.1),
 #: blue, green, magenta, yellow, cyan; HSV hues 20°, 220°, 130°, 300°, 55°, 185°.
@@ -39,8 +39,8 @@ PATCH_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (0.9, 0.1, 0.8, 1.0), (1.0, 0.9, 0.1, 1.0), (0.1, 0.9, 0.9, 1.0))
 
 #: Obstacles are in geom group OBSTACLE_GROUP (1; robots use 2 for visuals, 3 for
-#: collision, the floor 0), named ``obstacle_<i>`` (robots.aibo_ir, whose IrMonitor
-#: names the obstacle an IR ray hit).
+#: collision, the floor 0), named ``obstacle_<i>`` (scenes.obstacles.add_obstacle, the tagging
+#: that robots.aibo_ir's IrMonitor reads to name the obstacle an IR ray hit).
 __all__ = ["OBSTACLE_GROUP", "PATCH_COLOURS", "FormationScene", "build_formation_scene"]
 OBSTACLE_HEIGHT = 0.25  # m: above the head IR rangers (~0.2 m) so both see an obstacle
 OBSTACLE_RGBA = (0.55, 0.5, 0.45, 1.0)  # grey-brown, saturation 0.18: never a patch colour
@@ -132,8 +132,9 @@ def build_formation_scene(formation: Formation, leader_pose: Pose = (0.0, 0.0, 0
 
 
 def _add_obstacles(arena, obstacles: Sequence, height: float) -> list[str]:
-    """Circles and rectangles as tagged obstacles (:func:`..robots.aibo_ir.add_obstacle`);
-    returns their geom names."""
+    """Circles and rectangles as tagged obstacles (:func:`.obstacles.add_obstacle`), each
+    its own ``height`` when it carries a finite positive one, else ``height``; returns
+    their geom names."""
     from ....errors import UserError
 
     names = []
@@ -143,16 +144,14 @@ def _add_obstacles(arena, obstacles: Sequence, height: float) -> list[str]:
         if hasattr(ob, "r"):
             if not ob.r > 0:
                 raise UserError(f"obstacle {i}: radius {ob.r} m", "give a radius > 0")
-            geom = add_obstacle(arena, str(i), (ob.x, ob.y), (ob.r, height_i / 2),
-                                OBSTACLE_RGBA, kind="cylinder")
+            geom = add_obstacle(arena, str(i), "cylinder", ob.x, ob.y, (ob.r,), height_i,
+                                rgba=OBSTACLE_RGBA)
         elif hasattr(ob, "hx"):
             if not (ob.hx > 0 and ob.hy > 0):
                 raise UserError(f"obstacle {i}: half sizes {ob.hx}, {ob.hy} m",
                                 "give half sizes > 0")
-            geom = add_obstacle(arena, str(i), (ob.cx, ob.cy), (ob.hx, ob.hy, height_i / 2),
-                                OBSTACLE_RGBA, kind="box")
-            yaw = getattr(ob, "yaw", 0.0)
-            geom.quat = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            geom = add_obstacle(arena, str(i), "box", ob.cx, ob.cy, (ob.hx, ob.hy), height_i,
+                                getattr(ob, "yaw", 0.0), OBSTACLE_RGBA)
         else:
             raise UserError(f"obstacle {i} is neither a circle nor a rectangle: {ob!r}",
                             "use mjpatrol.formation.course.Circle or Rect")

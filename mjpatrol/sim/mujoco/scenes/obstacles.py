@@ -30,23 +30,31 @@ OBSTACLE_PREFIX = "obstacle_"
 IR_GEOMGROUP = np.array([1, 1, 0, 1, 0, 0], dtype=np.uint8)
 
 
+def add_obstacle(root, oid: str, shape: str, x: float, y: float, size: Sequence[float],
+                 height: float, yaw: float = 0.0,
+                 rgba: Sequence[float] = OBSTACLE_RGBA):
+    """One static obstacle standing on the floor of an mjcf ``root``, tagged for judging
+    (named ``obstacle_<oid>``, geom group :data:`OBSTACLE_GROUP`); returns the geom.
+
+    ``shape`` "box" (``size`` = half extents along its own x, y) or "cylinder"
+    (``size`` = (radius,)); ``height`` m tall; ``yaw`` rad. Every obstacle of every scene
+    (courses, formation scenes, IR and vision trials) is placed by this one function."""
+    if shape not in ("box", "cylinder"):
+        raise ValueError(f"obstacle shape {shape!r}: box or cylinder")
+    half_h = height / 2.0
+    size = (size[0], half_h) if shape == "cylinder" else (size[0], size[1], half_h)
+    quat = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+    return root.worldbody.add(
+        "geom", name=f"{OBSTACLE_PREFIX}{oid}", type=shape, size=size, pos=(x, y, half_h),
+        quat=quat, rgba=tuple(rgba), group=OBSTACLE_GROUP, contype=3, conaffinity=3)
+
+
 def add_obstacles(root, obstacles: Course | Sequence[Obstacle],
                   rgba: Sequence[float] = OBSTACLE_RGBA) -> list:
     """Add one tagged static geom per obstacle to an mjcf ``root``; return the geoms."""
     obs = obstacles.obstacles if isinstance(obstacles, Course) else obstacles
-    geoms = []
-    for ob in obs:
-        half_h = ob.height / 2.0
-        if ob.shape == "cylinder":
-            size = (ob.size[0], half_h)
-        else:
-            size = (ob.size[0], ob.size[1], half_h)
-        quat = (math.cos(ob.yaw / 2), 0.0, 0.0, math.sin(ob.yaw / 2))
-        geoms.append(root.worldbody.add(
-            "geom", name=f"{OBSTACLE_PREFIX}{ob.id}", type=ob.shape, size=size,
-            pos=(ob.x, ob.y, half_h), quat=quat, rgba=tuple(rgba), group=OBSTACLE_GROUP,
-            contype=3, conaffinity=3))
-    return geoms
+    return [add_obstacle(root, ob.id, ob.shape, ob.x, ob.y, ob.size, ob.height, ob.yaw, rgba)
+            for ob in obs]
 
 
 def obstacle_ids(model) -> dict[int, str]:
