@@ -21,6 +21,8 @@ import time
 
 import numpy as np
 
+from .benchtime import best_times, load_average
+from .benchtime import row as _row
 from .validate import positive_int
 
 HELP = "benchmark the analytic fence model (10^5 points, every o) and the kinematic executor"
@@ -37,24 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _best(fn, repeat: int) -> float:
     """Best wall time of ``repeat`` runs."""
-    return _best2(fn, repeat)[0]
-
-
-def _best2(fn, repeat: int) -> tuple[float, float]:
-    """Best (wall, CPU) seconds of ``repeat`` runs. On a shared machine the CPU time of
-    this process is what an idle machine's wall time would be."""
-    wall = cpu = np.inf
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall = min(wall, time.perf_counter() - t0)
-        cpu = min(cpu, time.process_time() - c0)
-    return wall, cpu
-
-
-def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
-    verdict = "" if ok is None else ("PASS" if ok else "MISS")
-    return f"{name:<46} {value:>12} {ratio:>12} {target:>10} {verdict:>5}"
+    return best_times(fn, repeat)[0]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -93,14 +78,11 @@ def run(args: argparse.Namespace) -> int:
                 iv = iv[~np.isnan(iv)]
                 iv.mean(), iv.max(), iv.std()
 
-    t_ours, c_ours = _best2(ours, args.repeat)
+    t_ours, c_ours = best_times(ours, args.repeat)
     t_bare = _best(bare, args.repeat)
     t_loop = _best(loop, 1) * args.points / n_sub
-    import os
-
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"fence model: {args.points} points x o = 1..{r}, t = 6 s, d = 1.5 x^0.5 "
-          f"(load average {load:.1f} on {os.cpu_count()} cores)")
+          f"({load_average()})")
     print(_row("row", "time", "ratio", "target", None))
     print(_row("model series + criteria (ours), wall", f"{t_ours:.3f} s", "1.00x", "<= 1 s",
                t_ours <= 1.0))

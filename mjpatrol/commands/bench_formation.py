@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import time
+
+from .benchtime import best_times, load_average, row
 
 HELP = ("benchmark formation engines (kinematic: 3 robots with the synthetic camera; "
         "physics: 3 AIBOs, head cameras, OpenCV)")
@@ -44,19 +45,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="simulated seconds of the physics run (20)")
 
 
-def _best2(fn, repeat: int) -> tuple[float, float]:
-    wall = cpu = math.inf
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall = min(wall, time.perf_counter() - t0)
-        cpu = min(cpu, time.process_time() - c0)
-    return wall, cpu
-
-
 def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
-    verdict = "" if ok is None else ("PASS" if ok else "MISS")
-    return f"{name:<48} {value:>12} {ratio:>14} {target:>10} {verdict:>5}"
+    return row(name, value, ratio, target, ok, widths=(48, 12, 14, 10))
 
 
 def bare_motion(n: int, steps: int, dt: float = 0.1, tau: float = 0.182) -> None:
@@ -95,17 +85,15 @@ def kinematic_section(args: argparse.Namespace) -> bool:
     course = parse_course("turn:30")
     T = args.duration
     steps = int(round(T / 0.1))
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"kinematic formation engine: triangle (3 robots), course turn:30, {T:g} s "
-          f"simulated, 10 Hz control, noise 20 %, best of {args.repeat} "
-          f"(load average {load:.1f} on {os.cpu_count()} cores)")
+          f"simulated, 10 Hz control, noise 20 %, best of {args.repeat} ({load_average()})")
     print(_row("row", "sim/wall", "ratio to bare", "target", None))
-    w_bare, c_bare = _best2(lambda: bare_motion(3, steps), args.repeat)
+    w_bare, c_bare = best_times(lambda: bare_motion(3, steps), args.repeat)
     print(_row("bare motion of 3 unicycles (baseline)", f"{T / w_bare:.0f}x", "1.00x", "-",
                None))
     ok = True
     for ctl in ("visual", "communication", "multiplexing", "fusing", "adaptive"):
-        w, c = _best2(lambda ctl=ctl: run_formation_kinematic(f, course, ctl, T, noise=20.0,
+        w, c = best_times(lambda ctl=ctl: run_formation_kinematic(f, course, ctl, T, noise=20.0,
                                                               seed=0), args.repeat)
         target = ctl == "visual"
         passed = T / c >= KINEMATIC_TARGET if target else None
@@ -154,10 +142,9 @@ def physics_section(args: argparse.Namespace) -> bool:
     from ..sim.mujoco.formation import TIMING_PARTS, run_formation
 
     T = args.physics_duration
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"physics formation: triangle of 3 AIBOs in MuJoCo, 2 head cameras 160x120 at "
           f"10 Hz + OpenCV tracker, visual control, course straight, {T:g} s simulated, "
-          f"best of {args.repeat} (load average {load:.1f} on {os.cpu_count()} cores)")
+          f"best of {args.repeat} ({load_average()})")
     print(_row("row", "sim/wall", "ratio to bare", "target", None))
     best = None
     for _ in range(args.repeat):

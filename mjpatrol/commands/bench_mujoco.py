@@ -21,9 +21,9 @@ fastest of each counts (the usual timeit practice: the minimum is the least dist
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
+from .benchtime import load_average, row
 from .validate import duration, positive_int, seed
 
 HELP = "benchmark the MuJoCo executor against bare mj_step, and rendering per frame"
@@ -122,8 +122,7 @@ def reuse_cost(runs: int, duration: float, overlap: int, seed: int
 
 
 def _row(name: str, value: str, ratio: str, target: str, ok: bool | None) -> str:
-    verdict = "" if ok is None else ("PASS" if ok else "MISS")
-    return f"{name:<44} {value:>16} {ratio:>10} {target:>12} {verdict:>5}"
+    return row(name, value, ratio, target, ok, widths=(44, 16, 10, 12))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -154,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"3 RV-400 robots, FOP o={args.overlap}, {sim:.0f} s simulated, {steps} physics "
           f"steps of {fr.log.meta['timestep'] * 1000:.0f} ms, control every "
           f"{fr.log.meta['control_dt'] * 1000:.0f} ms; fastest of {len(loops)} alternating "
-          f"runs; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+          f"runs; {load_average()}")
     print(_row("row", "absolute", "ratio", "target", None))
     print(_row("executor loop: real-time factor", f"{loop:.2f} s wall",
                f"{rtf:.0f}x", ">= 100x", rtf >= 100))

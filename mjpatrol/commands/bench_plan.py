@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import time
 
+from .benchtime import best_times
 from .validate import positive_int, seed
 
 HELP = "benchmark the area planner (Generate_Cycle, Initialization, bottleneck assignment)"
@@ -27,12 +27,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def best_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(max(1, repeats)):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+    """Best wall seconds of ``repeats`` (at least one) runs of ``fn``."""
+    return best_times(fn, max(1, repeats))[0]
 
 
 def row(name: str, ours: float, base: float | None, base_name: str, target: str,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from .benchtime import load_average
 from .validate import positive_float, positive_int, seed
 
 HELP = "benchmark the kinematic area executor with metrics (16 robots, 256x256, 10 periods)"
@@ -76,7 +77,6 @@ def run(args: argparse.Namespace) -> int:
     t_plan = time.perf_counter() - t
     print(f"plan (not timed below): {args.size}x{args.size}, {args.robots} robots, cycle "
           f"{plan.cycle.cost:.6g} s, {t_plan:.2f} s")
-    import os
 
     best, cpu, n_vis = None, None, 0
     for _ in range(max(1, args.repeats)):
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     base = best_time(lambda: bare(plan, args.periods), args.repeats)
     name = f"simulate+metrics {args.robots} robots {args.size}x{args.size}, " \
         f"{args.periods:g} periods"
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (a shared "
+    print(f"{load_average()} (a shared "
           "machine: CPU time is the fairer row)")
     for label, value in (("wall", best), ("CPU", cpu)):
         print(f"{name + ' (' + label + ')':<54} {value:7.3f} s  {value / base:6.2f}x bare "
