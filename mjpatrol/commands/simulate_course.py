@@ -5,32 +5,27 @@ which they hit, how far they were from their slots (docs/experiments.md, "Chapte
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from ..errors import UserError
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .simulate_formation import add_control_arguments
+from .validate import finite_float
 
 HELP = "walk an obstacle course in formation and count undetected and hit obstacles"
-CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("course", help="a bundled course (right, left, diagonal, sim_course, "
                         "right_low) or a course .toml/.json file")
-    parser.add_argument("--controller", choices=CONTROLLERS, default="multiplexing")
-    parser.add_argument("--noise", type=float, default=20.0, metavar="P",
-                        help="motion noise level in percent (default 20)")
-    parser.add_argument("--timeout", type=float, default=8.0, metavar="S",
-                        help="open-loop period of multiplexing/fusing (s; the seed's 8)")
-    parser.add_argument("--height", type=float, default=0.0, metavar="M",
+    add_control_arguments(parser, 20.0, "motion noise level in percent (default 20)")
+    parser.add_argument("--height", type=finite_float(0.0, 10.0, unit="m"), default=0.0,
+                        metavar="M",
                         help="replace every obstacle's height (m; 0 keeps the course's)")
     parser.add_argument("--no-avoid", action="store_true",
                         help="followers do not step around what they detect")
     parser.add_argument("--chest-ir", action="store_true",
                         help="a level forward chest ranger counts too (default: head only)")
-    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
-    parser.add_argument("--seed", type=int, default=0)
     add_json_argument(parser, "the trial's metrics", "docs/experiments.md")
     parser.add_argument("--video", metavar="MP4",
                         help="--engine mujoco: follow camera with the followers' head views")
@@ -40,19 +35,13 @@ def run(args: argparse.Namespace) -> int:
     from ..formation.obstacle_course import load_course
     from ..scenarios.ch9 import obstacle_trial
 
-    for name, v, lo, hi in (("--noise", args.noise, 0.0, 100.0),
-                            ("--timeout", args.timeout, 1e-3, 600.0),
-                            ("--height", args.height, 0.0, 10.0)):
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise UserError(f"{name} {v!r} is out of range", f"give a number in [{lo:g}, {hi:g}]")
     if args.video:
         if args.engine != "mujoco":
             raise UserError("--video needs the physics engine", "add --engine mujoco")
         if not args.video.lower().endswith(".mp4"):
             raise UserError(f"--video {args.video!r} should end in .mp4",
                             "e.g. --video renders/diagonal.mp4")
-    if args.json not in (None, "-") and not args.json.lower().endswith(".json"):
-        raise UserError(f"--json {args.json!r} should end in .json", "e.g. --json run.json")
+    args.json = check_json_path(args.json)
     load_course(args.course)  # one-line error for a bad course before any work
     m = obstacle_trial(args.course, args.controller, args.noise, args.seed, args.timeout,
                        not args.no_avoid, args.height, args.engine, args.chest_ir,

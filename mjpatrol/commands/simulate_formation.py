@@ -5,66 +5,57 @@ their ideal slots (ground truth). JSON schema: docs/formation-schema.md."""
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
-from pathlib import Path
 
 from ..errors import UserError
-from .output import add_json_argument, emit_json
+from .output import add_json_argument, check_json_path, emit_json
+from .validate import duration, finite_float, output_file, seed
 
 HELP = "walk a formation (visual, communication, multiplexing, fusing, adaptive control)"
 CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
+def add_control_arguments(parser: argparse.ArgumentParser, noise_default: float,
+                          noise_help: str) -> None:
+    """The options every Chapter 9 formation run shares (also ``simulate course``):
+    --controller, --noise, --timeout, --engine, --seed, each checked by argparse."""
     parser.add_argument("--controller", choices=CONTROLLERS, default="multiplexing")
+    parser.add_argument("--noise", type=finite_float(0.0, 100.0, unit="%"),
+                        default=noise_default, metavar="P", help=noise_help)
+    parser.add_argument("--timeout", type=finite_float(0.0, 600.0, unit="s", min_open=True),
+                        default=8.0, metavar="S",
+                        help="open-loop period of multiplexing/fusing (s; the seed's 8)")
+    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
+    parser.add_argument("--seed", type=seed(), default=0)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_control_arguments(parser, 0.0, "motion noise level in percent (Chapter 9.3.2: 0, 20, 40)")
     parser.add_argument("--course", default="turn:90", metavar="straight|turn:DEG|FILE",
                         help="straight, turn:DEG (20 s straight, turn in place, on) or a "
                              "course JSON file (docs/formations.md)")
     parser.add_argument("--formation", metavar="FILE",
                         help="formation JSON (default: the triangle of Fig 9.1, 0.6 m)")
-    parser.add_argument("--noise", type=float, default=0.0, metavar="P",
-                        help="motion noise level in percent (Chapter 9.3.2: 0, 20, 40)")
-    parser.add_argument("--timeout", type=float, default=8.0, metavar="S",
-                        help="open-loop period of multiplexing/fusing (s; the seed's 8)")
-    parser.add_argument("--tolerance", type=float, default=0.05, metavar="M",
+    parser.add_argument("--tolerance", type=finite_float(0.0, 1.0, unit="m", min_open=True),
+                        default=0.05, metavar="M",
                         help="switch to communication within this distance of the slot (m)")
-    parser.add_argument("--formation-tolerance", type=float, default=0.10, metavar="M",
-                        help="'in formation' when the true error is at most this (m)")
-    parser.add_argument("--latency", type=float, default=0.05, help="message latency (s)")
-    parser.add_argument("--drop", type=float, default=0.0,
+    parser.add_argument("--formation-tolerance",
+                        type=finite_float(0.0, 5.0, unit="m", min_open=True), default=0.10,
+                        metavar="M", help="'in formation' when the true error is at most this (m)")
+    parser.add_argument("--latency", type=finite_float(0.0, 5.0, unit="s"), default=0.05,
+                        help="message latency (s)")
+    parser.add_argument("--drop", type=finite_float(0.0, 0.99), default=0.0,
                         help="probability that a message is lost")
-    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
-    parser.add_argument("--duration", type=float, metavar="T",
+    parser.add_argument("--duration", type=duration(3600.0), metavar="T",
                         help="simulated seconds (default: the course + 20 s; straight 40 s)")
-    parser.add_argument("--seed", type=int, default=0)
     add_json_argument(parser, "the run", "docs/formation-schema.md")
     parser.add_argument("--plot", metavar="PNG",
                         help="trajectories, slots and error against time with modes shaded")
     parser.add_argument("--video", metavar="MP4", help="--engine mujoco: a follow-camera video")
 
 
-def _number(value: float, name: str, lo: float, hi: float, lo_open: bool = False) -> float:
-    ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
-    if not ok:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-        raise UserError(f"{name} {value!r} is out of range", f"give a number in {rng}")
-    return value
-
-
-def _output(path: str | None, name: str, suffixes: tuple[str, ...]) -> None:
-    if path is None or path == "-":
-        return
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise UserError(f"{name} {path!r} should end in {' or '.join(suffixes)}",
-                        f"e.g. {name} renders/formation{suffixes[0]}")
-    parent = p.parent if str(p.parent) else Path(".")
-    if parent.exists() and not os.access(parent, os.W_OK):
-        raise UserError(f"cannot write {name} {path!r}", "choose a writable folder")
-    if p.is_dir():
-        raise UserError(f"{name} {path!r} is a folder", "give a file name")
+def _path(p) -> str | None:
+    return None if p is None else str(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,18 +64,9 @@ def run(args: argparse.Namespace) -> int:
     from ..formation.metrics import formation_summary
     from ..formation.shape import load_formation, triangle
 
-    _number(args.noise, "--noise", 0.0, 100.0)
-    _number(args.timeout, "--timeout", 0.0, 600.0, lo_open=True)
-    _number(args.tolerance, "--tolerance", 0.0, 1.0, lo_open=True)
-    _number(args.formation_tolerance, "--formation-tolerance", 0.0, 5.0, lo_open=True)
-    _number(args.latency, "--latency", 0.0, 5.0)
-    _number(args.drop, "--drop", 0.0, 0.99)
-    if args.duration is not None:
-        _number(args.duration, "--duration", 0.0, 3600.0, lo_open=True)
-    if args.json not in (None, "-"):
-        _output(args.json, "--json", (".json",))
-    _output(args.plot, "--plot", (".png", ".pdf", ".svg"))
-    _output(args.video, "--video", (".mp4",))
+    args.json = check_json_path(args.json)
+    args.plot = _path(output_file(args.plot, "--plot", (".png", ".pdf", ".svg")))
+    args.video = _path(output_file(args.video, "--video", (".mp4",)))
     if args.video and args.engine != "mujoco":
         raise UserError("--video needs the physics engine", "add --engine mujoco")
     formation = load_formation(args.formation) if args.formation else triangle()
