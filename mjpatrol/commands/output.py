@@ -36,6 +36,25 @@ def emit_json(obj: object, dest: str, indent: int | None = None) -> None:
         atomic_write(dest, text + "\n")
 
 
+def json_option(doc: object, dest: str | None, outputs=None) -> bool:
+    """Write ``--json``'s document when asked (``dest`` None: not asked) and say whether it
+    went to stdout, where it replaces the text summary (the command then returns 0).
+    Without ``outputs`` it is compact on stdout and indented in a file; with a
+    :class:`~mjpatrol.commands.validate.Outputs` it is indented and a failing write is
+    recorded there (on stdout, ``outputs.finish()`` reports what failed before)."""
+    if not dest:
+        return False
+    if outputs is None:
+        emit_json(doc, dest, indent=None if dest == "-" else 1)
+    else:
+        outputs.attempt(f"--json {dest}", lambda: emit_json(doc, dest, indent=1))
+    if dest != "-":
+        return False
+    if outputs is not None:
+        outputs.finish()
+    return True
+
+
 def _finite(obj):
     """``obj`` with non-finite floats as None and numpy scalars as Python numbers."""
     if isinstance(obj, float):

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from ..errors import UserError
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, json_option
 from .validate import PLOT_EXTS, Outputs, nonneg_float, output_file, positive_float, positive_int
 
 HELP = "plan a fence patrol (FOP): segments, trajectories, predicted criteria, best overlap"
@@ -152,11 +152,8 @@ def run(args: argparse.Namespace) -> int:
             sim.pieces, layout, plot, title=f"FOP o = {o}, r = {layout.r} (two periods)"))
         if done is not None:
             out["plot"] = str(done)
-    if args.json:
-        outputs.attempt(f"--json {args.json}", lambda: emit_json(out, args.json, indent=1))
-        if args.json == "-":
-            outputs.finish()
-            return 0
+    if json_option(out, args.json, outputs):
+        return 0
     print(f"fence {layout.length:.3f} m, {layout.r} robots, overlap {o}; segment time "
           f"{layout.segment_time:.3f} s, period {period:.3f} s")
     for s in out["segments"]:

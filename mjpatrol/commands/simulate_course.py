@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from ..errors import UserError
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, json_option
 from .simulate_formation import add_control_arguments
 from .validate import finite_float
 
@@ -50,10 +50,8 @@ def run(args: argparse.Namespace) -> int:
            "noise": args.noise, "timeout": args.timeout, "seed": args.seed, **m}
     if args.video:
         doc["video"] = args.video
-    if args.json is not None:
-        emit_json(doc, args.json, indent=None if args.json == "-" else 1)
-        if args.json == "-":
-            return 0
+    if json_option(doc, args.json):
+        return 0
     und = "n/a" if m["undetected"] is None else f"{m['undetected']:.2f}"
     err = "n/a" if m["mean_abs_error"] is None else f"{m['mean_abs_error']:.3f} m"
     print(f"{args.controller} on {args.course} ({args.engine}), noise {args.noise:g} %, "

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from ..errors import UserError
-from .output import check_json_path, emit_json
+from .output import check_json_path, json_option
 from .plan_fence import _f, add_fence_args, fence_from_args, fence_json, segments_json
 from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file, seed
 
@@ -181,11 +181,8 @@ def run(args: argparse.Namespace) -> int:
                                                            + plot.suffix)))
         if done is not None and bars is not None:
             out["plot"], out["plot_intervals"] = str(done), str(bars)
-    if args.json:
-        outputs.attempt(f"--json {args.json}", lambda: emit_json(out, args.json, indent=1))
-        if args.json == "-":
-            outputs.finish()
-            return 0
+    if json_option(out, args.json, outputs):
+        return 0
     print(f"{args.engine} {args.strategy}: {layout.r} robots, overlap {o}, {duration:.1f} s "
           f"(warm-up {warmup:.1f} s), {len(log)} visits")
     def fmt(v: float | None) -> str:

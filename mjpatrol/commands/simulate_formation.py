@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from ..errors import UserError
-from .output import add_json_argument, check_json_path, emit_json
+from .output import add_json_argument, check_json_path, json_option
 from .validate import duration, finite_float, output_file, seed
 
 HELP = "walk a formation (visual, communication, multiplexing, fusing, adaptive control)"
@@ -103,10 +103,8 @@ def run(args: argparse.Namespace) -> int:
         doc["plot"] = str(formation_plot(log, doc, args.plot))
     if args.video:
         doc["video"] = args.video
-    if args.json is not None:
-        emit_json(doc, args.json, indent=None if args.json == "-" else 1)
-        if args.json == "-":
-            return 0
+    if json_option(doc, args.json):
+        return 0
     w0, w1 = doc["window"]
     print(f"{doc['controller']} on {doc['course']} ({args.engine}), noise {args.noise:g} %, "
           f"seed {args.seed}, window [{w0:.1f}, {w1:.1f}] s")
