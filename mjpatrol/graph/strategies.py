@@ -42,6 +42,13 @@ def _pixel_costs(g: PatrolGraph) -> dict[tuple[int, int], float]:
     return out
 
 
+def _pixels_per_metre(g: PatrolGraph) -> float:
+    """Scale from path lengths (m) to the .graph's pixel units: total pixel cost over total
+    length when the .graph gives pixel costs, else 1 / resolution."""
+    return g.pixel_cost.sum() / g.length.sum() if g.pixel_cost is not None \
+        else 1.0 / g.resolution
+
+
 # --------------------------------------------------------------------------- reactive
 
 
@@ -368,9 +375,7 @@ class DTAGreedy(_PathFollower):
     def reset(self, graph, starts, speed, rng):
         super().reset(graph, starts, speed, rng)
         self.d, self.pred = metric_closure(graph)
-        scale = graph.pixel_cost.sum() / graph.length.sum() if graph.pixel_cost is not None \
-            else 1.0 / graph.resolution
-        self.dpx = self.d * scale
+        self.dpx = self.d * _pixels_per_metre(graph)
         self.last = np.full(graph.n, -100.0)    # idleness 100 s at t = 0
         self.origin = graph.xy[np.asarray(starts)]
         self.goal = [-1] * self.k
@@ -423,9 +428,7 @@ class DTAPartition(_PathFollower):
     def reset(self, graph, starts, speed, rng):
         super().reset(graph, starts, speed, rng)
         self.d, self.pred = metric_closure(graph)
-        scale = graph.pixel_cost.sum() / graph.length.sum() if graph.pixel_cost is not None \
-            else 1.0 / graph.resolution
-        self.dpx = self.d * scale
+        self.dpx = self.d * _pixels_per_metre(graph)
         self.last = np.full(graph.n, -self.BIG)
         self.owner = [-1] * graph.n
         self.dpx_rows = self.dpx.tolist()
