@@ -29,7 +29,7 @@ def emit_json(obj: object, dest: str, indent: int | None = None) -> None:
     never sees half a file). NaN and infinities become null: the file is always valid JSON."""
     from .validate import atomic_write
 
-    text = json.dumps(_finite(obj), indent=indent, allow_nan=False)
+    text = json.dumps(json_safe(obj), indent=indent, allow_nan=False)
     if dest == "-":
         sys.stdout.write(text + "\n")
     else:
@@ -55,16 +55,17 @@ def json_option(doc: object, dest: str | None, outputs=None) -> bool:
     return True
 
 
-def _finite(obj):
-    """``obj`` with non-finite floats as None and numpy scalars as Python numbers."""
+def json_safe(obj):
+    """``obj`` with non-finite floats as None and numpy scalars as Python numbers (valid
+    JSON: no NaN or Infinity)."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return _finite(obj.item())
+        return json_safe(obj.item())
     return obj
 
 

@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from .output import add_json_argument, check_json_path, emit_json, plan_progress
+from .output import add_json_argument, check_json_path, emit_json, json_safe, plan_progress
 from .validate import PLOT_EXTS, VIDEO_EXTS, Outputs, duration, nonneg_float, output_file
 
 HELP = "execute an area patrol (kinematic or MuJoCo) with deaths and events; measure it"
@@ -104,19 +104,6 @@ def parse_event(text: str, plan, duration: float):
     return Event((r, c), t, T, tau)
 
 
-def _clean(obj):
-    """JSON without NaN/Infinity: those become null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return _clean(obj.item())
-    return obj
-
-
 def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
              engine: str = "kinematic", seed: int = 0, warmup: float | None = None,
              video: str | None = None, height=None) -> dict:
@@ -189,7 +176,7 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
                   if math.isfinite(e.finished_at)] + [warm])
     if last < duration:
         out["metrics_after_last_disturbance"] = metrics.summary(log, warmup=last)
-    return _clean(out), rp, log
+    return json_safe(out), rp, log
 
 
 #: Peak bytes per visit of a kinematic run with its metrics (measured: `grid`, k = 2,
