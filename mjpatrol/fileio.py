@@ -1,10 +1,12 @@
 """Writing files so that a crash never leaves half of one: write a temporary file in the
 same folder, then rename it over the target (``os.replace`` is atomic on POSIX); and
-reading TOML/YAML/JSON data files so that any parser's error is one UserError line."""
+reading TOML/YAML/JSON data files so that any parser's error is one UserError line; and
+:func:`json_safe`, what every JSON writer passes its document through."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -68,3 +70,17 @@ def parse_data(path: str | Path, fmt: str, text: str | None = None,
     except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
         raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
                         "fix the syntax") from err
+
+
+def json_safe(obj):
+    """``obj`` with non-finite floats as None and numpy scalars as Python numbers (valid
+    JSON: no NaN or Infinity)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        return json_safe(obj.item())
+    return obj

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
+
+from ..fileio import json_safe
 
 
 def add_json_argument(parser: argparse.ArgumentParser, what: str, schema: str) -> None:
@@ -54,19 +55,6 @@ def json_option(doc: object, dest: str | None, outputs=None) -> bool:
         outputs.finish()
     return True
 
-
-def json_safe(obj):
-    """``obj`` with non-finite floats as None and numpy scalars as Python numbers (valid
-    JSON: no NaN or Infinity)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return json_safe(obj.item())
-    return obj
 
 
 def plan_progress(stream=None):

@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import metrics
 from ..errors import UserError
+from ..fileio import json_safe
 from ..visits import VisitLog
 from .executor import execute
 from .io import PatrolGraph
@@ -153,19 +154,7 @@ def simulate(graph: PatrolGraph, strategy: str, k: int, duration: float, *,
         if res["lower_bound"] > 0 and m["idleness_max"] == m["idleness_max"] else None
     res["metrics"]["idleness_max_over_cycle_bound"] = m["idleness_max"] / res["cycle_bound"] \
         if res["cycle_bound"] > 0 and m["idleness_max"] == m["idleness_max"] else None
-    return _clean(res), log
-
-
-def _clean(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return _clean(obj.item())
-    return obj
+    return json_safe(res), log
 
 
 def stp_grid_log(graph: PatrolGraph, map_yaml, k: int, duration: float, speed: float,
