@@ -8,13 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from ..area.types import AreaPlan
+from .common import pyplot, save_figure
 
 
 def _figure(plan: AreaPlan, ax=None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     h, w = plan.area.shape
     if ax is None:
@@ -68,28 +66,15 @@ def _figure(plan: AreaPlan, ax=None):
 
 def plot_plan(plan: AreaPlan, path: str | Path) -> Path:
     """Save the plan's picture (PNG) to ``path``; parent folders are created."""
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig, _ = _figure(plan)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_coverage_comparison(stc: AreaPlan, full: AreaPlan, path: str | Path,
                              dpi: int = 110) -> Path:
     """``--coverage stc`` above ``--coverage full`` for the same map (PNG), each titled with
     its patrolled / free cell counts (amber: free but not patrolled)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    plt = pyplot()
     h, w = stc.area.shape
     scale = 10.0 / max(h, w)
     fig, axes = plt.subplots(2, 1, figsize=(w * scale + 1.0, 2 * h * scale + 1.6), dpi=dpi)
@@ -105,7 +90,4 @@ def plot_coverage_comparison(stc: AreaPlan, full: AreaPlan, path: str | Path,
                      f"{n} of {n_free} free cells patrolled ({100 * n / n_free:.0f} %){extra}",
                      fontsize=8)
         ax.legend().set_visible(False)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..area.types import AreaPlan
 from ..visits import VisitLog
+from .common import pyplot, save_figure
 
 
 def interval_grid(log: VisitLog, shape: tuple[int, int]) -> np.ndarray:
@@ -25,13 +26,8 @@ def plot_execution(plan: AreaPlan, log: VisitLog, timelines, path: str | Path,
                    reorganizations=(), events=(), title: str | None = None,
                    max_points: int = 4000) -> Path:
     """Save the two-panel figure to ``path`` (PNG); returns the path."""
-    import matplotlib
+    plt = pyplot()
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 5), dpi=130,
                                    gridspec_kw={"width_ratios": [1, 1.4]})
     h, w = plan.area.shape
@@ -81,7 +77,4 @@ def plot_execution(plan: AreaPlan, log: VisitLog, timelines, path: str | Path,
         ax1.legend(fontsize=7, loc="upper right")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -11,6 +11,8 @@ import numpy as np
 from ..fence import model
 from ..fence.motion import ErrorModel, LinearError, MotionModel
 from ..fence.polyline import FenceLayout, Polyline
+from .common import pyplot as _plt
+from .common import save_figure
 
 # Section 8.2.3 setting: RV-400-like robots, 3 robots on a 5.40 m mock fence, t ~ 6 s.
 # The text gives neither v nor d(x) in numbers: we take v = 0.1 m/s (the slow end of a
@@ -22,21 +24,8 @@ RV400_ERROR: ErrorModel = LinearError(2.5)
 RV400_SIZE = 0.35
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, bbox_inches="tight")
-    _plt().close(fig)
-    return path
+    return save_figure(fig, path, bbox_tight=True)
 
 
 def space_time(pieces, layout: FenceLayout, path: str | Path, t0: float = 0.0,

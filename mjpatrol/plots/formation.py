@@ -9,7 +9,8 @@ import numpy as np
 
 from ..formation.course import Circle
 from ..formation.metrics import slot_errors
-from .fence import _plt, _save
+from .common import pyplot as _plt
+from .common import save_figure
 
 MODE_COLOURS = {"visual": "#cfe8cf", "communication": "#cfdcf0", "reacquire": "#f6e3b4",
                 "search": "#f3c6c6", "lost": "#f3c6c6"}
@@ -69,4 +70,4 @@ def formation_plot(log, summary: dict, path: str | Path) -> Path:
             a.set_xlabel("time (s)")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in MODE_COLOURS.values()]
     fig.legend(handles, list(MODE_COLOURS), loc="upper right", fontsize=8, ncol=5)
-    return _save(fig, path)
+    return save_figure(fig, path, bbox_tight=True)

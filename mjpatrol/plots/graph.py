@@ -6,18 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .common import pyplot, save_figure
+
 
 def plot_graph_run(graph, image, log, res: dict, path: str | Path) -> Path:
     """The map, the patrol graph with each vertex coloured by its worst visit interval,
     and the per-vertex worst intervals against the two bounds."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from ..metrics import interval_stats, window
 
-    path = Path(path)
     st = interval_stats(window(log, res["warmup"]))
     worst = st["max"]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 5), dpi=120,
@@ -43,22 +41,15 @@ def plot_graph_run(graph, image, log, res: dict, path: str | Path) -> Path:
     ax1.set_xlabel("vertex")
     ax1.set_ylabel("worst visit interval (s)")
     ax1.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_baselines(rows: list[dict], map_name: str, path: str | Path) -> Path:
     """Average idleness (patrolling_sim's, at visits; SimPatrol's, over time) and worst
     idleness against k, one line per strategy (rows: means over seeds, keys strategy,
     k, idleness_avg, idleness_time_avg, idleness_max, cycle_bound)."""
-    import matplotlib
+    plt = pyplot()
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), dpi=110)
     strategies = sorted({r["strategy"] for r in rows})
     palette = plt.get_cmap("tab20").colors
@@ -85,7 +76,4 @@ def plot_baselines(rows: list[dict], map_name: str, path: str | Path) -> Path:
         ax.set_ylabel(f"{title} (s)")
         ax.set_title(f"{map_name}: {title}")
     axes[2].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
