@@ -5,6 +5,7 @@ a short video of the physics walk (renders/aibo_head_camera.png, renders/aibo_wa
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -16,19 +17,24 @@ from .aibo_camera import NATIVE_SIZE, HeadCamera
 from .aibo_control import AiboDriver, LocomotionConfig, run
 
 
-def leader_follower(gap: float = 0.5, config: LocomotionConfig | None = None):
-    """A leader ``gap`` m ahead (+x) of a follower, both facing +x; returns physics, drivers."""
+def leader_follower(gap: float = 0.5, config: LocomotionConfig | None = None, seed: int = 0,
+                    decorate: Callable[[mjcf.RootElement], object] | None = None):
+    """A leader (orange patch) ``gap`` m ahead (+x) of a follower (blue), both facing +x in
+    the home stance; returns physics, [leader driver, follower driver] (seeds ``seed``,
+    ``seed + 1``). ``decorate(arena)`` adds to the arena before it is compiled."""
     arena = make_arena()
     leader = Aibo(name="leader", patch_rgba=(1.0, 0.35, 0.0, 1.0))
     follower = Aibo(name="follower", patch_rgba=(0.1, 0.4, 1.0, 1.0))
     attach(arena, leader, x=gap)
     attach(arena, follower, x=0.0)
+    if decorate is not None:
+        decorate(arena)
     physics = mjcf.Physics.from_mjcf_model(arena)
     drivers = []
     for i, r in enumerate((leader, follower)):
         h = AiboHandles.from_physics(physics, r)
         h.reset_home(physics)
-        drivers.append(AiboDriver(physics, h, config, seed=i))
+        drivers.append(AiboDriver(physics, h, config, seed=seed + i))
     return physics, drivers
 
 

@@ -22,6 +22,7 @@ from ..scenes.obstacles import add_obstacle
 from .aibo import Aibo, AiboHandles, attach, make_arena
 from .aibo_camera import NATIVE_SIZE, HeadCamera
 from .aibo_control import AiboDriver, LocomotionConfig, run
+from .aibo_media import leader_follower
 from .aibo_vision import (
     VisionSensor,
     calibrate,
@@ -55,22 +56,13 @@ def make_scene(config: LocomotionConfig | None = None, seed: int = 0,
                obstacles: bool = True) -> Scene:
     """Leader and follower on the floor, distractor obstacles around (away from the path
     ahead), one native-size sensor camera, the patch colour calibrated on a render."""
-    arena = make_arena()
-    leader = Aibo(name="leader", patch_rgba=(1.0, 0.35, 0.0, 1.0))
-    follower = Aibo(name="follower", patch_rgba=(0.1, 0.4, 1.0, 1.0))
-    attach(arena, leader, x=0.9)
-    attach(arena, follower)
-    if obstacles:
+    def distractors(arena) -> None:
         for i, (name, rgba) in enumerate(DISTRACTORS):
             ang = 2 * math.pi * i / len(DISTRACTORS)
             add_obstacle(arena, name, "box", 3.0 * math.cos(ang), 3.0 * math.sin(ang),
                          (0.12, 0.12), 2 * (0.1 + 0.03 * i), rgba=rgba)
-    physics = mjcf.Physics.from_mjcf_model(arena)
-    drivers = []
-    for i, r in enumerate((leader, follower)):
-        h = AiboHandles.from_physics(physics, r)
-        h.reset_home(physics)
-        drivers.append(AiboDriver(physics, h, config, seed=seed + i))
+
+    physics, drivers = leader_follower(0.9, config, seed, distractors if obstacles else None)
     cam = HeadCamera(physics, *NATIVE_SIZE)
     lead, fol = drivers
     physics.data.qpos[fol.h.head_qpos[2]] = 0.12
