@@ -68,22 +68,7 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
     decomp = area if isinstance(area, Decomposition) else decompose(area)
     amap = decomp.area
     costs = uniform_costs(amap.shape) if costs is None else validate_costs(costs, amap.free)
-    if starts is None:
-        if k is None:
-            raise UserError("neither a robot count nor start cells given", "pass --robots K")
-        if k <= 0:
-            raise UserError(f"{k} robots", "give --robots K with K >= 1")
-    else:
-        starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
-        if k is not None and k != starts.shape[0]:
-            raise UserError(f"{k} robots but {starts.shape[0]} start cells",
-                            "give one --starts cell per robot")
-        k = starts.shape[0]
-        cells, counts = np.unique(starts, axis=0, return_counts=True)
-        if (counts > 1).any():
-            r, c = (int(v) for v in cells[np.argmax(counts > 1)])
-            raise UserError(f"start cell ({r}, {c}) is given to {int(counts.max())} robots",
-                            "give each robot its own start cell")
+    k, starts = _robot_count(k, starts)
     if coverage == "full":
         return plan_full(decomp, costs, k, starts, seed, bw)
     tell("cycle: spanning tree and Hamiltonian cycle")
@@ -123,6 +108,8 @@ def plan_area(area: AreaMap | Decomposition, k: int | None = None,
 
 
 def _robot_count(k: int | None, starts) -> tuple[int, np.ndarray | None]:
+    """(robot count, start cells as an (k, 2) array or None); UserError when they disagree,
+    a count is missing or not positive, or two robots share a start cell."""
     if starts is None:
         if k is None:
             raise UserError("neither a robot count nor start cells given", "pass --robots K")
