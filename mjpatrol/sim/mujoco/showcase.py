@@ -92,10 +92,9 @@ def fence_demo(out: Path, seed: int = 0, periods: float = 3.0, video: bool = Tru
 
 
 def _fence_plot(rows: list[dict], path: Path) -> Path:
-    import matplotlib
+    from ...plots.common import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     keys = ["physics", "new model (t + d)", "old model (t only)"]
     labels = ["physics (MuJoCo)", "new model: t + d(x)", "old model: t only"]
@@ -109,11 +108,7 @@ def _fence_plot(rows: list[dict], path: Path) -> Path:
     axes[0].set_ylabel("time between visits (s)")
     axes[1].legend(fontsize=7)
     fig.suptitle("FOP o = 1, 3 RV-400-like robots, 5.40 m fence", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def demo_area_map():
@@ -180,10 +175,9 @@ def area_demo(out: Path, seed: int = 0, robots: int = 3, periods: float = 2.0,
 
 
 def _area_plot(area, plan, run, path: Path) -> Path:
-    import matplotlib
+    from ...plots.common import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     h, w = area.shape
     d = area.tool_size
@@ -200,11 +194,7 @@ def _area_plot(area, plan, run, path: Path) -> Path:
     ax.set_title(f"physics patrol: interval {run.measured_period():.1f} s, "
                  f"plan {plan.period:.1f} s")
     ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def physics_demo(out: str | Path = "renders", seed: int = 0, video: bool = True,
