@@ -64,10 +64,9 @@ def test_assisted_fallback_tracks_speed_exactly():
 
 
 def test_bench_rejects_bad_speeds(capsys):
-    # checked while parsing (the shared validation layer): argparse exits 2 with one line
-    with pytest.raises(SystemExit) as err:
-        main(["bench", "quadruped", "--speeds", "0.5"])
-    assert err.value.code == 2
+    # checked while parsing (the shared validation layer): exit code 2 with one line
+    # (cli.main returns argparse's exit code, it does not raise SystemExit)
+    assert main(["bench", "quadruped", "--speeds", "0.5"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "speeds" in lines[0], lines
 
