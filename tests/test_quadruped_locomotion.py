@@ -117,7 +117,9 @@ def test_open_loop_speed_excess_comes_from_soft_leg_servos():
     from mjpatrol.locomotion.gait import GaitParams
     from mjpatrol.sim.mujoco.robots.aibo_control import run
 
-    cfg = LocomotionConfig(speed_feedback=False,
+    # at the 4 ms tick it was measured at: with the default 10 ms tick the stepped joint
+    # targets add their own excess (kp 40 read 1.116 there; docs/quadruped.md)
+    cfg = LocomotionConfig(speed_feedback=False, control_dt=0.004,
                            gait=GaitParams(calibration=((0.0, 1.0), (1.0, 1.0))))
     ratio = {}
     for kp in (12.0, 40.0):
