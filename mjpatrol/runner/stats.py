@@ -69,7 +69,7 @@ def z_test(a: Sequence[float], b: Sequence[float] | float,
     if a.size < 2:
         return TestResult(math.nan, math.nan, int(a.size), _mean(a), _mean(b_arr), "n < 2")
     var = _var(a) / a.size + _var(b_arr) / b_arr.size
-    diff = float(a.mean() - b_arr.mean())
+    diff = _mean(a) - _mean(b_arr)
     if var == 0:
         z = 0.0 if diff == 0 else math.copysign(math.inf, diff)
         return TestResult(z, _degenerate(diff, alternative), int(a.size), float(a.mean()),
@@ -86,7 +86,7 @@ def t_test(a: Sequence[float], b: Sequence[float] | float, alternative: str = "t
     b_arr = np.atleast_1d(np.asarray(b, dtype=float))
     if a.size < 2:
         return TestResult(math.nan, math.nan, int(a.size), _mean(a), _mean(b_arr), "n < 2")
-    diff = float(a.mean() - b_arr.mean())
+    diff = _mean(a) - _mean(b_arr)
     spread_b = _var(b_arr)
     if _var(a) == 0 and spread_b == 0:
         z = 0.0 if diff == 0 else math.copysign(math.inf, diff)
@@ -96,7 +96,7 @@ def t_test(a: Sequence[float], b: Sequence[float] | float, alternative: str = "t
         warnings.simplefilter("ignore", RuntimeWarning)
         if b_arr.size == 1 or (spread_b == 0 and not equal_var):
             # Welch's test against a constant sample is exactly the one-sample test.
-            res = stats.ttest_1samp(a, float(b_arr.mean()), alternative=alternative)
+            res = stats.ttest_1samp(a, _mean(b_arr), alternative=alternative)
         else:
             res = stats.ttest_ind(a, b_arr, equal_var=equal_var, alternative=alternative)
     return TestResult(float(res.statistic), float(res.pvalue), int(a.size), float(a.mean()),
@@ -109,4 +109,8 @@ def _var(x: np.ndarray) -> float:
 
 
 def _mean(x: np.ndarray) -> float:
-    return float(x.mean()) if x.size else math.nan
+    """Mean; exactly the value for equal values (numpy's 3 x 0.95 averages to 0.9500000000000001,
+    which made a constant sample differ from the same number)."""
+    if not x.size:
+        return math.nan
+    return float(x[0]) if np.ptp(x) == 0 else float(x.mean())
