@@ -14,7 +14,15 @@ Each control step (``dt``, default 0.1 s = 10 Hz) at time t:
    lag τ with an acceleration limit (fitted to the physics gait: 0.10 → 0.25 m/s reaches
    90 % in 0.42 s, so τ = 0.42 / ln 10 = 0.182 s), the true motion is that times the noise
    factors (s_v, s_w), odometry integrates it without them; both as exact arcs of the
-   step's mean twist. The head pans toward its target at the pan speed limit.
+   step's mean twist. The head pans toward its target within the ERS-7 pan speed and
+   the physics head's acceleration limit (:func:`~mjpatrol.locomotion.head.
+   limit_motion_joint` on a 0.01 s reference, as the physics head servo).
+
+Camera noise per frame (fitted to ``mjpatrol bench vision``, docs/formations.md,
+"Camera noise"): range σ = range × a × (d/1 m)^p with d the camera-to-patch distance,
+bearing σ constant. Every follower draws three normals per control step from its own
+stream whether or not it sees the patch, so frame k's noise depends only on (seed, robot,
+k), not on what was visible before.
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ from ..formation.interface import (
 )
 from ..formation.shape import PATCH_X, Formation
 from ..formation.team import build_team, start_poses
-from ..locomotion.head import PAN_LIMIT
+from ..locomotion.head import HEAD_MAX_ACCEL, HEAD_MAX_SPEED, PAN_LIMIT, limit_motion_joint
 from ..locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from ..vision.estimate import PatchEstimate
 
@@ -53,14 +61,18 @@ class MotionParams:
     """tau (s): first-order lag of forward speed and yaw rate; accel (m/s²) and
     yaw_accel (rad/s²): limits (placeholders that the measured 0.10 → 0.25 m/s step never
     reaches: its initial acceleration is 0.15/τ = 0.82 m/s²); radius (m): the body disk
-    for occlusion and contact; pan_speed (rad/s): head pan speed limit (a placeholder,
-    ERS-7 servo speed not measured here)."""
+    for occlusion and contact; pan_speed (rad/s) and pan_accel (rad/s²): the head pan
+    limits of the physics head (:data:`~mjpatrol.locomotion.head.HEAD_MAX_SPEED`: Tekkotsu
+    ERS7Info.h; :data:`~mjpatrol.locomotion.head.HEAD_MAX_ACCEL`); pan_dt (s): the head
+    reference's step (the physics head servo's 0.01 s)."""
 
     tau: float = 0.42 / math.log(10.0)
     accel: float = 1.0
     yaw_accel: float = 6.0
     radius: float = 0.13
-    pan_speed: float = 3.0
+    pan_speed: float = float(HEAD_MAX_SPEED[1])
+    pan_accel: float = float(HEAD_MAX_ACCEL[1])
+    pan_dt: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -68,8 +80,10 @@ class CameraParams:
     """The synthetic head camera. fov (rad): horizontal field of view (ERS-7 56.9°);
     x (m): camera ahead of the torso centre; range (m): where the patch blob is usable;
     facing (rad): the flat rear patch is seen only within this angle of its normal;
-    range_rel_std, bearing_std: noise, PLACEHOLDERS until the vision benchmark measures
-    them (docs/formations.md); rel_heading_std: None = vision gives no relative heading."""
+    noise fitted to ``mjpatrol bench vision``'s walking sweep (docs/formations.md, "Camera
+    noise"): range σ = range × range_rel_std × (d / 1 m)^range_exponent, d the distance
+    from the camera to the patch; bearing_std (rad) constant; rel_heading_std: None =
+    vision gives no relative heading."""
 
     fov: float = math.radians(56.9)
     x: float = 0.16
@@ -77,8 +91,9 @@ class CameraParams:
     range_max: float = 2.0
     facing: float = math.radians(75.0)
     half_width: float = 0.045
-    range_rel_std: float = 0.03
-    bearing_std: float = math.radians(0.5)
+    range_rel_std: float = 0.020
+    range_exponent: float = 1.6
+    bearing_std: float = math.radians(0.087)
     rel_heading_std: float | None = None
 
 
@@ -230,6 +245,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     odo = [list(p) for p in starts]
     vel = [[initial_speed, 0.0] for _ in range(n)]
     pan = [0.0] * n
+    pan_vel = [0.0] * n
     inbox: list[list] = [[] for _ in range(n)]
     anchor = {s.robot: s.anchor for s in formation.slots}
     obstacles = tuple(course.obstacles)
@@ -254,12 +270,15 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     a_v = math.exp(-dt / motion.tau) if motion.tau > 0 else 0.0
     mean_k = (motion.tau * (1 - a_v) / dt) if motion.tau > 0 else 0.0
     dv_max, dw_max = motion.accel * dt, motion.yaw_accel * dt
-    dpan = motion.pan_speed * dt
+    pan_v, pan_a = motion.pan_speed, motion.pan_accel
+    pan_sub = max(1, int(round(dt / motion.pan_dt)))
+    pan_h = dt / pan_sub
     half_fov = 0.5 * camera.fov
     cos_facing = math.cos(camera.facing)
     radius = motion.radius
     cam_x, r_min, r_max = camera.x, camera.range_min, camera.range_max
     r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
+    r_exp = camera.range_exponent
     cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
     pi, two_pi = math.pi, 2.0 * math.pi
     # noise factors are piecewise constant: keep each robot's pair until its next edge
@@ -280,6 +299,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
         seen = [False] * n
         for i, a in followers:
             # -- camera: the anchor's patch (all robots as they are at t) -------------
+            z = normals[i]
+            z_r, z_b, z_h = z(), z(), z()  # this frame's noise, drawn whether seen or not
             x, y, th = true[i]
             ax, ay, ath = true[a]
             ca, sa = cos(ath), sin(ath)
@@ -305,11 +326,10 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 continue
             bx, by = px - x, py - y
             rng = hypot(bx, by)
-            z = normals[i]
-            r_std = r_rel * rng
-            rng_m = max(0.0, rng + r_std * z())
-            brg_m = (atan2(by, bx) - th + b_std * z() + pi) % two_pi - pi
-            rel = None if h_std is None else (ath - th + h_std * z() + pi) % two_pi - pi
+            r_std = r_rel * rng * dist ** r_exp
+            rng_m = max(0.0, rng + r_std * z_r)
+            brg_m = (atan2(by, bx) - th + b_std * z_b + pi) % two_pi - pi
+            rel = None if h_std is None else (ath - th + h_std * z_h + pi) % two_pi - pi
             patches[i] = PatchEstimate(t, rng_m, brg_m, r_std, b_std, True, rel)
             seen[i] = True
         seen_rows.append(seen)
@@ -349,8 +369,12 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             vc, wc, tpan = cmds[i]
             # -- head ------------------------------------------------------------------
             tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
-            dp = tp - pan[i]
-            pan[i] += dpan if dp > dpan else (-dpan if dp < -dpan else dp)
+            p, pv = pan[i], pan_vel[i]
+            for _ in range(pan_sub):
+                if p == tp and pv == 0.0:
+                    break
+                p, pv, _a = limit_motion_joint(p, pv, tp, pan_v, pan_a, pan_h)
+            pan[i], pan_vel[i] = p, pv
             # -- motion ----------------------------------------------------------------
             v0, w0 = vel[i]
             v1 = vc + (v0 - vc) * a_v
