@@ -243,7 +243,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     for r, off in (start_offsets or {}).items():
         true[r] = [true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2])]
     odo = [list(p) for p in starts]
-    vel = [[initial_speed, 0.0] for _ in range(n)]
+    vel = [(initial_speed, 0.0)] * n
     pan = [0.0] * n
     pan_vel = [0.0] * n
     inbox: list[list] = [[] for _ in range(n)]
@@ -257,10 +257,11 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     ir_hits: list = []
     steps = int(round(duration / dt))
     N = steps + 1
-    rows_true: list = []  # one flat tuple per step: (x0, y0, th0, x1, ...)
-    rows_odo: list = []
-    rows_cmd: list = []
-    seen_rows: list = []
+    # the log, flat: per step n × (x, y, θ) true and odometry, n × (v, ω) commands
+    flat_true: list = []
+    flat_odo: list = []
+    flat_cmd: list = []
+    flat_seen: list = []
     modes = [[None] * N for _ in range(n)]
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
@@ -274,52 +275,62 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pan_sub = max(1, int(round(dt / motion.pan_dt)))
     pan_h = dt / pan_sub
     half_fov = 0.5 * camera.fov
+    half_w = camera.half_width
     cos_facing = math.cos(camera.facing)
     radius = motion.radius
     cam_x, r_min, r_max = camera.x, camera.range_min, camera.range_max
     r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
     r_exp = camera.range_exponent
+    v_lo, v_hi, w_hi = limits.v_min, limits.v_max, limits.w_max
     cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
     pi, two_pi = math.pi, 2.0 * math.pi
+    new_patch = object.__new__
     # noise factors are piecewise constant: keep each robot's pair until its next edge
     fac = [(1.0, 1.0)] * n
     edge = [-INF] * n
-    followers = [(i, anchor[i]) for i in range(n) if i in anchor]
+    followers = [(i, anchor[i], normals[i]) for i in range(n) if i in anchor]
+    others = {i: [j for j in range(n) if j != i and j != a] for i, a, _ in followers}
     no_ir = (INF, INF, INF)
+    robots = range(n)
+    bus_next = bus.next_time
     for k in range(N):
         t = k * dt
-        while bus.next_time() <= t + 1e-9:
+        while bus_next() <= t + 1e-9:
             _, rid, msg = bus.pop()
             inbox[rid].append(msg)
-        rows_true.append([tuple(p) for p in true])
-        rows_odo.append([tuple(p) for p in odo])
+        for p in true:
+            flat_true += p
+        for p in odo:
+            flat_odo += p
         if k == steps:
             break
+        # the heading's trig, shared by the camera, IR and motion of this step
+        ct = [cos(p[2]) for p in true]
+        st = [sin(p[2]) for p in true]
         patches = [None] * n
         seen = [False] * n
-        for i, a in followers:
+        for i, a, z in followers:
             # -- camera: the anchor's patch (all robots as they are at t) -------------
-            z = normals[i]
             z_r, z_b, z_h = z(), z(), z()  # this frame's noise, drawn whether seen or not
             x, y, th = true[i]
             ax, ay, ath = true[a]
-            ca, sa = cos(ath), sin(ath)
+            ca, sa = ct[a], st[a]
             px, py = ax + ca * PATCH_X, ay + sa * PATCH_X
-            c, s = cos(th), sin(th)
+            c, s = ct[i], st[i]
             cx, cy = x + c * cam_x, y + s * cam_x
             dx, dy = px - cx, py - cy
             dist = hypot(dx, dy)
             if not r_min <= dist <= r_max:
                 continue
             ang = (atan2(dy, dx) - th - pan[i] + pi) % two_pi - pi
-            if abs(ang) > half_fov - atan(camera.half_width / dist):
+            if abs(ang) > half_fov - atan(half_w / dist):
                 continue
             if dx * ca + dy * sa < cos_facing * dist:
                 continue
             blocked = False
-            for j in range(n):
-                if j != i and j != a and _segment_hits_disk(cx, cy, px, py, true[j][0],
-                                                            true[j][1], radius):
+            for j in others[i]:
+                pj = true[j]
+                if _segment_hits_disk(cx, cy, px, py, pj[0], pj[1], radius):
                     blocked = True
                     break
             if blocked or (obstacles and ray_cast(cx, cy, atan2(dy, dx), obstacles)[0] < dist):
@@ -330,14 +341,19 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             rng_m = max(0.0, rng + r_std * z_r)
             brg_m = (atan2(by, bx) - th + b_std * z_b + pi) % two_pi - pi
             rel = None if h_std is None else (ath - th + h_std * z_h + pi) % two_pi - pi
-            patches[i] = PatchEstimate(t, rng_m, brg_m, r_std, b_std, True, rel)
+            # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
+            # __setattr__ (a quarter of the camera's cost)
+            pe = new_patch(PatchEstimate)
+            pe.__dict__.update(t=t, range=rng_m, bearing=brg_m, range_std=r_std,
+                               bearing_std=b_std, range_valid=True, rel_heading=rel)
+            patches[i] = pe
             seen[i] = True
-        seen_rows.append(seen)
-        for i in range(n):
+        flat_seen += seen
+        for i in robots:
             # -- IR --------------------------------------------------------------------
             if obstacles:
                 x, y, th = true[i]
-                c, s = cos(th), sin(th)
+                c, s = ct[i], st[i]
                 hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
                 d_head, who = ray_cast(hx, hy, th + pan[i], head_obs)
                 d_chest, who_c = ray_cast(x + c * IR_CHEST_X, y + s * IR_CHEST_X, th,
@@ -356,25 +372,29 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             else:
                 ir = no_ir
             box = inbox[i]
-            obs = Observation(t, tuple(odo[i]), tuple(vel[i]), patches[i],
+            obs = Observation(t, tuple(odo[i]), vel[i], patches[i],
                               tuple(box) if box else (), ir, pan[i])
             box.clear()
             cmd = team[i].step(t, obs)
             modes[i][k] = cmd.mode
             heads[i][k] = cmd.head
-            cmds[i] = limits.clip(cmd.v, cmd.omega) + (cmd.pan,)
-        rows_cmd.append([c3[:2] for c3 in cmds])
+            v, w = cmd.v, cmd.omega  # Limits.clip, inlined
+            v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
+            w = -w_hi if w < -w_hi else (w_hi if w > w_hi else w)
+            cmds[i] = (v, w, cmd.pan)
+            flat_cmd += (v, w)
         # every robot sensed the same instant; now all move
-        for i in range(n):
+        for i in robots:
             vc, wc, tpan = cmds[i]
             # -- head ------------------------------------------------------------------
             tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
             p, pv = pan[i], pan_vel[i]
-            for _ in range(pan_sub):
-                if p == tp and pv == 0.0:
-                    break
-                p, pv, _a = limit_motion_joint(p, pv, tp, pan_v, pan_a, pan_h)
-            pan[i], pan_vel[i] = p, pv
+            if p != tp or pv != 0.0:
+                for _ in range(pan_sub):
+                    p, pv, _a = limit_motion_joint(p, pv, tp, pan_v, pan_a, pan_h)
+                    if p == tp and pv == 0.0:
+                        break
+                pan[i], pan_vel[i] = p, pv
             # -- motion ----------------------------------------------------------------
             v0, w0 = vel[i]
             v1 = vc + (v0 - vc) * a_v
@@ -400,26 +420,38 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 sv, sw = fac[i]
             else:
                 sv = sw = 1.0
-            for pose, vv, ww in ((true[i], vm * sv, wm * sw), (odo[i], vm, wm)):
-                # exact arc at constant twist (geometry.exp_twist, inlined)
-                eth = ww * dt
-                if -1e-9 < eth < 1e-9:
-                    ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
-                else:
-                    r = vv / ww
-                    ex, ey = r * sin(eth), r * (1.0 - cos(eth))
-                c, s = cos(pose[2]), sin(pose[2])
-                pose[0] += c * ex - s * ey
-                pose[1] += s * ex + c * ey
-                pose[2] = (pose[2] + eth + pi) % two_pi - pi
+            # exact arcs at constant twist (geometry.exp_twist, inlined): true, then odometry
+            pose = true[i]
+            vv, ww = vm * sv, wm * sw
+            eth = ww * dt
+            if -1e-9 < eth < 1e-9:
+                ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
+            else:
+                r = vv / ww
+                ex, ey = r * sin(eth), r * (1.0 - cos(eth))
+            c, s = ct[i], st[i]
+            pose[0] += c * ex - s * ey
+            pose[1] += s * ex + c * ey
+            pose[2] = (pose[2] + eth + pi) % two_pi - pi
+            pose = odo[i]
+            eth = wm * dt
+            if -1e-9 < eth < 1e-9:
+                ex, ey = vm * dt * (1.0 - eth * eth / 6.0), vm * dt * eth * 0.5
+            else:
+                r = vm / wm
+                ex, ey = r * sin(eth), r * (1.0 - cos(eth))
+            c, s = cos(pose[2]), sin(pose[2])
+            pose[0] += c * ex - s * ey
+            pose[1] += s * ex + c * ey
+            pose[2] = (pose[2] + eth + pi) % two_pi - pi
     T = np.arange(N) * dt
-    TRUE = np.asarray(rows_true).transpose(1, 0, 2).copy()
-    ODO = np.asarray(rows_odo).transpose(1, 0, 2).copy()
+    TRUE = np.array(flat_true, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
+    ODO = np.array(flat_odo, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
     CMD = np.zeros((n, N, 2))
     if steps:
-        CMD[:, :steps] = np.asarray(rows_cmd).transpose(1, 0, 2)
+        CMD[:, :steps] = np.array(flat_cmd, dtype=float).reshape(steps, n, 2).transpose(1, 0, 2)
     SEEN = np.zeros((n, N), dtype=bool)
-    SEEN[:, :steps] = np.asarray(seen_rows, dtype=bool).T
+    SEEN[:, :steps] = np.array(flat_seen, dtype=bool).reshape(steps, n).T
     leader = team[formation.leader]
     return FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                         SEEN, team, list(leader.leg_ends), seen_ob, touched,

@@ -1,0 +1,56 @@
+"""The optimised kinematic formation engine gives bit-identical logs to the engine as it
+was before the speed work (kept as tests/_formation_reference.py)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from _formation_reference import run_formation_kinematic as reference
+
+from mjpatrol.formation.course import Circle, Course, Rect, parse_course
+from mjpatrol.formation.metrics import formation_summary
+from mjpatrol.formation.shape import triangle
+from mjpatrol.sim.formation_kinematic import run_formation_kinematic
+
+
+@dataclass(frozen=True)
+class LowCircle(Circle):
+    height: float = 0.15  # under the head rays, over the chest ray
+
+
+OBSTACLES = Course((("straight", 12.0), ("turn", 0.6), ("straight", 12.0)),
+                   obstacles=(Circle(1.2, 0.35, 0.12), Rect(2.6, -0.5, 0.2, 0.1, 0.4),
+                              LowCircle(3.2, 1.5, 0.1)), name="obstacles")
+CASES = [  # (controller, course, noise, seed, extra)
+    ("visual", parse_course("turn:90"), 20.0, 1, {}),
+    ("communication", parse_course("turn:30"), 40.0, 2, {"drop": 0.3}),
+    ("multiplexing", OBSTACLES, 20.0, 3, {}),
+    ("fusing", parse_course("turn:30"), 0.0, 4, {}),
+    ("adaptive", OBSTACLES, 40.0, 5, {"start_offsets": {1: (0.1, -0.05, 0.2)}}),
+]
+
+
+def _fields(log) -> dict:
+    return {"t": log.t, "true": log.true, "odom": log.odom, "cmd": log.cmd, "seen": log.seen,
+            "modes": log.modes, "heads": log.heads, "leg_ends": log.leg_ends,
+            "obstacle_seen": log.obstacle_seen, "contacts": log.contacts,
+            "messages": log.messages, "ir_hits": log.ir_hits}
+
+
+@pytest.mark.parametrize("controller,course,noise,seed,extra", CASES)
+def test_optimised_engine_is_bit_identical_to_the_reference(controller, course, noise, seed,
+                                                           extra):
+    args = (triangle(), course, controller, 30.0)
+    new = run_formation_kinematic(*args, noise=noise, seed=seed, **extra)
+    old = reference(*args, noise=noise, seed=seed, **extra)
+    a, b = _fields(new), _fields(old)
+    for k in a:
+        if isinstance(a[k], np.ndarray):
+            assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, k
+            assert np.array_equal(a[k], b[k]), k  # exact, not approximate
+        else:
+            assert a[k] == b[k], k
+    assert (formation_summary(new, engine="kinematic", seed=seed)
+            == formation_summary(old, engine="kinematic", seed=seed))
