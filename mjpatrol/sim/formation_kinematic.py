@@ -45,7 +45,7 @@ from ..formation.interface import (
 )
 from ..formation.shape import PATCH_X, Formation
 from ..formation.team import build_team, start_poses
-from ..locomotion.head import HEAD_MAX_ACCEL, HEAD_MAX_SPEED, PAN_LIMIT, limit_motion_joint
+from ..locomotion.head import HEAD_MAX_ACCEL, HEAD_MAX_SPEED, PAN_LIMIT
 from ..locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from ..vision.estimate import PatchEstimate
 
@@ -274,6 +274,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pan_v, pan_a = motion.pan_speed, motion.pan_accel
     pan_sub = max(1, int(round(dt / motion.pan_dt)))
     pan_h = dt / pan_sub
+    pan_2a = 2.0 * pan_a
+    sqrt = math.sqrt
     half_fov = 0.5 * camera.fov
     half_w = camera.half_width
     cos_facing = math.cos(camera.facing)
@@ -390,10 +392,22 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
             p, pv = pan[i], pan_vel[i]
             if p != tp or pv != 0.0:
-                for _ in range(pan_sub):
-                    p, pv, _a = limit_motion_joint(p, pv, tp, pan_v, pan_a, pan_h)
-                    if p == tp and pv == 0.0:
+                for _ in range(pan_sub):  # head.limit_motion_joint, inlined
+                    e = tp - p
+                    if e == 0.0:
+                        p, pv = tp, 0.0
                         break
+                    sg = 1.0 if e > 0.0 else -1.0
+                    want = sqrt(pan_2a * abs(e))
+                    acc = (sg * (pan_v if pan_v < want else want) - pv) / pan_h
+                    acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
+                    pv = pv + acc * pan_h
+                    nxt = p + pv * pan_h
+                    rest = tp - nxt
+                    if (1.0 if rest > 0.0 else (-1.0 if rest < 0.0 else 0.0)) != sg:
+                        p, pv = tp, 0.0  # it would pass the target: land on it at rest
+                        break
+                    p = nxt
                 pan[i], pan_vel[i] = p, pv
             # -- motion ----------------------------------------------------------------
             v0, w0 = vel[i]
