@@ -54,3 +54,20 @@ def test_optimised_engine_is_bit_identical_to_the_reference(controller, course, 
             assert a[k] == b[k], k
     assert (formation_summary(new, engine="kinematic", seed=seed)
             == formation_summary(old, engine="kinematic", seed=seed))
+
+
+def test_scalar_mean_factors_equal_motion_noise_exactly():
+    from mjpatrol.locomotion.noise import MotionNoise
+    from mjpatrol.sim.formation_kinematic import _mean_factors
+
+    rng = np.random.default_rng(1)
+    checked = 0
+    for s in range(5):
+        nz = MotionNoise(40.0, np.random.default_rng(s), 2.0)
+        for _ in range(200):
+            t0 = float(rng.uniform(0, 300))
+            t1 = t0 + float(rng.choice([0.1, 0.3, 2.5, 7.0]))  # 2.5, 7: several edges
+            if nz.interval(t0) != nz.interval(t1):
+                assert _mean_factors(nz, t0, t1) == nz.mean_factors(t0, t1)
+                checked += 1
+    assert checked > 200

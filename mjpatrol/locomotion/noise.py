@@ -82,6 +82,12 @@ class MotionNoise:
         s_v, s_w = self._factors[k]
         return float(s_v), float(s_w)
 
+    def interval_factors(self, k: int) -> tuple[float, float]:
+        """(s_v, s_w) of grid interval ``k`` (see :meth:`interval`)."""
+        self._ensure(k)
+        s_v, s_w = self._factors[k]
+        return float(s_v), float(s_w)
+
     def mean_factors(self, t0: float, t1: float) -> tuple[float, float]:
         """Exact time average of (s_v, s_w) over [t0, t1] (t1 >= t0; t0 == t1 gives factors)."""
         if t1 < t0:

@@ -179,6 +179,23 @@ class _Normals:
         return self.buf[self.i - 1]
 
 
+def _mean_factors(nz: MotionNoise, t0: float, t1: float) -> tuple[float, float]:
+    """:meth:`MotionNoise.mean_factors` (sigma > 0, t1 > t0) in plain floats, the same
+    operations in the same order (numpy's per-call overhead on two 2-element rows)."""
+    k0, k1 = nz.interval(t0), nz.interval(t1)
+    tau, phase = nz.tau, nz.phase
+    lo = min(max(k0 * tau - phase, t0), t1)
+    mv = mw = 0.0
+    for k in range(k0, k1 + 1):
+        hi = min(max((k + 1) * tau - phase, t0), t1)
+        fv, fw = nz.interval_factors(k)
+        w = hi - lo
+        mv, mw = mv + w * fv, mw + w * fw
+        lo = hi
+    span = t1 - t0
+    return mv / span, mw / span
+
+
 @dataclass
 class FormationLog:
     """Everything a run produced: ground truth, what each controller did, and the
@@ -429,7 +446,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                         fac[i] = nz.factors(t)
                         edge[i] = (kk + 1) * nz.tau - nz.phase
                     else:  # the step straddles an edge: its exact mean
-                        fac[i] = nz.mean_factors(t, t + dt)
+                        fac[i] = _mean_factors(nz, t, t + dt)
                         edge[i] = -INF
                 sv, sw = fac[i]
             else:
