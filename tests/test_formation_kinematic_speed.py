@@ -1,14 +1,17 @@
-"""The optimised kinematic formation engine gives bit-identical logs to the engine as it
-was before the speed work (kept as tests/_formation_reference.py)."""
+"""The optimised kinematic formation engine and visual controller give bit-identical logs
+to the engine and controller as they were before the speed work (kept as
+tests/_formation_reference.py and tests/_lpsi_reference.py)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import _lpsi_reference
 import numpy as np
 import pytest
 from _formation_reference import run_formation_kinematic as reference
 
+from mjpatrol.formation import followers
 from mjpatrol.formation.course import Circle, Course, Rect, parse_course
 from mjpatrol.formation.metrics import formation_summary
 from mjpatrol.formation.shape import triangle
@@ -41,10 +44,14 @@ def _fields(log) -> dict:
 
 @pytest.mark.parametrize("controller,course,noise,seed,extra", CASES)
 def test_optimised_engine_is_bit_identical_to_the_reference(controller, course, noise, seed,
-                                                           extra):
+                                                           extra, monkeypatch):
     args = (triangle(), course, controller, 30.0)
     new = run_formation_kinematic(*args, noise=noise, seed=seed, **extra)
-    old = reference(*args, noise=noise, seed=seed, **extra)
+    with monkeypatch.context() as m:  # the reference engine with the reference controller
+        m.setattr(followers, "VisualController", _lpsi_reference.VisualController)
+        old = reference(*args, noise=noise, seed=seed, **extra)
+    if controller != "communication":
+        assert type(old.team[1].visual) is _lpsi_reference.VisualController
     a, b = _fields(new), _fields(old)
     for k in a:
         if isinstance(a[k], np.ndarray):

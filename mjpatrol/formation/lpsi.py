@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..vision.estimate import PatchEstimate
-from .geometry import from_frame, to_frame, wrap
+from .geometry import to_frame, wrap
 from .interface import DEFAULT_LIMITS, Command, Limits, Observation
 from .shape import PATCH_X, Slot
 
@@ -93,23 +93,22 @@ class _Track:
         if self.t0 is None:
             self.t0 = t
         u = t - self.t0
-        self.q.append((u, x, y))
-        self.n += 1
-        self.st += u
-        self.stt += u * u
-        self.sx += x
-        self.stx += u * x
-        self.sy += y
-        self.sty += u * y
-        while self.q and u - self.q[0][0] > self.window + 1e-9:
-            v, ox, oy = self.q.popleft()
-            self.n -= 1
-            self.st -= v
-            self.stt -= v * v
-            self.sx -= ox
-            self.stx -= v * ox
-            self.sy -= oy
-            self.sty -= v * oy
+        q = self.q
+        q.append((u, x, y))
+        n, st, stt = self.n + 1, self.st + u, self.stt + u * u
+        sx, stx, sy, sty = self.sx + x, self.stx + u * x, self.sy + y, self.sty + u * y
+        limit = self.window + 1e-9
+        while q and u - q[0][0] > limit:
+            v, ox, oy = q.popleft()
+            n -= 1
+            st -= v
+            stt -= v * v
+            sx -= ox
+            stx -= v * ox
+            sy -= oy
+            sty -= v * oy
+        self.n, self.st, self.stt = n, st, stt
+        self.sx, self.stx, self.sy, self.sty = sx, stx, sy, sty
 
     def velocity(self, min_span: float) -> tuple[float, float] | None:
         if self.n < 2 or self.q[-1][0] - self.q[0][0] < min_span:
@@ -235,17 +234,18 @@ class VisualController:
             self.theta_l = th  # the formation starts from its ideal poses, aligned
         patch: PatchEstimate | None = obs.patch
         tr = self.track
+        cth, sth = math.cos(th), math.sin(th)  # geometry.to_frame / from_frame, inlined
         if patch is not None:
-            sx, sy = patch.xy
+            b = patch.bearing
+            sx, sy = patch.range * math.cos(b), patch.range * math.sin(b)  # patch.xy
             if not patch.range_valid and tr.n:
                 # bearing only: take the range the track predicts along that bearing
                 vel0 = tr.velocity(p.min_span)
                 px, py = to_frame(obs.pose, *(tr.fitted(t, vel0) if vel0 is not None
                                               else tr.last[1:]))
                 rng = math.hypot(px, py)
-                sx, sy = rng * math.cos(patch.bearing), rng * math.sin(patch.bearing)
-            wx, wy = from_frame(obs.pose, sx, sy)
-            tr.add(t, wx, wy)
+                sx, sy = rng * math.cos(b), rng * math.sin(b)
+            tr.add(t, x + cth * sx - sth * sy, y + sth * sx + cth * sy)
             self.frames += 1
         else:
             if not tr.n or t - tr.last[0] > p.hold:
@@ -253,7 +253,8 @@ class VisualController:
         # filtered patch position (the track's line at t) and the leader's velocity
         vel = tr.velocity(p.min_span)
         wx, wy = tr.fitted(t, vel) if vel is not None else tr.last[1:]
-        sx, sy = to_frame(obs.pose, wx, wy)
+        dx, dy = wx - x, wy - y
+        sx, sy = cth * dx + sth * dy, -sth * dx + cth * dy
         if patch is not None and patch.rel_heading is not None:
             self._heading(t, th + patch.rel_heading, 0.0)
             w = self.heads.velocity(0.3)
@@ -283,4 +284,4 @@ class VisualController:
             v_l = w_l = 0.0
         v, w = lpsi_law(rx, ry, gamma, v_l, w_l, self.l_d, self.psi_d, p.k1, p.k2, p.d)
         v, w = self.limits.clip(v, w)
-        return Command(v, w, pan=math.atan2(sy, sx), head="gaze", mode="visual")
+        return Command(v, w, math.atan2(sy, sx), "gaze", "visual")
