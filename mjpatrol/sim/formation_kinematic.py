@@ -14,7 +14,15 @@ Each control step (``dt``, default 0.1 s = 10 Hz) at time t:
    lag τ with an acceleration limit (fitted to the physics gait: 0.10 → 0.25 m/s reaches
    90 % in 0.42 s, so τ = 0.42 / ln 10 = 0.182 s), the true motion is that times the noise
    factors (s_v, s_w), odometry integrates it without them; both as exact arcs of the
-   step's mean twist. The head pans toward its target at the pan speed limit.
+   step's mean twist. The head pans toward its target within the ERS-7 pan speed and
+   the physics head's acceleration limit (:func:`~mjpatrol.locomotion.head.
+   limit_motion_joint` on a 0.01 s reference, as the physics head servo).
+
+Camera noise per frame (fitted to ``mjpatrol bench vision``, docs/formations.md,
+"Camera noise"): range σ = range × a × (d/1 m)^p with d the camera-to-patch distance,
+bearing σ constant. Every follower draws three normals per control step from its own
+stream whether or not it sees the patch, so frame k's noise depends only on (seed, robot,
+k), not on what was visible before.
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ from ..formation.interface import (
 )
 from ..formation.shape import PATCH_X, Formation
 from ..formation.team import build_team, start_poses
-from ..locomotion.head import PAN_LIMIT
+from ..locomotion.head import HEAD_MAX_ACCEL, HEAD_MAX_SPEED, PAN_LIMIT
 from ..locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from ..vision.estimate import PatchEstimate
 
@@ -53,14 +61,18 @@ class MotionParams:
     """tau (s): first-order lag of forward speed and yaw rate; accel (m/s²) and
     yaw_accel (rad/s²): limits (placeholders that the measured 0.10 → 0.25 m/s step never
     reaches: its initial acceleration is 0.15/τ = 0.82 m/s²); radius (m): the body disk
-    for occlusion and contact; pan_speed (rad/s): head pan speed limit (a placeholder,
-    ERS-7 servo speed not measured here)."""
+    for occlusion and contact; pan_speed (rad/s) and pan_accel (rad/s²): the head pan
+    limits of the physics head (:data:`~mjpatrol.locomotion.head.HEAD_MAX_SPEED`: Tekkotsu
+    ERS7Info.h; :data:`~mjpatrol.locomotion.head.HEAD_MAX_ACCEL`); pan_dt (s): the head
+    reference's step (the physics head servo's 0.01 s)."""
 
     tau: float = 0.42 / math.log(10.0)
     accel: float = 1.0
     yaw_accel: float = 6.0
     radius: float = 0.13
-    pan_speed: float = 3.0
+    pan_speed: float = float(HEAD_MAX_SPEED[1])
+    pan_accel: float = float(HEAD_MAX_ACCEL[1])
+    pan_dt: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -68,8 +80,10 @@ class CameraParams:
     """The synthetic head camera. fov (rad): horizontal field of view (ERS-7 56.9°);
     x (m): camera ahead of the torso centre; range (m): where the patch blob is usable;
     facing (rad): the flat rear patch is seen only within this angle of its normal;
-    range_rel_std, bearing_std: noise, PLACEHOLDERS until the vision benchmark measures
-    them (docs/formations.md); rel_heading_std: None = vision gives no relative heading."""
+    noise fitted to ``mjpatrol bench vision``'s walking sweep (docs/formations.md, "Camera
+    noise"): range σ = range × range_rel_std × (d / 1 m)^range_exponent, d the distance
+    from the camera to the patch; bearing_std (rad) constant; rel_heading_std: None =
+    vision gives no relative heading."""
 
     fov: float = math.radians(56.9)
     x: float = 0.16
@@ -77,8 +91,9 @@ class CameraParams:
     range_max: float = 2.0
     facing: float = math.radians(75.0)
     half_width: float = 0.045
-    range_rel_std: float = 0.03
-    bearing_std: float = math.radians(0.5)
+    range_rel_std: float = 0.020
+    range_exponent: float = 1.6
+    bearing_std: float = math.radians(0.087)
     rel_heading_std: float | None = None
 
 
@@ -164,6 +179,23 @@ class _Normals:
         return self.buf[self.i - 1]
 
 
+def _mean_factors(nz: MotionNoise, t0: float, t1: float) -> tuple[float, float]:
+    """:meth:`MotionNoise.mean_factors` (sigma > 0, t1 > t0) in plain floats, the same
+    operations in the same order (numpy's per-call overhead on two 2-element rows)."""
+    k0, k1 = nz.interval(t0), nz.interval(t1)
+    tau, phase = nz.tau, nz.phase
+    lo = min(max(k0 * tau - phase, t0), t1)
+    mv = mw = 0.0
+    for k in range(k0, k1 + 1):
+        hi = min(max((k + 1) * tau - phase, t0), t1)
+        fv, fw = nz.interval_factors(k)
+        w = hi - lo
+        mv, mw = mv + w * fv, mw + w * fw
+        lo = hi
+    span = t1 - t0
+    return mv / span, mw / span
+
+
 @dataclass
 class FormationLog:
     """Everything a run produced: ground truth, what each controller did, and the
@@ -228,8 +260,9 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     for r, off in (start_offsets or {}).items():
         true[r] = [true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2])]
     odo = [list(p) for p in starts]
-    vel = [[initial_speed, 0.0] for _ in range(n)]
+    vel = [(initial_speed, 0.0)] * n
     pan = [0.0] * n
+    pan_vel = [0.0] * n
     inbox: list[list] = [[] for _ in range(n)]
     anchor = {s.robot: s.anchor for s in formation.slots}
     obstacles = tuple(course.obstacles)
@@ -241,10 +274,11 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     ir_hits: list = []
     steps = int(round(duration / dt))
     N = steps + 1
-    rows_true: list = []  # one flat tuple per step: (x0, y0, th0, x1, ...)
-    rows_odo: list = []
-    rows_cmd: list = []
-    seen_rows: list = []
+    # the log, flat: per step n × (x, y, θ) true and odometry, n × (v, ω) commands
+    flat_true: list = []
+    flat_odo: list = []
+    flat_cmd: list = []
+    flat_seen: list = []
     modes = [[None] * N for _ in range(n)]
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
@@ -254,70 +288,91 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     a_v = math.exp(-dt / motion.tau) if motion.tau > 0 else 0.0
     mean_k = (motion.tau * (1 - a_v) / dt) if motion.tau > 0 else 0.0
     dv_max, dw_max = motion.accel * dt, motion.yaw_accel * dt
-    dpan = motion.pan_speed * dt
+    pan_v, pan_a = motion.pan_speed, motion.pan_accel
+    pan_sub = max(1, int(round(dt / motion.pan_dt)))
+    pan_h = dt / pan_sub
+    pan_2a = 2.0 * pan_a
+    sqrt = math.sqrt
     half_fov = 0.5 * camera.fov
+    half_w = camera.half_width
     cos_facing = math.cos(camera.facing)
     radius = motion.radius
     cam_x, r_min, r_max = camera.x, camera.range_min, camera.range_max
     r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
+    r_exp = camera.range_exponent
+    v_lo, v_hi, w_hi = limits.v_min, limits.v_max, limits.w_max
     cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
     pi, two_pi = math.pi, 2.0 * math.pi
+    new_patch = object.__new__
     # noise factors are piecewise constant: keep each robot's pair until its next edge
     fac = [(1.0, 1.0)] * n
     edge = [-INF] * n
-    followers = [(i, anchor[i]) for i in range(n) if i in anchor]
+    followers = [(i, anchor[i], normals[i]) for i in range(n) if i in anchor]
+    others = {i: [j for j in range(n) if j != i and j != a] for i, a, _ in followers}
     no_ir = (INF, INF, INF)
+    robots = range(n)
+    bus_next = bus.next_time
     for k in range(N):
         t = k * dt
-        while bus.next_time() <= t + 1e-9:
+        while bus_next() <= t + 1e-9:
             _, rid, msg = bus.pop()
             inbox[rid].append(msg)
-        rows_true.append([tuple(p) for p in true])
-        rows_odo.append([tuple(p) for p in odo])
+        for p in true:
+            flat_true += p
+        for p in odo:
+            flat_odo += p
         if k == steps:
             break
+        # the heading's trig, shared by the camera, IR and motion of this step
+        ct = [cos(p[2]) for p in true]
+        st = [sin(p[2]) for p in true]
         patches = [None] * n
         seen = [False] * n
-        for i, a in followers:
+        for i, a, z in followers:
             # -- camera: the anchor's patch (all robots as they are at t) -------------
+            z_r, z_b, z_h = z(), z(), z()  # this frame's noise, drawn whether seen or not
             x, y, th = true[i]
             ax, ay, ath = true[a]
-            ca, sa = cos(ath), sin(ath)
+            ca, sa = ct[a], st[a]
             px, py = ax + ca * PATCH_X, ay + sa * PATCH_X
-            c, s = cos(th), sin(th)
+            c, s = ct[i], st[i]
             cx, cy = x + c * cam_x, y + s * cam_x
             dx, dy = px - cx, py - cy
             dist = hypot(dx, dy)
             if not r_min <= dist <= r_max:
                 continue
             ang = (atan2(dy, dx) - th - pan[i] + pi) % two_pi - pi
-            if abs(ang) > half_fov - atan(camera.half_width / dist):
+            if abs(ang) > half_fov - atan(half_w / dist):
                 continue
             if dx * ca + dy * sa < cos_facing * dist:
                 continue
             blocked = False
-            for j in range(n):
-                if j != i and j != a and _segment_hits_disk(cx, cy, px, py, true[j][0],
-                                                            true[j][1], radius):
+            for j in others[i]:
+                pj = true[j]
+                if _segment_hits_disk(cx, cy, px, py, pj[0], pj[1], radius):
                     blocked = True
                     break
             if blocked or (obstacles and ray_cast(cx, cy, atan2(dy, dx), obstacles)[0] < dist):
                 continue
             bx, by = px - x, py - y
             rng = hypot(bx, by)
-            z = normals[i]
-            r_std = r_rel * rng
-            rng_m = max(0.0, rng + r_std * z())
-            brg_m = (atan2(by, bx) - th + b_std * z() + pi) % two_pi - pi
-            rel = None if h_std is None else (ath - th + h_std * z() + pi) % two_pi - pi
-            patches[i] = PatchEstimate(t, rng_m, brg_m, r_std, b_std, True, rel)
+            r_std = r_rel * rng * dist ** r_exp
+            rng_m = max(0.0, rng + r_std * z_r)
+            brg_m = (atan2(by, bx) - th + b_std * z_b + pi) % two_pi - pi
+            rel = None if h_std is None else (ath - th + h_std * z_h + pi) % two_pi - pi
+            # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
+            # __setattr__ (a quarter of the camera's cost)
+            pe = new_patch(PatchEstimate)
+            pe.__dict__.update(t=t, range=rng_m, bearing=brg_m, range_std=r_std,
+                               bearing_std=b_std, range_valid=True, rel_heading=rel)
+            patches[i] = pe
             seen[i] = True
-        seen_rows.append(seen)
-        for i in range(n):
+        flat_seen += seen
+        for i in robots:
             # -- IR --------------------------------------------------------------------
             if obstacles:
                 x, y, th = true[i]
-                c, s = cos(th), sin(th)
+                c, s = ct[i], st[i]
                 hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
                 d_head, who = ray_cast(hx, hy, th + pan[i], head_obs)
                 d_chest, who_c = ray_cast(x + c * IR_CHEST_X, y + s * IR_CHEST_X, th,
@@ -336,21 +391,41 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             else:
                 ir = no_ir
             box = inbox[i]
-            obs = Observation(t, tuple(odo[i]), tuple(vel[i]), patches[i],
+            obs = Observation(t, tuple(odo[i]), vel[i], patches[i],
                               tuple(box) if box else (), ir, pan[i])
             box.clear()
             cmd = team[i].step(t, obs)
             modes[i][k] = cmd.mode
             heads[i][k] = cmd.head
-            cmds[i] = limits.clip(cmd.v, cmd.omega) + (cmd.pan,)
-        rows_cmd.append([c3[:2] for c3 in cmds])
+            v, w = cmd.v, cmd.omega  # Limits.clip, inlined
+            v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
+            w = -w_hi if w < -w_hi else (w_hi if w > w_hi else w)
+            cmds[i] = (v, w, cmd.pan)
+            flat_cmd += (v, w)
         # every robot sensed the same instant; now all move
-        for i in range(n):
+        for i in robots:
             vc, wc, tpan = cmds[i]
             # -- head ------------------------------------------------------------------
             tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
-            dp = tp - pan[i]
-            pan[i] += dpan if dp > dpan else (-dpan if dp < -dpan else dp)
+            p, pv = pan[i], pan_vel[i]
+            if p != tp or pv != 0.0:
+                for _ in range(pan_sub):  # head.limit_motion_joint, inlined
+                    e = tp - p
+                    if e == 0.0:
+                        p, pv = tp, 0.0
+                        break
+                    sg = 1.0 if e > 0.0 else -1.0
+                    want = sqrt(pan_2a * abs(e))
+                    acc = (sg * (pan_v if pan_v < want else want) - pv) / pan_h
+                    acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
+                    pv = pv + acc * pan_h
+                    nxt = p + pv * pan_h
+                    rest = tp - nxt
+                    if (1.0 if rest > 0.0 else (-1.0 if rest < 0.0 else 0.0)) != sg:
+                        p, pv = tp, 0.0  # it would pass the target: land on it at rest
+                        break
+                    p = nxt
+                pan[i], pan_vel[i] = p, pv
             # -- motion ----------------------------------------------------------------
             v0, w0 = vel[i]
             v1 = vc + (v0 - vc) * a_v
@@ -371,31 +446,43 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                         fac[i] = nz.factors(t)
                         edge[i] = (kk + 1) * nz.tau - nz.phase
                     else:  # the step straddles an edge: its exact mean
-                        fac[i] = nz.mean_factors(t, t + dt)
+                        fac[i] = _mean_factors(nz, t, t + dt)
                         edge[i] = -INF
                 sv, sw = fac[i]
             else:
                 sv = sw = 1.0
-            for pose, vv, ww in ((true[i], vm * sv, wm * sw), (odo[i], vm, wm)):
-                # exact arc at constant twist (geometry.exp_twist, inlined)
-                eth = ww * dt
-                if -1e-9 < eth < 1e-9:
-                    ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
-                else:
-                    r = vv / ww
-                    ex, ey = r * sin(eth), r * (1.0 - cos(eth))
-                c, s = cos(pose[2]), sin(pose[2])
-                pose[0] += c * ex - s * ey
-                pose[1] += s * ex + c * ey
-                pose[2] = (pose[2] + eth + pi) % two_pi - pi
+            # exact arcs at constant twist (geometry.exp_twist, inlined): true, then odometry
+            pose = true[i]
+            vv, ww = vm * sv, wm * sw
+            eth = ww * dt
+            if -1e-9 < eth < 1e-9:
+                ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
+            else:
+                r = vv / ww
+                ex, ey = r * sin(eth), r * (1.0 - cos(eth))
+            c, s = ct[i], st[i]
+            pose[0] += c * ex - s * ey
+            pose[1] += s * ex + c * ey
+            pose[2] = (pose[2] + eth + pi) % two_pi - pi
+            pose = odo[i]
+            eth = wm * dt
+            if -1e-9 < eth < 1e-9:
+                ex, ey = vm * dt * (1.0 - eth * eth / 6.0), vm * dt * eth * 0.5
+            else:
+                r = vm / wm
+                ex, ey = r * sin(eth), r * (1.0 - cos(eth))
+            c, s = cos(pose[2]), sin(pose[2])
+            pose[0] += c * ex - s * ey
+            pose[1] += s * ex + c * ey
+            pose[2] = (pose[2] + eth + pi) % two_pi - pi
     T = np.arange(N) * dt
-    TRUE = np.asarray(rows_true).transpose(1, 0, 2).copy()
-    ODO = np.asarray(rows_odo).transpose(1, 0, 2).copy()
+    TRUE = np.array(flat_true, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
+    ODO = np.array(flat_odo, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
     CMD = np.zeros((n, N, 2))
     if steps:
-        CMD[:, :steps] = np.asarray(rows_cmd).transpose(1, 0, 2)
+        CMD[:, :steps] = np.array(flat_cmd, dtype=float).reshape(steps, n, 2).transpose(1, 0, 2)
     SEEN = np.zeros((n, N), dtype=bool)
-    SEEN[:, :steps] = np.asarray(seen_rows, dtype=bool).T
+    SEEN[:, :steps] = np.array(flat_seen, dtype=bool).reshape(steps, n).T
     leader = team[formation.leader]
     return FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                         SEEN, team, list(leader.leg_ends), seen_ob, touched,
