@@ -160,15 +160,21 @@ COURSE_KEYS = {"name", "description", "length", "jitter", "obstacles"}
 OBSTACLE_KEYS = {"id", "shape", "x", "y", "size", "height", "yaw"}
 
 
+def _known_keys(table: Mapping[str, Any], allowed: set[str], source: str,
+                where: str = "") -> None:
+    """UserError naming the first key of ``table`` (at ``where``) not in ``allowed``."""
+    bad = sorted(set(table) - allowed)
+    if bad:
+        name = f"'{where}.{bad[0]}'" if where else repr(bad[0])
+        raise UserError(f"{source}: unknown key {name}", f"use only {', '.join(sorted(allowed))}")
+
+
 def course_from_dict(data: Mapping[str, Any], source: str = "course",
                      default_name: str = "course") -> Course:
     """Validate parsed course data; UserError naming the first bad key."""
     if not isinstance(data, Mapping):
         raise UserError(f"{source}: a course is a table of keys", "see mjpatrol/data/courses")
-    unknown = sorted(set(data) - COURSE_KEYS)
-    if unknown:
-        raise UserError(f"{source}: unknown key {unknown[0]!r}",
-                        f"use only {', '.join(sorted(COURSE_KEYS))}")
+    _known_keys(data, COURSE_KEYS, source)
     if "length" not in data:
         raise UserError(f"{source}: missing key 'length'", "give the leader's walk in metres")
     length = _number(data["length"], "length", source, positive=True)
@@ -183,10 +189,7 @@ def course_from_dict(data: Mapping[str, Any], source: str = "course",
         where = f"obstacles[{i}]"
         if not isinstance(ob, Mapping):
             raise UserError(f"{source}: {where} must be a table", "use [[obstacles]]")
-        bad = sorted(set(ob) - OBSTACLE_KEYS)
-        if bad:
-            raise UserError(f"{source}: unknown key '{where}.{bad[0]}'",
-                            f"use only {', '.join(sorted(OBSTACLE_KEYS))}")
+        _known_keys(ob, OBSTACLE_KEYS, source, where)
         for key in ("id", "shape", "x", "y", "size"):
             if key not in ob:
                 raise UserError(f"{source}: missing key '{where}.{key}'", f"give {key}")
