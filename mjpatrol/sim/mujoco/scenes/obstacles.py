@@ -1,5 +1,6 @@
-"""Obstacles of a course (``mjpatrol.formation.obstacle_course``) placed in a MuJoCo scene,
-tagged for judging.
+"""Obstacles placed in a MuJoCo scene, tagged for judging: :func:`add_obstacle` is the one
+way every scene places one (the courses of ``mjpatrol.formation.obstacle_course`` through
+:func:`add_obstacles`, the formation scenes, the IR and vision trials and their pictures).
 
 Each obstacle becomes one static world geom named ``obstacle_<id>`` (box or cylinder,
 standing on the floor, ``height`` tall) in geom group :data:`OBSTACLE_GROUP`:
