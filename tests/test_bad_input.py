@@ -473,3 +473,12 @@ def test_grid_graph_equals_the_coo_definition(seed):
     want = coo_matrix((wt, (src, dst)), shape=(117, 117)).toarray()
     got = grid_graph(free, costs)
     assert got.has_sorted_indices and (got.toarray() == want).all()
+
+
+@pytest.mark.parametrize("side", ["5", "2"])
+def test_bench_plan_refuses_an_odd_or_tiny_grid_side_before_the_work(capsys, side):
+    # found by the dedupe pass: --cycle-size 5 crashed inside assign_opt
+    rc, out, err = main(capsys, "bench", "plan", "--repeats", "1", "--cycle-size", side,
+                        "--rows", "speed")
+    one_line(rc, err, "--cycle-size")
+    assert out == ""

@@ -5,18 +5,27 @@ from __future__ import annotations
 import argparse
 
 from .benchtime import best_times
-from .validate import positive_int, seed
+from .validate import integer, positive_int, seed
 
 HELP = "benchmark the area planner (Generate_Cycle, Initialization, bottleneck assignment)"
+
+
+def even_side(text: str) -> int:
+    """A fine grid side: even (coarse 2x2 blocks cover it exactly), 4..100000."""
+    v = integer(4, 100_000, "an even grid side")(text)
+    if v % 2:
+        raise argparse.ArgumentTypeError(f"{v} is odd; give an even grid side (coarse "
+                                         "blocks are 2x2 fine cells)")
+    return v
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=positive_int(100), default=3,
                         help="timed repetitions per row; the best (minimum) is reported")
     parser.add_argument("--seed", type=seed(), default=0, help="seed of the random instances")
-    parser.add_argument("--cycle-size", type=positive_int(100_000), default=1024,
+    parser.add_argument("--cycle-size", type=even_side, default=1024,
                         help="fine grid side for Generate_Cycle (default 1024)")
-    parser.add_argument("--init-size", type=positive_int(100_000), default=256,
+    parser.add_argument("--init-size", type=even_side, default=256,
                         help="fine grid side for Initialization (default 256)")
     parser.add_argument("--init-robots", type=positive_int(100_000), default=64)
     parser.add_argument("--assign-k", type=positive_int(1_000_000), default=1000)
