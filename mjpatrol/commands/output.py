@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
+
+from ..fileio import json_safe
 
 
 def add_json_argument(parser: argparse.ArgumentParser, what: str, schema: str) -> None:
@@ -29,24 +30,31 @@ def emit_json(obj: object, dest: str, indent: int | None = None) -> None:
     never sees half a file). NaN and infinities become null: the file is always valid JSON."""
     from .validate import atomic_write
 
-    text = json.dumps(_finite(obj), indent=indent, allow_nan=False)
+    text = json.dumps(json_safe(obj), indent=indent, allow_nan=False)
     if dest == "-":
         sys.stdout.write(text + "\n")
     else:
         atomic_write(dest, text + "\n")
 
 
-def _finite(obj):
-    """``obj`` with non-finite floats as None and numpy scalars as Python numbers."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return _finite(obj.item())
-    return obj
+def json_option(doc: object, dest: str | None, outputs=None) -> bool:
+    """Write ``--json``'s document when asked (``dest`` None: not asked) and say whether it
+    went to stdout, where it replaces the text summary (the command then returns 0).
+    Without ``outputs`` it is compact on stdout and indented in a file; with a
+    :class:`~mjpatrol.commands.validate.Outputs` it is indented and a failing write is
+    recorded there (on stdout, ``outputs.finish()`` reports what failed before)."""
+    if not dest:
+        return False
+    if outputs is None:
+        emit_json(doc, dest, indent=None if dest == "-" else 1)
+    else:
+        outputs.attempt(f"--json {dest}", lambda: emit_json(doc, dest, indent=1))
+    if dest != "-":
+        return False
+    if outputs is not None:
+        outputs.finish()
+    return True
+
 
 
 def plan_progress(stream=None):

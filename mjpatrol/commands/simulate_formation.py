@@ -8,46 +8,54 @@ import argparse
 import sys
 
 from ..errors import UserError
-from .output import add_json_argument, check_json_path, emit_json
-from .validate import PLOT_EXTS, Outputs, finite_float, output_file, seed
+from .output import add_json_argument, check_json_path, json_option
+from .validate import duration, finite_float, output_file, seed
 
 HELP = "walk a formation (visual, communication, multiplexing, fusing, adaptive control)"
 CONTROLLERS = ("visual", "communication", "multiplexing", "fusing", "adaptive")
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
+def add_control_arguments(parser: argparse.ArgumentParser, noise_default: float,
+                          noise_help: str) -> None:
+    """The options every Chapter 9 formation run shares (also ``simulate course``):
+    --controller, --noise, --timeout, --engine, --seed, each checked by argparse."""
     parser.add_argument("--controller", choices=CONTROLLERS, default="multiplexing")
+    parser.add_argument("--noise", type=finite_float(0.0, 100.0, unit="%"),
+                        default=noise_default, metavar="P", help=noise_help)
+    parser.add_argument("--timeout", type=finite_float(0.0, 600.0, unit="s", min_open=True),
+                        default=8.0, metavar="S",
+                        help="open-loop period of multiplexing/fusing (s; the seed's 8)")
+    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
+    parser.add_argument("--seed", type=seed(), default=0)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_control_arguments(parser, 0.0, "motion noise level in percent (Chapter 9.3.2: 0, 20, 40)")
     parser.add_argument("--course", default="turn:90", metavar="straight|turn:DEG|FILE",
                         help="straight, turn:DEG (20 s straight, turn in place, on) or a "
                              "course JSON file (docs/formations.md)")
     parser.add_argument("--formation", metavar="FILE",
                         help="formation JSON (default: the triangle of Fig 9.1, 0.6 m)")
-    parser.add_argument("--noise", type=finite_float(0.0, 100.0, unit="%"),
-                        default=0.0, metavar="P",
-                        help="motion noise level in percent (Chapter 9.3.2: 0, 20, 40)")
-    parser.add_argument("--timeout", type=finite_float(0.0, 600.0, unit="s", min_open=True),
-                        default=8.0, metavar="S",
-                        help="open-loop period of multiplexing/fusing (s; the seed's 8)")
     parser.add_argument("--tolerance", type=finite_float(0.0, 1.0, unit="m", min_open=True),
                         default=0.05, metavar="M",
                         help="switch to communication within this distance of the slot (m)")
     parser.add_argument("--formation-tolerance",
-                        type=finite_float(0.0, 5.0, unit="m", min_open=True),
-                        default=0.10, metavar="M",
-                        help="'in formation' when the true error is at most this (m)")
-    parser.add_argument("--latency", type=finite_float(0.0, 5.0, unit="s"),
-                        default=0.05, help="message latency (s)")
+                        type=finite_float(0.0, 5.0, unit="m", min_open=True), default=0.10,
+                        metavar="M", help="'in formation' when the true error is at most this (m)")
+    parser.add_argument("--latency", type=finite_float(0.0, 5.0, unit="s"), default=0.05,
+                        help="message latency (s)")
     parser.add_argument("--drop", type=finite_float(0.0, 0.99), default=0.0,
                         help="probability that a message is lost")
-    parser.add_argument("--engine", choices=("kinematic", "mujoco"), default="kinematic")
-    parser.add_argument("--duration", type=finite_float(0.0, 3600.0, unit="s", min_open=True),
-                        metavar="T",
+    parser.add_argument("--duration", type=duration(3600.0), metavar="T",
                         help="simulated seconds (default: the course + 20 s; straight 40 s)")
-    parser.add_argument("--seed", type=seed(), default=0)
     add_json_argument(parser, "the run", "docs/formation-schema.md")
     parser.add_argument("--plot", metavar="PNG",
                         help="trajectories, slots and error against time with modes shaded")
     parser.add_argument("--video", metavar="MP4", help="--engine mujoco: a follow-camera video")
+
+
+def _path(p) -> str | None:
+    return None if p is None else str(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,12 +64,11 @@ def run(args: argparse.Namespace) -> int:
     from ..formation.metrics import formation_summary
     from ..formation.shape import load_formation, triangle
 
+    args.json = check_json_path(args.json)
+    args.plot = _path(output_file(args.plot, "--plot", (".png", ".pdf", ".svg")))
+    args.video = _path(output_file(args.video, "--video", (".mp4",)))
     if args.video and args.engine != "mujoco":
         raise UserError("--video needs the physics engine", "add --engine mujoco")
-    args.json = check_json_path(args.json)  # outputs checked before the work
-    plot = output_file(args.plot, "--plot", PLOT_EXTS[:3], default_ext=".png")
-    video = output_file(args.video, "--video", (".mp4",), default_ext=".mp4")
-    args.video = video and str(video)
     formation = load_formation(args.formation) if args.formation else triangle()
     course = parse_course(args.course)
     duration = args.duration
@@ -90,18 +97,13 @@ def run(args: argparse.Namespace) -> int:
     if doc["window"][0] > doc["window"][1]:
         raise UserError(f"the leader did not finish the course's turns within "
                         f"--duration {duration:g} s", "give a longer --duration")
-    outputs = Outputs()
-    if plot:
+    if args.plot:
         from ..plots.formation import formation_plot
 
-        done = outputs.attempt(f"--plot {plot}", lambda: formation_plot(log, doc, plot))
-        if done is not None:
-            doc["plot"] = str(done)
+        doc["plot"] = str(formation_plot(log, doc, args.plot))
     if args.video:
         doc["video"] = args.video
-    if args.json == "-":
-        emit_json(doc, "-")
-        outputs.finish()
+    if json_option(doc, args.json):
         return 0
     w0, w1 = doc["window"]
     print(f"{doc['controller']} on {doc['course']} ({args.engine}), noise {args.noise:g} %, "
@@ -115,8 +117,4 @@ def run(args: argparse.Namespace) -> int:
               f"{len(r['patch_losses'])} patch losses")
     if "plot" in doc:
         print(f"plot: {doc['plot']}")
-    sys.stdout.flush()
-    if args.json is not None:
-        outputs.attempt(f"--json {args.json}", lambda: emit_json(doc, args.json, indent=1))
-    outputs.finish()
     return 0

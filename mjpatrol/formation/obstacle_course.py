@@ -37,7 +37,6 @@ Three pure steps turn a course into a trial (no MuJoCo here; the physics arena i
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -47,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UserError
+from ..fileio import parse_data
 from ..paths import DATA_DIR
 
 COURSES_DIR = DATA_DIR / "courses"
@@ -140,27 +140,9 @@ def load_course(name_or_path: str | Path) -> Course:
         path = bundled
     if not path.exists():
         raise UserError(f"course file {path} does not exist", "check the path")
-    try:
-        text = path.read_text()
-        data = json.loads(text) if path.suffix.lower() == ".json" else _toml().loads(text)
-    except UserError:
-        raise
-    except Exception as err:  # noqa: BLE001 - any parser's error becomes one line
-        raise UserError(f"{path}: cannot parse: {' '.join(str(err).split())}",
-                        "fix the syntax") from err
+    data = parse_data(path, "json" if path.suffix.lower() == ".json" else "toml",
+                      toml_alternative="JSON")
     return course_from_dict(data, source=str(path), default_name=path.stem)
-
-
-def _toml():
-    try:
-        import tomllib  # Python >= 3.11
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError as err:
-            raise UserError("reading TOML on Python 3.10 needs tomli",
-                            "pip install tomli, or write the course in JSON") from err
-    return tomllib
 
 
 def _number(value: Any, where: str, source: str, positive: bool = False) -> float:
@@ -178,15 +160,21 @@ COURSE_KEYS = {"name", "description", "length", "jitter", "obstacles"}
 OBSTACLE_KEYS = {"id", "shape", "x", "y", "size", "height", "yaw"}
 
 
+def _known_keys(table: Mapping[str, Any], allowed: set[str], source: str,
+                where: str = "") -> None:
+    """UserError naming the first key of ``table`` (at ``where``) not in ``allowed``."""
+    bad = sorted(set(table) - allowed)
+    if bad:
+        name = f"'{where}.{bad[0]}'" if where else repr(bad[0])
+        raise UserError(f"{source}: unknown key {name}", f"use only {', '.join(sorted(allowed))}")
+
+
 def course_from_dict(data: Mapping[str, Any], source: str = "course",
                      default_name: str = "course") -> Course:
     """Validate parsed course data; UserError naming the first bad key."""
     if not isinstance(data, Mapping):
         raise UserError(f"{source}: a course is a table of keys", "see mjpatrol/data/courses")
-    unknown = sorted(set(data) - COURSE_KEYS)
-    if unknown:
-        raise UserError(f"{source}: unknown key {unknown[0]!r}",
-                        f"use only {', '.join(sorted(COURSE_KEYS))}")
+    _known_keys(data, COURSE_KEYS, source)
     if "length" not in data:
         raise UserError(f"{source}: missing key 'length'", "give the leader's walk in metres")
     length = _number(data["length"], "length", source, positive=True)
@@ -201,10 +189,7 @@ def course_from_dict(data: Mapping[str, Any], source: str = "course",
         where = f"obstacles[{i}]"
         if not isinstance(ob, Mapping):
             raise UserError(f"{source}: {where} must be a table", "use [[obstacles]]")
-        bad = sorted(set(ob) - OBSTACLE_KEYS)
-        if bad:
-            raise UserError(f"{source}: unknown key '{where}.{bad[0]}'",
-                            f"use only {', '.join(sorted(OBSTACLE_KEYS))}")
+        _known_keys(ob, OBSTACLE_KEYS, source, where)
         for key in ("id", "shape", "x", "y", "size"):
             if key not in ob:
                 raise UserError(f"{source}: missing key '{where}.{key}'", f"give {key}")
