@@ -25,6 +25,7 @@ def atomic_write(path: str | Path, text: str) -> Path:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a result file follows umask
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -84,3 +85,10 @@ def json_safe(obj):
     if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
         return json_safe(obj.item())
     return obj
+
+
+def _umask() -> int:
+    """The process umask (read by setting it; there is no getter)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -482,3 +482,19 @@ def test_bench_plan_refuses_an_odd_or_tiny_grid_side_before_the_work(capsys, sid
                         "--rows", "speed")
     one_line(rc, err, "--cycle-size")
     assert out == ""
+
+
+def test_atomic_write_follows_the_umask(tmp_path):
+    # mkstemp creates 0600 files: results written atomically were unreadable to the group
+    import os
+    import stat
+
+    from mjpatrol.fileio import atomic_write
+
+    old = os.umask(0o022)
+    try:
+        p = atomic_write(tmp_path / "r.json", "{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644
+    assert p.read_text() == "{}"
