@@ -21,20 +21,73 @@ from ..errors import UserError
 
 @dataclass(frozen=True)
 class Circle:
+    """Centre (x, y), radius r; ``height`` (m): level rays above it pass over."""
+
     x: float
     y: float
     r: float
+    height: float = math.inf
 
 
 @dataclass(frozen=True)
 class Rect:
-    """Centre (cx, cy), half sizes (hx, hy), yaw (rad)."""
+    """Centre (cx, cy), half sizes (hx, hy), yaw (rad); ``height`` as for :class:`Circle`."""
 
     cx: float
     cy: float
     hx: float
     hy: float
     yaw: float = 0.0
+    height: float = math.inf
+
+
+def ray_circle(ox: float, oy: float, dx: float, dy: float, c: Circle) -> float:
+    """Distance along the unit ray (o, d) to circle c, inf if it misses."""
+    fx, fy = ox - c.x, oy - c.y
+    b = fx * dx + fy * dy
+    q = fx * fx + fy * fy - c.r * c.r
+    disc = b * b - q
+    if disc < 0:
+        return math.inf
+    s = math.sqrt(disc)
+    t0 = -b - s
+    if t0 >= 0:
+        return t0
+    return 0.0 if -b + s >= 0 else math.inf
+
+
+def ray_rect(ox: float, oy: float, dx: float, dy: float, r: Rect) -> float:
+    """Distance along the unit ray (o, d) to rectangle r (slab method), inf if it misses."""
+    c, s = math.cos(r.yaw), math.sin(r.yaw)
+    px, py = c * (ox - r.cx) + s * (oy - r.cy), -s * (ox - r.cx) + c * (oy - r.cy)
+    ux, uy = c * dx + s * dy, -s * dx + c * dy
+    tmin, tmax = -math.inf, math.inf
+    for p, u, h in ((px, ux, r.hx), (py, uy, r.hy)):
+        if abs(u) < 1e-12:
+            if abs(p) > h:
+                return math.inf
+            continue
+        a, b = (-h - p) / u, (h - p) / u
+        if a > b:
+            a, b = b, a
+        tmin, tmax = max(tmin, a), min(tmax, b)
+        if tmin > tmax:
+            return math.inf
+    if tmax < 0:
+        return math.inf
+    return max(tmin, 0.0)
+
+
+def ray_cast(ox: float, oy: float, ang: float, obstacles) -> tuple[float, int]:
+    """(distance, obstacle index) of the first obstacle along a ray; (inf, -1) if none."""
+    dx, dy = math.cos(ang), math.sin(ang)
+    best, who = math.inf, -1
+    for i, ob in enumerate(obstacles):
+        d = ray_circle(ox, oy, dx, dy, ob) if isinstance(ob, Circle) else ray_rect(
+            ox, oy, dx, dy, ob)
+        if d < best:
+            best, who = d, i
+    return best, who
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ a vertical box or cylinder standing on the floor::
 
 Three pure steps turn a course into a trial (no MuJoCo here; the physics arena is built by
 ``mjpatrol.sim.mujoco.scenes.obstacles`` and the kinematic engine casts rays against
-:func:`footprints`):
+:func:`footprint`):
 
 1. :func:`jittered` moves every obstacle by a seeded Gaussian offset (a real course is not
    laid out with a ruler).
@@ -48,6 +48,8 @@ import numpy as np
 from ..errors import UserError
 from ..fileio import parse_data
 from ..paths import DATA_DIR
+from .course import Circle, Rect
+from .course import ray_cast as _ray_cast_shapes
 
 COURSES_DIR = DATA_DIR / "courses"
 SHAPES = ("box", "cylinder")
@@ -357,53 +359,24 @@ def assign_to_trajectories(course: Course, trajectories: Mapping[Any, np.ndarray
 # ---------------------------------------------------------------------------- 2D geometry
 
 
+def footprint(ob: Obstacle) -> Circle | Rect:
+    """The obstacle's 2D footprint as the kinematic engine's shape, with its height."""
+    if ob.shape == "cylinder":
+        return Circle(ob.x, ob.y, ob.size[0], height=ob.height)
+    return Rect(ob.x, ob.y, ob.size[0], ob.size[1], ob.yaw, height=ob.height)
+
+
 def ray_cast(origin: Sequence[float], angle: float, max_range: float,
              obstacles: Sequence[Obstacle], ray_height: float = 0.0
              ) -> tuple[float, str | None]:
-    """2D ray cast for the kinematic engine: distance to the first footprint hit along the
+    """2D ray cast against the footprints (the kinematic engine's
+    :func:`mjpatrol.formation.course.ray_cast`): distance to the first one hit along the
     ray from ``origin`` at ``angle`` (radians, course frame) within ``max_range``, and the
     obstacle's id; ``(inf, None)`` when nothing is hit. A level ray at ``ray_height`` passes
     over obstacles lower than that (what the low-obstacle course shows)."""
-    ox, oy = float(origin[0]), float(origin[1])
-    dx, dy = math.cos(angle), math.sin(angle)
-    best, hit = math.inf, None
-    for ob in obstacles:
-        if ob.height < ray_height:
-            continue
-        t = _ray_footprint(ox, oy, dx, dy, ob)
-        if t is not None and t <= max_range and t < best:
-            best, hit = t, ob.id
-    return best, hit
+    tall = [ob for ob in obstacles if ob.height >= ray_height]
+    d, i = _ray_cast_shapes(float(origin[0]), float(origin[1]), angle,
+                            [footprint(ob) for ob in tall])
+    return (d, tall[i].id) if d <= max_range else (math.inf, None)
 
 
-def _ray_footprint(ox: float, oy: float, dx: float, dy: float, ob: Obstacle) -> float | None:
-    """Smallest t >= 0 with origin + t * dir in the footprint, or None."""
-    px, py = ox - ob.x, oy - ob.y
-    if ob.shape == "cylinder":
-        r = ob.size[0]
-        b = px * dx + py * dy
-        c = px * px + py * py - r * r
-        if c <= 0:
-            return 0.0
-        disc = b * b - c
-        if disc < 0:
-            return None
-        t = -b - math.sqrt(disc)
-        return t if t >= 0 else None
-    # box: slab test in the box frame
-    cy, sy = math.cos(ob.yaw), math.sin(ob.yaw)
-    lx, ly = px * cy + py * sy, -px * sy + py * cy
-    ldx, ldy = dx * cy + dy * sy, -dx * sy + dy * cy
-    t0, t1 = 0.0, math.inf
-    for p, d, h in ((lx, ldx, ob.size[0]), (ly, ldy, ob.size[1])):
-        if abs(d) < 1e-15:
-            if abs(p) > h:
-                return None
-            continue
-        a, b = (-h - p) / d, (h - p) / d
-        if a > b:
-            a, b = b, a
-        t0, t1 = max(t0, a), min(t1, b)
-        if t0 > t1:
-            return None
-    return t0

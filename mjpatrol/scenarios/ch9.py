@@ -68,23 +68,9 @@ class Trial:
 def _engine_shapes(course):
     """The course's obstacles as the kinematic engine's shapes, carrying their heights
     (the engine's level IR rays pass over a shape lower than the rays)."""
-    from ..formation.course import Circle, Rect
+    from ..formation.obstacle_course import footprint
 
-    @dataclass(frozen=True)
-    class TallCircle(Circle):
-        height: float = math.inf
-
-    @dataclass(frozen=True)
-    class TallRect(Rect):
-        height: float = math.inf
-
-    out = []
-    for ob in course.obstacles:
-        if ob.shape == "cylinder":
-            out.append(TallCircle(ob.x, ob.y, ob.size[0], height=ob.height))
-        else:
-            out.append(TallRect(ob.x, ob.y, ob.size[0], ob.size[1], ob.yaw, height=ob.height))
-    return tuple(out)
+    return tuple(footprint(ob) for ob in course.obstacles)
 
 
 def _side_names(formation) -> dict[int, str]:

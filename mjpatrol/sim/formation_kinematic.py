@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..fence.bus import Bus
-from ..formation.course import Circle, Course, Rect
+from ..formation.course import Circle, Course, ray_cast
 from ..formation.geometry import wrap
 from ..formation.interface import (
     DEFAULT_LIMITS,
@@ -95,55 +95,6 @@ class CameraParams:
     range_exponent: float = 1.6
     bearing_std: float = math.radians(0.087)
     rel_heading_std: float | None = None
-
-
-def ray_circle(ox: float, oy: float, dx: float, dy: float, c: Circle) -> float:
-    """Distance along the unit ray (o, d) to circle c, inf if it misses."""
-    fx, fy = ox - c.x, oy - c.y
-    b = fx * dx + fy * dy
-    q = fx * fx + fy * fy - c.r * c.r
-    disc = b * b - q
-    if disc < 0:
-        return INF
-    s = math.sqrt(disc)
-    t0 = -b - s
-    if t0 >= 0:
-        return t0
-    return 0.0 if -b + s >= 0 else INF
-
-
-def ray_rect(ox: float, oy: float, dx: float, dy: float, r: Rect) -> float:
-    """Distance along the unit ray (o, d) to rectangle r (slab method), inf if it misses."""
-    c, s = math.cos(r.yaw), math.sin(r.yaw)
-    px, py = c * (ox - r.cx) + s * (oy - r.cy), -s * (ox - r.cx) + c * (oy - r.cy)
-    ux, uy = c * dx + s * dy, -s * dx + c * dy
-    tmin, tmax = -INF, INF
-    for p, u, h in ((px, ux, r.hx), (py, uy, r.hy)):
-        if abs(u) < 1e-12:
-            if abs(p) > h:
-                return INF
-            continue
-        a, b = (-h - p) / u, (h - p) / u
-        if a > b:
-            a, b = b, a
-        tmin, tmax = max(tmin, a), min(tmax, b)
-        if tmin > tmax:
-            return INF
-    if tmax < 0:
-        return INF
-    return max(tmin, 0.0)
-
-
-def ray_cast(ox: float, oy: float, ang: float, obstacles) -> tuple[float, int]:
-    """(distance, obstacle index) of the first obstacle along a ray; (inf, -1) if none."""
-    dx, dy = math.cos(ang), math.sin(ang)
-    best, who = INF, -1
-    for i, ob in enumerate(obstacles):
-        d = ray_circle(ox, oy, dx, dy, ob) if isinstance(ob, Circle) else ray_rect(
-            ox, oy, dx, dy, ob)
-        if d < best:
-            best, who = d, i
-    return best, who
 
 
 def _segment_hits_disk(ax, ay, bx, by, cx, cy, r) -> bool:
@@ -267,8 +218,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     anchor = {s.robot: s.anchor for s in formation.slots}
     obstacles = tuple(course.obstacles)
     # per ranger: the obstacles tall enough for its level ray, and their course indices
-    head_idx = [j for j, o in enumerate(obstacles) if getattr(o, "height", INF) >= IR_HEAD_Z]
-    chest_idx = [j for j, o in enumerate(obstacles) if getattr(o, "height", INF) >= IR_CHEST_Z]
+    head_idx = [j for j, o in enumerate(obstacles) if o.height >= IR_HEAD_Z]
+    chest_idx = [j for j, o in enumerate(obstacles) if o.height >= IR_CHEST_Z]
     head_obs = tuple(obstacles[j] for j in head_idx)
     chest_obs = tuple(obstacles[j] for j in chest_idx)
     ir_hits: list = []
