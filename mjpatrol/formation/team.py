@@ -25,9 +25,10 @@ def start_poses(formation: Formation, leader_pose: Pose = (0.0, 0.0, 0.0)) -> li
 
 def build_team(formation: Formation, course: Course, controller: str, bus: Bus,
                broadcast_period: float = 0.5, leader_pose: Pose = (0.0, 0.0, 0.0),
-               **params) -> list:
+               wrap_follower=None, **params) -> list:
     """Controllers by robot id; ``params`` go to :func:`make_follower` (visual=, comm=,
-    switch=, adaptive=, limits=)."""
+    switch=, adaptive=, limits=). ``wrap_follower(robot, controller)``, when given, wraps
+    each follower's finished controller (e.g. obstacle avoidance), in both engines."""
     poses = start_poses(formation, leader_pose)
     team: list = [None] * formation.n
     team[formation.leader] = LeaderController(course, params.get("limits",
@@ -36,6 +37,9 @@ def build_team(formation: Formation, course: Course, controller: str, bus: Bus,
         team[s.robot] = make_follower(controller, s, poses[s.robot], **params)
     for a in formation.anchors():
         team[a] = Broadcasting(team[a], Broadcaster(bus.port(a), broadcast_period))
+    if wrap_follower is not None:
+        for s in formation.slots:
+            team[s.robot] = wrap_follower(s.robot, team[s.robot])
     return team
 
 

@@ -202,10 +202,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     bus_seed = int(np.random.default_rng(kids[2 * n]).integers(2**31))
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
-                      limits=limits, **params)
-    if wrap_follower is not None:
-        for s in formation.slots:
-            team[s.robot] = wrap_follower(s.robot, team[s.robot])
+                      wrap_follower=wrap_follower, limits=limits, **params)
     starts = start_poses(formation)
     true = [list(p) for p in starts]
     for r, off in (start_offsets or {}).items():

@@ -135,10 +135,7 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     bus_seed = int(np.random.default_rng(kids[1]).integers(2**31))
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
-                      limits=limits, **params)
-    if wrap_follower is not None:
-        for s in formation.slots:
-            team[s.robot] = wrap_follower(s.robot, team[s.robot])
+                      wrap_follower=wrap_follower, limits=limits, **params)
     ir_rng = np.random.default_rng(kids[2])
     anchor = {s.robot: s.anchor for s in formation.slots}
     timing = Timing()
