@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from ..errors import UserError
 from .executor import Policy
@@ -141,11 +143,19 @@ class HeuristicPathfinderCC(_PathFollower):
         c = np.r_[graph.length, graph.length]
         span = c.max() - c.min()
         self.cnorm = (c - c.min()) / span if span > 0 else np.zeros_like(c)
+        # the CSR pattern of the directed edges is fixed; only the weights change per goal
+        pattern = csr_matrix((np.arange(1.0, self.eu.size + 1), (self.eu, self.ev)),
+                             shape=(graph.n, graph.n))
+        self.csr_order = (pattern.data - 1).astype(np.int64) \
+            if pattern.nnz == self.eu.size else None  # None: parallel edges get summed
+        self.csr_index = (pattern.indices, pattern.indptr)
+
+    def _weights(self, w: np.ndarray):
+        if self.csr_order is None:
+            return csr_matrix((w, (self.eu, self.ev)), shape=(self.g.n, self.g.n))
+        return csr_matrix((w[self.csr_order], *self.csr_index), shape=(self.g.n, self.g.n))
 
     def arrive(self, r, v, t):
-        from scipy.sparse import csr_matrix
-        from scipy.sparse.csgraph import dijkstra
-
         self.last[r, v] = t if t > 0.0 else START_MARK
         nxt = self._follow(r)
         if nxt is not None:
@@ -160,8 +170,8 @@ class HeuristicPathfinderCC(_PathFollower):
         goal = self._tie(best)
         ni = (mi - idl[self.ev]) / mi if mi > 0 else np.zeros(self.ev.size)
         w = ni + self.cnorm + 1e-9           # scipy drops zero weights
-        A = csr_matrix((w, (self.eu, self.ev)), shape=(self.g.n, self.g.n))
-        _, pred = dijkstra(A, directed=True, indices=v, return_predecessors=True)
+        _, pred = dijkstra(self._weights(w), directed=True, indices=v,
+                           return_predecessors=True)
         path = [goal]
         while path[-1] != v:
             path.append(int(pred[path[-1]]))
