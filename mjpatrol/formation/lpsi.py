@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from math import atan2, cos, hypot, sin
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from ..vision.estimate import PatchEstimate
 from .geometry import to_frame, wrap
 from .interface import DEFAULT_LIMITS, Command, Limits, Observation
 from .shape import PATCH_X, Slot
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
 
 
 def lpsi_law(rx: float, ry: float, gamma: float, v_l: float, w_l: float, l_d: float,
@@ -74,30 +78,40 @@ def error_decay_rate(k: float, dt: float, tau: float = 0.0) -> float:
 
 
 class _Track:
-    """Least-squares velocity of a point over a sliding time window (running sums)."""
+    """Least-squares velocity of a point over a sliding time window (running sums).
 
-    __slots__ = ("window", "q", "n", "st", "stt", "sx", "stx", "sy", "sty", "t0")
+    The sums (n, Σu, Σu², Σx, Σux, Σy, Σuy) over the window's samples (u = t − t0) live
+    in one tuple :attr:`s`: one unpack and one store a sample (the controller's hot path
+    reads them the same way)."""
+
+    __slots__ = ("window", "limit", "q", "s", "t0")
 
     def __init__(self, window: float) -> None:
         self.window = window
+        self.limit = window + 1e-9
         self.q: deque = deque()
         self.clear()
 
     def clear(self) -> None:
         self.q.clear()
-        self.n = 0
-        self.st = self.stt = self.sx = self.stx = self.sy = self.sty = 0.0
+        self.s = (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.t0 = None
 
+    @property
+    def n(self) -> int:
+        return self.s[0]
+
     def add(self, t: float, x: float, y: float) -> None:
-        if self.t0 is None:
-            self.t0 = t
-        u = t - self.t0
+        t0 = self.t0
+        if t0 is None:
+            t0 = self.t0 = t
+        u = t - t0
         q = self.q
         q.append((u, x, y))
-        n, st, stt = self.n + 1, self.st + u, self.stt + u * u
-        sx, stx, sy, sty = self.sx + x, self.stx + u * x, self.sy + y, self.sty + u * y
-        limit = self.window + 1e-9
+        n, st, stt, sx, stx, sy, sty = self.s
+        n, st, stt, sx, stx, sy, sty = (n + 1, st + u, stt + u * u, sx + x, stx + u * x,
+                                        sy + y, sty + u * y)
+        limit = self.limit
         while q and u - q[0][0] > limit:
             v, ox, oy = q.popleft()
             n -= 1
@@ -107,24 +121,22 @@ class _Track:
             stx -= v * ox
             sy -= oy
             sty -= v * oy
-        self.n, self.st, self.stt = n, st, stt
-        self.sx, self.stx, self.sy, self.sty = sx, stx, sy, sty
+        self.s = (n, st, stt, sx, stx, sy, sty)
 
     def velocity(self, min_span: float) -> tuple[float, float] | None:
-        if self.n < 2 or self.q[-1][0] - self.q[0][0] < min_span:
+        n, st, stt, sx, stx, sy, sty = self.s
+        if n < 2 or self.q[-1][0] - self.q[0][0] < min_span:
             return None
-        n = self.n
-        den = self.stt - self.st * self.st / n
+        den = stt - st * st / n
         if den <= 1e-12:
             return None
-        return ((self.stx - self.st * self.sx / n) / den,
-                (self.sty - self.st * self.sy / n) / den)
+        return (stx - st * sx / n) / den, (sty - st * sy / n) / den
 
     def fitted(self, t: float, vel: tuple[float, float]) -> tuple[float, float]:
         """The least-squares line (velocity ``vel`` from :meth:`velocity`) at time t."""
-        n = self.n
-        u = t - self.t0 - self.st / n
-        return self.sx / n + vel[0] * u, self.sy / n + vel[1] * u
+        n, st, _, sx, _, sy, _ = self.s
+        u = t - self.t0 - st / n
+        return sx / n + vel[0] * u, sy / n + vel[1] * u
 
     @property
     def last(self) -> tuple[float, float, float]:
@@ -195,6 +207,12 @@ class VisualController:
         self.hint: float | None = None  # anchor heading (own odometry frame) from elsewhere
         rx, ry = slot.x + params.d, slot.y
         self.l_d, self.psi_d = math.hypot(rx, ry), math.atan2(ry, rx)
+        # what step reads every frame, in one tuple (params, limits and slot are fixed)
+        self._consts = (params.min_span, params.hold, params.heading_speed,
+                        params.heading_span, params.heading_tau, params.hint_tau,
+                        params.patch_x, params.d, params.k1, params.k2,
+                        params.feedforward == "estimate", limits.v_min, limits.v_max,
+                        limits.w_max, slot.x, slot.y, self.l_d, self.psi_d)
 
     @property
     def expected_bearing(self) -> float:
@@ -216,72 +234,96 @@ class VisualController:
 
     def _heading(self, t: float, th: float, tau: float, count: bool = True) -> None:
         """Fold a heading measurement into the estimate (first-order filter, ``tau`` s)."""
-        if self.theta_l is None:
-            self.theta_l = th
-        dt = t - self._t_heading if self._t_heading is not None else 0.0
+        theta = self.theta_l
+        if theta is None:
+            theta = th
+        t_h = self._t_heading
+        dt = t - t_h if t_h is not None else 0.0
         gain = 1.0 if tau <= 0 else dt / (tau + dt)
-        step = gain * wrap(th - self.theta_l)
-        self._unwrapped += step
-        self.theta_l = wrap(self.theta_l + step)
+        step = gain * ((th - theta + _PI) % _TWO_PI - _PI)  # wrap, inlined
+        u = self._unwrapped + step
+        self._unwrapped = u
+        self.theta_l = (theta + step + _PI) % _TWO_PI - _PI
         self._t_heading = t
-        self.heads.add(t, self._unwrapped, 0.0)
+        self.heads.add(t, u, 0.0)
         self.heading_updates += count
 
     def step(self, t: float, obs: Observation) -> Command | None:
+        # the per-frame hot path: the track's velocity and line, the heading filter's
+        # wrap, lpsi_law and Limits.clip are inlined (the same operations in the same order)
         p = self.p
+        (min_span, hold, heading_speed, heading_span, heading_tau, hint_tau, patch_x, d, k1,
+         k2, feedforward, v_lo, v_hi, w_hi, slot_x, slot_y, l_d, psi_d) = self._consts
         x, y, th = obs.pose
         if self.theta_l is None:
             self.theta_l = th  # the formation starts from its ideal poses, aligned
         patch: PatchEstimate | None = obs.patch
         tr = self.track
-        cth, sth = math.cos(th), math.sin(th)  # geometry.to_frame / from_frame, inlined
+        cth, sth = cos(th), sin(th)  # geometry.to_frame / from_frame, inlined
         if patch is not None:
-            b = patch.bearing
-            sx, sy = patch.range * math.cos(b), patch.range * math.sin(b)  # patch.xy
-            if not patch.range_valid and tr.n:
+            b, r = patch.bearing, patch.range
+            sx, sy = r * cos(b), r * sin(b)  # patch.xy
+            if not patch.range_valid and tr.s[0]:
                 # bearing only: take the range the track predicts along that bearing
                 vel0 = tr.velocity(p.min_span)
                 px, py = to_frame(obs.pose, *(tr.fitted(t, vel0) if vel0 is not None
                                               else tr.last[1:]))
-                rng = math.hypot(px, py)
-                sx, sy = rng * math.cos(b), rng * math.sin(b)
+                rng = hypot(px, py)
+                sx, sy = rng * cos(b), rng * sin(b)
             tr.add(t, x + cth * sx - sth * sy, y + sth * sx + cth * sy)
             self.frames += 1
-        else:
-            if not tr.n or t - tr.last[0] > p.hold:
-                return None
+        elif not tr.s[0] or t - tr.last[0] > hold:
+            return None
         # filtered patch position (the track's line at t) and the leader's velocity
-        vel = tr.velocity(p.min_span)
-        wx, wy = tr.fitted(t, vel) if vel is not None else tr.last[1:]
+        q = tr.q
+        n, st, stt, tx, stx, ty, sty = tr.s
+        span = q[-1][0] - q[0][0]
+        has_vel = False
+        if n >= 2 and span >= min_span:  # _Track.velocity
+            den = stt - st * st / n
+            if den > 1e-12:
+                vx, vy = (stx - st * tx / n) / den, (sty - st * ty / n) / den
+                has_vel = True
+        if has_vel:  # _Track.fitted
+            u = t - tr.t0 - st / n
+            wx, wy = tx / n + vx * u, ty / n + vy * u
+        else:
+            _, wx, wy = q[-1]
         dx, dy = wx - x, wy - y
         sx, sy = cth * dx + sth * dy, -sth * dx + cth * dy
+        speed = hypot(vx, vy) if has_vel else 0.0
         if patch is not None and patch.rel_heading is not None:
             self._heading(t, th + patch.rel_heading, 0.0)
             w = self.heads.velocity(0.3)
-            self.w_l = w[0] if w is not None else 0.0
+            self.w_l = w_l = w[0] if w is not None else 0.0
         else:
-            self.w_l = 0.0  # a turn is not observable from the track: a disturbance
-            span = tr.q[-1][0] - tr.q[0][0]
-            if (vel is not None and math.hypot(vel[0], vel[1]) > p.heading_speed
-                    and span >= p.heading_span):
-                self._heading(t, math.atan2(vel[1], vel[0]), p.heading_tau)
+            self.w_l = w_l = 0.0  # a turn is not observable from the track: a disturbance
+            if has_vel and speed > heading_speed and span >= heading_span:
+                self._heading(t, atan2(vy, vx), heading_tau)
             elif self.hint is not None:
                 # no visual heading now (anchor turning or stopped, track too short):
                 # a combined follower takes the heading communication predicts
-                self._heading(t, self.hint, p.hint_tau, count=False)
-        self.v_l = math.hypot(vel[0], vel[1]) if vel is not None else 0.0
-        gamma = wrap(self.theta_l - th)
+                self._heading(t, self.hint, hint_tau, count=False)
+        self.v_l = v_l = speed
+        gamma = (self.theta_l - th + _PI) % _TWO_PI - _PI
         # follower centre c and offset point r in the anchor's frame
-        cg, sg = math.cos(gamma), math.sin(gamma)
-        cx = p.patch_x - (cg * sx + sg * sy)
+        cg, sg = cos(gamma), sin(gamma)
+        cx = patch_x - (cg * sx + sg * sy)
         cy = -(-sg * sx + cg * sy)
-        rx, ry = cx + cg * p.d, cy - sg * p.d
+        rx, ry = cx + cg * d, cy - sg * d
         self.rel_pose = (cx, cy, -gamma)
-        self.error_estimate = math.hypot(cx - self.slot.x, cy - self.slot.y)
-        if p.feedforward == "estimate":
-            v_l, w_l = self.v_l, self.w_l
-        else:
+        self.error_estimate = hypot(cx - slot_x, cy - slot_y)
+        if not feedforward:
             v_l = w_l = 0.0
-        v, w = lpsi_law(rx, ry, gamma, v_l, w_l, self.l_d, self.psi_d, p.k1, p.k2, p.d)
-        v, w = self.limits.clip(v, w)
-        return Command(v, w, math.atan2(sy, sx), "gaze", "visual")
+        # lpsi_law (its cos γ, sin γ are cg, sg)
+        l = hypot(rx, ry)
+        psi = atan2(ry, rx)
+        ldot = k1 * (l_d - l)
+        lpsidot = l * k2 * ((psi_d - psi + _PI) % _TWO_PI - _PI)
+        c, s = cos(psi), sin(psi)
+        bx = c * ldot - s * lpsidot - w_l * ry + v_l
+        by = s * ldot + c * lpsidot + w_l * rx
+        v, w = cg * bx - sg * by, (sg * bx + cg * by) / d
+        v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
+        w = -w_hi if w < -w_hi else (w_hi if w > w_hi else w)
+        return Command(v, w, atan2(sy, sx), "gaze", "visual")
