@@ -117,17 +117,9 @@ def overlaps(x: float, y: float, radius: float, ob) -> bool:
     return math.hypot(px - qx, py - qy) < radius
 
 
-class _Normals:
-    """Standard normals from one Generator, drawn in blocks, consumed in order."""
-
-    def __init__(self, rng: np.random.Generator) -> None:
-        self.rng, self.buf, self.i = rng, [], 0
-
-    def __call__(self) -> float:
-        if self.i >= len(self.buf):
-            self.buf, self.i = self.rng.standard_normal(4096).tolist(), 0
-        self.i += 1
-        return self.buf[self.i - 1]
+#: control steps of camera noise drawn at a time: a follower's three standard normals of
+#: step k (range, bearing, relative heading) are numbers 3k, 3k + 1, 3k + 2 of its own stream
+NOISE_BLOCK = 1024
 
 
 def _mean_factors(nz: MotionNoise, t0: float, t1: float) -> tuple[float, float]:
@@ -198,7 +190,6 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     kids = ss.spawn(2 * n + 1)
     noises = [MotionNoise(noise, np.random.default_rng(kids[i]), correlation_time)
               for i in range(n)]
-    normals = [_Normals(np.random.default_rng(kids[n + i])) for i in range(n)]
     bus_seed = int(np.random.default_rng(kids[2 * n]).integers(2**31))
     bus = Bus(n, latency=latency, seed=bus_seed, drop=drop)
     team = build_team(formation, course, controller, bus, broadcast_period,
@@ -231,7 +222,6 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     heads = [[None] * N for _ in range(n)]
     seen_ob = [set() for _ in range(n)]
     touched = [set() for _ in range(n)]
-    cmds: list = [None] * n
     # motion constants
     a_v = math.exp(-dt / motion.tau) if motion.tau > 0 else 0.0
     mean_k = (motion.tau * (1 - a_v) / dt) if motion.tau > 0 else 0.0
@@ -255,11 +245,19 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     # noise factors are piecewise constant: keep each robot's pair until its next edge
     fac = [(1.0, 1.0)] * n
     edge = [-INF] * n
-    followers = [(i, anchor[i], normals[i]) for i in range(n) if i in anchor]
-    others = {i: [j for j in range(n) if j != i and j != a] for i, a, _ in followers}
+    # camera noise by control step (NOISE_BLOCK): frame k's noise depends on (seed, robot, k)
+    # only, whether or not earlier frames were taken or the patch was seen
+    cam_rng = {i: np.random.default_rng(kids[n + i]) for i in range(n) if i in anchor}
+    zbuf: dict = {}
+    z0 = z1 = 0
+    followers = [(i, anchor[i], [j for j in range(n) if j != i and j != anchor[i]],
+                  team[i], hasattr(team[i], "uses_camera")) for i in range(n) if i in anchor]
     no_ir = (INF, INF, INF)
-    robots = range(n)
     bus_next = bus.next_time
+    # per robot: its controller, log rows, inbox, poses and motion noise (sigma, interval)
+    rows = [(i, team[i], modes[i], heads[i], inbox[i], true[i], odo[i], noises[i],
+             noises[i].sigma, noises[i].tau) for i in range(n)]
+    pl_lo, pl_hi = -PAN_LIMIT, PAN_LIMIT
     for k in range(N):
         t = k * dt
         while bus_next() <= t + 1e-9:
@@ -276,9 +274,16 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
         st = [sin(p[2]) for p in true]
         patches = [None] * n
         seen = [False] * n
-        for i, a, z in followers:
-            # -- camera: the anchor's patch (all robots as they are at t) -------------
-            z_r, z_b, z_h = z(), z(), z()  # this frame's noise, drawn whether seen or not
+        if k >= z1:
+            z0, z1 = k, min(k + NOISE_BLOCK, steps)
+            for i, rg in cam_rng.items():
+                zbuf[i] = rg.standard_normal(3 * (z1 - z0)).tolist()
+        jz = 3 * (k - z0)
+        for i, a, others, ctl, ask in followers:
+            # -- camera: the anchor's patch (all robots as they are at t), taken only
+            # while the controller reads it (``uses_camera``, as the physics engine)
+            if ask and not ctl.uses_camera:
+                continue
             x, y, th = true[i]
             ax, ay, ath = true[a]
             ca, sa = ct[a], st[a]
@@ -295,19 +300,21 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             if dx * ca + dy * sa < cos_facing * dist:
                 continue
             blocked = False
-            for j in others[i]:
+            for j in others:
                 pj = true[j]
                 if _segment_hits_disk(cx, cy, px, py, pj[0], pj[1], radius):
                     blocked = True
                     break
             if blocked or (obstacles and ray_cast(cx, cy, atan2(dy, dx), obstacles)[0] < dist):
                 continue
+            zb = zbuf[i]
             bx, by = px - x, py - y
             rng = hypot(bx, by)
             r_std = r_rel * rng * dist ** r_exp
-            rng_m = max(0.0, rng + r_std * z_r)
-            brg_m = (atan2(by, bx) - th + b_std * z_b + pi) % two_pi - pi
-            rel = None if h_std is None else (ath - th + h_std * z_h + pi) % two_pi - pi
+            rng_m = max(0.0, rng + r_std * zb[jz])
+            brg_m = (atan2(by, bx) - th + b_std * zb[jz + 1] + pi) % two_pi - pi
+            rel = (None if h_std is None
+                   else (ath - th + h_std * zb[jz + 2] + pi) % two_pi - pi)
             # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
             # __setattr__ (a quarter of the camera's cost)
             pe = new_patch(PatchEstimate)
@@ -316,11 +323,13 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             patches[i] = pe
             seen[i] = True
         flat_seen += seen
-        for i in robots:
+        # every robot senses at the same instant t, then moves for dt: robot i's motion
+        # changes only its own pose, which no later robot of this step senses
+        for i, ctl, mode_log, head_log, box, pose, odom, nz, sigma, ntau in rows:
+            x, y, th = pose
+            c, s = ct[i], st[i]
             # -- IR --------------------------------------------------------------------
             if obstacles:
-                x, y, th = true[i]
-                c, s = ct[i], st[i]
                 hx, hy = x + c * IR_HEAD_X, y + s * IR_HEAD_X
                 d_head, who = ray_cast(hx, hy, th + pan[i], head_obs)
                 d_chest, who_c = ray_cast(x + c * IR_CHEST_X, y + s * IR_CHEST_X, th,
@@ -338,44 +347,48 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                         touched[i].add(j)
             else:
                 ir = no_ir
-            box = inbox[i]
-            obs = Observation(t, tuple(odo[i]), vel[i], patches[i],
-                              tuple(box) if box else (), ir, pan[i])
-            box.clear()
-            cmd = team[i].step(t, obs)
-            modes[i][k] = cmd.mode
-            heads[i][k] = cmd.head
-            v, w = cmd.v, cmd.omega  # Limits.clip, inlined
-            v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
-            w = -w_hi if w < -w_hi else (w_hi if w > w_hi else w)
-            cmds[i] = (v, w, cmd.pan)
-            flat_cmd += (v, w)
-        # every robot sensed the same instant; now all move
-        for i in robots:
-            vc, wc, tpan = cmds[i]
-            # -- head ------------------------------------------------------------------
-            tp = -PAN_LIMIT if tpan < -PAN_LIMIT else (PAN_LIMIT if tpan > PAN_LIMIT else tpan)
+            v0, w0 = twist = vel[i]
             p, pv = pan[i], pan_vel[i]
+            obs = Observation(t, tuple(odom), twist, patches[i],
+                              tuple(box) if box else (), ir, p)
+            box.clear()
+            cmd = ctl.step(t, obs)
+            mode_log[k] = cmd.mode
+            head_log[k] = cmd.head
+            vc, wc, tp = cmd.v, cmd.omega, cmd.pan  # Limits.clip, inlined
+            vc = v_lo if vc < v_lo else (v_hi if vc > v_hi else vc)
+            wc = -w_hi if wc < -w_hi else (w_hi if wc > w_hi else wc)
+            flat_cmd += (vc, wc)
+            # -- head (head.limit_motion_joint on pan_sub steps, inlined per direction of
+            # travel: the same operations, the sign factor ±1 folded in) -----------------
+            tp = pl_lo if tp < pl_lo else (pl_hi if tp > pl_hi else tp)
             if p != tp or pv != 0.0:
-                for _ in range(pan_sub):  # head.limit_motion_joint, inlined
+                for _ in range(pan_sub):
                     e = tp - p
-                    if e == 0.0:
+                    if e > 0.0:
+                        want = sqrt(pan_2a * e)
+                        acc = ((pan_v if pan_v < want else want) - pv) / pan_h
+                        acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
+                        pv = pv + acc * pan_h
+                        nxt = p + pv * pan_h
+                        if not tp - nxt > 0.0:
+                            p, pv = tp, 0.0  # it would pass the target: land on it at rest
+                            break
+                    elif e < 0.0:
+                        want = sqrt(pan_2a * -e)
+                        acc = (-(pan_v if pan_v < want else want) - pv) / pan_h
+                        acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
+                        pv = pv + acc * pan_h
+                        nxt = p + pv * pan_h
+                        if not tp - nxt < 0.0:
+                            p, pv = tp, 0.0
+                            break
+                    else:
                         p, pv = tp, 0.0
-                        break
-                    sg = 1.0 if e > 0.0 else -1.0
-                    want = sqrt(pan_2a * abs(e))
-                    acc = (sg * (pan_v if pan_v < want else want) - pv) / pan_h
-                    acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
-                    pv = pv + acc * pan_h
-                    nxt = p + pv * pan_h
-                    rest = tp - nxt
-                    if (1.0 if rest > 0.0 else (-1.0 if rest < 0.0 else 0.0)) != sg:
-                        p, pv = tp, 0.0  # it would pass the target: land on it at rest
                         break
                     p = nxt
                 pan[i], pan_vel[i] = p, pv
             # -- motion ----------------------------------------------------------------
-            v0, w0 = vel[i]
             v1 = vc + (v0 - vc) * a_v
             w1 = wc + (w0 - wc) * a_v
             if abs(v1 - v0) > dv_max or abs(w1 - w0) > dw_max:
@@ -386,43 +399,41 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 vm = vc + (v0 - vc) * mean_k
                 wm = wc + (w0 - wc) * mean_k
             vel[i] = (v1, w1)
-            nz = noises[i]
-            if nz.sigma:
-                if t + dt > edge[i] or t < edge[i] - nz.tau:
+            if sigma:
+                ed = edge[i]
+                if t + dt > ed or t < ed - ntau:
                     kk = nz.interval(t)
                     if kk == nz.interval(t + dt):
                         fac[i] = nz.factors(t)
-                        edge[i] = (kk + 1) * nz.tau - nz.phase
+                        edge[i] = (kk + 1) * ntau - nz.phase
                     else:  # the step straddles an edge: its exact mean
                         fac[i] = _mean_factors(nz, t, t + dt)
                         edge[i] = -INF
                 sv, sw = fac[i]
+                vv, ww = vm * sv, wm * sw
             else:
-                sv = sw = 1.0
+                vv, ww = vm, wm
             # exact arcs at constant twist (geometry.exp_twist, inlined): true, then odometry
-            pose = true[i]
-            vv, ww = vm * sv, wm * sw
             eth = ww * dt
             if -1e-9 < eth < 1e-9:
                 ex, ey = vv * dt * (1.0 - eth * eth / 6.0), vv * dt * eth * 0.5
             else:
                 r = vv / ww
                 ex, ey = r * sin(eth), r * (1.0 - cos(eth))
-            c, s = ct[i], st[i]
-            pose[0] += c * ex - s * ey
-            pose[1] += s * ex + c * ey
-            pose[2] = (pose[2] + eth + pi) % two_pi - pi
-            pose = odo[i]
+            pose[0] = x + (c * ex - s * ey)
+            pose[1] = y + (s * ex + c * ey)
+            pose[2] = (th + eth + pi) % two_pi - pi
+            x, y, th = odom
             eth = wm * dt
             if -1e-9 < eth < 1e-9:
                 ex, ey = vm * dt * (1.0 - eth * eth / 6.0), vm * dt * eth * 0.5
             else:
                 r = vm / wm
                 ex, ey = r * sin(eth), r * (1.0 - cos(eth))
-            c, s = cos(pose[2]), sin(pose[2])
-            pose[0] += c * ex - s * ey
-            pose[1] += s * ex + c * ey
-            pose[2] = (pose[2] + eth + pi) % two_pi - pi
+            c, s = cos(th), sin(th)
+            odom[0] = x + (c * ex - s * ey)
+            odom[1] = y + (s * ex + c * ey)
+            odom[2] = (th + eth + pi) % two_pi - pi
     T = np.arange(N) * dt
     TRUE = np.array(flat_true, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
     ODO = np.array(flat_odo, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
