@@ -1,17 +1,19 @@
-"""The optimised kinematic formation engine and visual controller give bit-identical logs
-to the engine and controller as they were before the speed work (kept as
-tests/_formation_reference.py and tests/_lpsi_reference.py)."""
+"""The optimised kinematic formation engine, visual controller and leader give
+bit-identical logs to the engine and controllers as they were before the speed work (kept
+as tests/_formation_reference.py, tests/_lpsi_reference.py and
+tests/_leader_reference.py)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import _leader_reference
 import _lpsi_reference
 import numpy as np
 import pytest
 from _formation_reference import run_formation_kinematic as reference
 
-from mjpatrol.formation import followers
+from mjpatrol.formation import followers, team
 from mjpatrol.formation.course import Circle, Course, Rect, parse_course
 from mjpatrol.formation.metrics import formation_summary
 from mjpatrol.formation.shape import triangle
@@ -26,12 +28,15 @@ class LowCircle(Circle):
 OBSTACLES = Course((("straight", 12.0), ("turn", 0.6), ("straight", 12.0)),
                    obstacles=(Circle(1.2, 0.35, 0.12), Rect(2.6, -0.5, 0.2, 0.1, 0.4),
                               LowCircle(3.2, 1.5, 0.1)), name="obstacles")
+WAYPOINTS = Course((("straight", 3.0), ("waypoints", ((1.2, 0.3), (1.6, 1.0), (1.2, 1.8))),
+                    ("straight", 10.0)), name="waypoints")
 CASES = [  # (controller, course, noise, seed, extra)
     ("visual", parse_course("turn:90"), 20.0, 1, {}),
     ("communication", parse_course("turn:30"), 40.0, 2, {"drop": 0.3}),
     ("multiplexing", OBSTACLES, 20.0, 3, {}),
     ("fusing", parse_course("turn:30"), 0.0, 4, {}),
     ("adaptive", OBSTACLES, 40.0, 5, {"start_offsets": {1: (0.1, -0.05, 0.2)}}),
+    ("visual", WAYPOINTS, 20.0, 6, {}),
 ]
 
 
@@ -49,9 +54,11 @@ def test_optimised_engine_is_bit_identical_to_the_reference(controller, course, 
     new = run_formation_kinematic(*args, noise=noise, seed=seed, **extra)
     with monkeypatch.context() as m:  # the reference engine with the reference controller
         m.setattr(followers, "VisualController", _lpsi_reference.VisualController)
+        m.setattr(team, "LeaderController", _leader_reference.LeaderController)
         old = reference(*args, noise=noise, seed=seed, **extra)
     if controller != "communication":
         assert type(old.team[1].visual) is _lpsi_reference.VisualController
+    assert type(old.team[0].inner) is _leader_reference.LeaderController
     a, b = _fields(new), _fields(old)
     for k in a:
         if isinstance(a[k], np.ndarray):

@@ -16,7 +16,7 @@ import math
 
 from ..locomotion.head import scan_pattern
 from .course import Course
-from .geometry import from_frame, wrap
+from .geometry import TWO_PI, from_frame, wrap
 from .interface import (
     DEFAULT_LIMITS,
     IR_CHEST_X,
@@ -73,7 +73,7 @@ class LeaderController:
         if self.leg == 0:
             self._heading = obs.pose[2]
         if kind == "straight":
-            self._line = (obs.pose[0], obs.pose[1], self._heading)
+            self._set_line(obs.pose[0], obs.pose[1], self._heading)
         elif kind == "turn":
             self._goal = wrap(self._heading + arg)
         else:
@@ -81,8 +81,13 @@ class LeaderController:
             self._line_to(obs.pose[0], obs.pose[1], arg[0])
 
     def _line_to(self, x: float, y: float, wp: tuple[float, float]) -> None:
-        self._line = (x, y, math.atan2(wp[1] - y, wp[0] - x))
+        self._set_line(x, y, math.atan2(wp[1] - y, wp[0] - x))
         self._wp_xy = wp
+
+    def _set_line(self, x: float, y: float, heading: float) -> None:
+        """The line to follow, and its direction's cosine and sine (fixed along it)."""
+        self._line = (x, y, heading)
+        self._line_cs = (math.cos(heading), math.sin(heading))
 
     def _end_leg(self, t: float) -> None:
         self.leg_ends.append((t, self.course.legs[self.leg][0]))
@@ -106,17 +111,20 @@ class LeaderController:
     def _follow_line(self, obs: Observation) -> tuple[float, float]:
         x, y, th = obs.pose
         ox, oy, lh = self._line
-        c, s = math.cos(lh), math.sin(lh)
+        c, s = self._line_cs
         along = c * (x - ox) + s * (y - oy)
-        near = []
-        for px, py in self.points:
-            a = c * (px - ox) + s * (py - oy)
-            if along - 0.3 <= a <= along + self.window:
-                near.append((a, -s * (px - ox) + c * (py - oy)))
-        self.offset = avoid_offset(near, self.clearance)
+        if self.points:
+            near = []
+            for px, py in self.points:
+                a = c * (px - ox) + s * (py - oy)
+                if along - 0.3 <= a <= along + self.window:
+                    near.append((a, -s * (px - ox) + c * (py - oy)))
+            self.offset = avoid_offset(near, self.clearance)
+        else:
+            self.offset = 0.0  # avoid_offset([])
         tx = ox + c * (along + self.lookahead) - s * self.offset
         ty = oy + s * (along + self.lookahead) + c * self.offset
-        alpha = wrap(math.atan2(ty - y, tx - x) - th)
+        alpha = (math.atan2(ty - y, tx - x) - th + math.pi) % TWO_PI - math.pi  # wrap
         v = self.course.speed
         if abs(alpha) > 0.8:  # far off the line: turn toward it first
             return 0.0, math.copysign(self.course.turn_rate, alpha)
@@ -128,10 +136,13 @@ class LeaderController:
             self.switches.append((t, "leader"))
         if self.leg < 0:
             self._start_leg(t, obs)
-        self._sense(obs)
+        ir = obs.ir
+        if ir and min(ir) != math.inf:
+            self._sense(obs)
         v = w = 0.0
-        while self.leg < len(self.course.legs):
-            kind, arg = self.course.legs[self.leg]
+        legs = self.course.legs
+        while self.leg < len(legs):
+            kind, arg = legs[self.leg]
             if kind == "straight":
                 if t - self._t_leg >= arg - 1e-9:
                     self._end_leg(t)
@@ -164,6 +175,8 @@ class LeaderController:
                     self._heading = self._line[2]
                 v, w = self._follow_line(obs)
             break
-        v, w = self.limits.clip(v, w)
+        lim = self.limits  # Limits.clip, inlined
+        v = lim.v_min if v < lim.v_min else (lim.v_max if v > lim.v_max else v)
+        w = -lim.w_max if w < -lim.w_max else (lim.w_max if w > lim.w_max else w)
         pan = scan_pattern(t, self.amp, self.period)
         return Command(v, w, pan, "scan", "leader")
