@@ -97,15 +97,6 @@ class CameraParams:
     rel_heading_std: float | None = None
 
 
-def _segment_hits_disk(ax, ay, bx, by, cx, cy, r) -> bool:
-    ux, uy = bx - ax, by - ay
-    L2 = ux * ux + uy * uy
-    s = ((cx - ax) * ux + (cy - ay) * uy) / L2 if L2 > 0 else 0.0
-    s = 0.0 if s < 0 else (1.0 if s > 1 else s)
-    ex, ey = ax + s * ux - cx, ay + s * uy - cy
-    return ex * ex + ey * ey < r * r
-
-
 def overlaps(x: float, y: float, radius: float, ob) -> bool:
     """Does the disk (x, y, radius) touch obstacle ob?"""
     if isinstance(ob, Circle):
@@ -235,6 +226,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     half_w = camera.half_width
     cos_facing = math.cos(camera.facing)
     radius = motion.radius
+    r2 = radius * radius
     cam_x, r_min, r_max = camera.x, camera.range_min, camera.range_max
     r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
     r_exp = camera.range_exponent
@@ -299,10 +291,15 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 continue
             if dx * ca + dy * sa < cos_facing * dist:
                 continue
+            # occlusion: does the segment camera → patch pass within radius of a robot?
             blocked = False
+            L2 = dx * dx + dy * dy
             for j in others:
-                pj = true[j]
-                if _segment_hits_disk(cx, cy, px, py, pj[0], pj[1], radius):
+                qx, qy, _ = true[j]
+                u = ((qx - cx) * dx + (qy - cy) * dy) / L2 if L2 > 0 else 0.0
+                u = 0.0 if u < 0 else (1.0 if u > 1 else u)
+                ex, ey = cx + u * dx - qx, cy + u * dy - qy
+                if ex * ex + ey * ey < r2:
                     blocked = True
                     break
             if blocked or (obstacles and ray_cast(cx, cy, atan2(dy, dx), obstacles)[0] < dist):
