@@ -129,7 +129,7 @@ class LeaderController:
         if abs(alpha) > 0.8:  # far off the line: turn toward it first
             return 0.0, math.copysign(self.course.turn_rate, alpha)
         dist = math.hypot(tx - x, ty - y)
-        return v * math.cos(alpha), 2.0 * v * math.sin(alpha) / max(dist, 1e-3)
+        return v * math.cos(alpha), 2.0 * v * math.sin(alpha) / (dist if dist >= 1e-3 else 1e-3)
 
     def step(self, t: float, obs: Observation) -> Command:
         if not self.switches:

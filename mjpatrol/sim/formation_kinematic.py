@@ -308,7 +308,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             bx, by = px - x, py - y
             rng = hypot(bx, by)
             r_std = r_rel * rng * dist ** r_exp
-            rng_m = max(0.0, rng + r_std * zb[jz])
+            rng_m = rng + r_std * zb[jz]
+            rng_m = rng_m if rng_m > 0.0 else 0.0  # max(0.0, ·)
             brg_m = (atan2(by, bx) - th + b_std * zb[jz + 1] + pi) % two_pi - pi
             rel = (None if h_std is None
                    else (ath - th + h_std * zb[jz + 2] + pi) % two_pi - pi)
