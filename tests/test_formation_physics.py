@@ -96,3 +96,23 @@ def test_obstacles_are_seen_by_the_ir_and_followers_can_be_wrapped():
     assert any(r == 0 and ob == 0 for _, r, ob, _ in log.ir_hits), log.ir_hits[:5]
     assert 0 in log.obstacle_seen[0]
     assert all(0 <= t <= 6.0 for t, *_ in log.ir_hits)
+
+
+def test_head_frames_are_rendered_only_where_the_controller_reads_them():
+    from mjpatrol.formation.combine import SwitchParams
+
+    course = parse_course("turn:30")
+    comm = run_formation(triangle(), course, "communication", 2.0, seed=0, details=True)
+    assert comm.timing.frames == 0 and not comm.log.seen.any()
+    run = run_formation(triangle(), course, "multiplexing", 8.0, seed=0, details=True,
+                        switch=SwitchParams(timeout=2.0))
+    log, rendered = run.log, 0
+    for i in (1, 2):
+        m = log.modes[i][:-1]
+        # a step is blind iff it stays in communication mode (entering it and the step
+        # where its timeout runs out still read a frame)
+        blind = [k for k in range(1, len(m)) if m[k] == m[k - 1] == "communication"]
+        assert blind, "the run must reach the open loop"
+        rendered += len(m) - len(blind)
+        assert not log.seen[i, blind].any()
+    assert run.timing.frames == rendered

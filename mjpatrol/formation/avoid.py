@@ -155,7 +155,13 @@ class AvoidingController:
         self.use = (True, True, use_chest)
         self.detections = 0  # hits that were in the path
 
+    @property
+    def uses_camera(self) -> bool:  # the step-around shifts the patch, never needs one
+        return getattr(self.inner, "uses_camera", True)
+
     def __getattr__(self, name):  # the inner controller's other attributes (mode, ...)
+        if "inner" not in self.__dict__:  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
         return getattr(self.__dict__["inner"], name)
 
     def step(self, t: float, obs):

@@ -126,6 +126,23 @@ class SwitchingController:
         self._fixed = False  # re-anchored during this visual phase (fusing)
         self._t_anchor = 0.0  # last visual fix (the odometry frames start exact at 0)
         self._odo_anchor = (0.0, 0.0, 0.0)
+        self._t_last: float | None = None  # time of the previous step
+        self._period: float | None = None  # step period measured between calls
+
+    @property
+    def uses_camera(self) -> bool:
+        """Whether the next :meth:`step` reads ``obs.patch`` (an engine renders the head
+        frame and runs the tracker only then; docs/formations-physics.md, "Camera on
+        demand"): every mode but ``communication``, whose open loop ignores the camera,
+        except at the step where its timeout runs out, which switches to ``reacquire``
+        and takes a patch seen in that frame. That step is the previous step's time plus
+        the step period the controller measured on its own clock (calls at a fixed
+        rate); before a period is known the answer is True."""
+        if self.mode != "communication":
+            return True
+        if self._period is None:
+            return True
+        return self._t_last + self._period - self._t_mode >= self.timeout - 1e-9
 
     def _switch(self, t: float, mode: str) -> None:
         self.mode, self._t_mode = mode, t
@@ -193,6 +210,9 @@ class SwitchingController:
             self.timeout = a_
 
     def step(self, t: float, obs: Observation) -> Command:
+        if self._t_last is not None:
+            self._period = t - self._t_last
+        self._t_last = t
         self.comm.receive(obs.messages)
         if not self._started:  # open loop until the patch is first seen
             self._started = True

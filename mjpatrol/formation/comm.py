@@ -55,6 +55,10 @@ class Broadcasting:
     def __init__(self, inner, broadcaster: Broadcaster) -> None:
         self.inner, self.broadcaster = inner, broadcaster
 
+    @property
+    def uses_camera(self) -> bool:
+        return getattr(self.inner, "uses_camera", True)
+
     def step(self, t: float, obs: Observation) -> Command:
         cmd = self.inner.step(t, obs)
         self.broadcaster.maybe_send(t, obs)

@@ -3,7 +3,9 @@
 ``visual`` (:class:`VisualFollower`), ``communication``
 (:class:`~mjpatrol.formation.comm.CommController`), ``multiplexing``, ``fusing`` and
 ``adaptive`` (:class:`~mjpatrol.formation.combine.SwitchingController`). Every one has
-``step(t, Observation) -> Command``; :func:`make_follower` builds one.
+``step(t, Observation) -> Command`` and ``uses_camera`` (whether its next step reads
+``obs.patch``: engines render a head frame and run the tracker only for those that do;
+a wrapper forwards its inner controller's); :func:`make_follower` builds one.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ class VisualFollower:
     """Visual control alone. A patch lost for longer than ``hold`` stops the follower
     (it cannot know where to go) and its head sweeps wide (mode ``search``) until the patch
     is seen again; each loss is recorded in :attr:`losses`."""
+
+    uses_camera = True  # every mode reads the patch (see SwitchingController.uses_camera)
 
     def __init__(self, visual: VisualController, scan_amplitude: float = 1.5,
                  scan_period: float = 4.0) -> None:
@@ -56,6 +60,8 @@ class VisualFollower:
 
 class CommFollower:
     """Communication control alone (head free for the obstacle scan all along)."""
+
+    uses_camera = False  # never reads obs.patch: engines render no head frame for it
 
     def __init__(self, comm: CommController, scan_amplitude: float = 1.2,
                  scan_period: float = 4.0) -> None:

@@ -6,6 +6,10 @@ sensors only, calls ``controller.step(t, obs)`` and carries out the :class:`Comm
 body velocity goes to the gait (saturated here already), the pan target to the head
 (the engine moves the head toward it at the joint's speed limit).
 
+A follower controller also answers ``uses_camera`` (True when its next step reads
+``obs.patch``); the engine renders its head frame and runs vision only then, and hands
+``patch=None`` otherwise (a controller without the attribute counts as True).
+
 Controllers never see ground truth; they may broadcast through the
 :class:`~mjpatrol.fence.bus.Port` they were built with, and receive what the engine hands
 them in ``obs.messages``.

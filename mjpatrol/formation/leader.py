@@ -47,6 +47,8 @@ class LeaderController:
     """Leader of the formation (mode label ``leader``); :attr:`leg_ends` logs when each
     leg finished, by the leader's clock."""
 
+    uses_camera = False  # the leader keeps to no patch: its head scans for obstacles
+
     def __init__(self, course: Course, limits: Limits = DEFAULT_LIMITS,
                  lookahead: float = 0.4, clearance: float = 0.27, window: float = 1.2,
                  scan_amplitude: float = 1.2, scan_period: float = 4.0) -> None:

@@ -9,7 +9,8 @@ Per follower, on the control-step samples t_k:
   ``rms_error``: RMS of e_k over the whole run; ``time_in_formation``: fraction of window
   samples with e_k <= tolerance;
 - ``patch_visible``: fraction of the visual-mode steps (mode "visual") with a patch
-  estimate; ``patch_time``: seconds with the patch in view (any mode); ``scan_time``:
+  estimate; ``patch_time``: seconds with a patch estimate (any mode; only steps whose
+  controller used the camera have a frame to see it in); ``scan_time``:
   seconds with the head scanning; ``modes``: maximal runs of one
   mode label as {mode, start, end}.
 

@@ -11,7 +11,8 @@ judge both. What changes is the world:
   their odometry is their own (legs + gyro), the motion noise is the world's
   (:class:`~mjpatrol.locomotion.noise.MotionNoise` on the legs);
 - each follower's head camera is rendered at the control rate (10 Hz by default) by one
-  reused renderer in sensor quality, and the OpenCV patch tracker of
+  reused renderer in sensor quality, on the steps where its controller reads the patch
+  (``uses_camera``: not in communication mode), and the OpenCV patch tracker of
   :mod:`mjpatrol.vision` turns the frame into a :class:`~mjpatrol.vision.estimate.
   PatchEstimate` (range and bearing of its anchor's patch);
 - IR ranges are MuJoCo rangefinders (floor returns rejected from the head pose).
@@ -177,7 +178,9 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
         timing.control += time.perf_counter() - t0
         if k == steps:
             break
-        patches = eyes.look(t)  # renders and vision time themselves
+        # a frame only for followers whose controller reads it this step (uses_camera)
+        patches = eyes.look(t, [i for i in eyes.sensors
+                                if getattr(team[i], "uses_camera", True)])
         t0 = time.perf_counter()
         for i, (h, drv) in enumerate(zip(scene.handles, drivers, strict=True)):
             pose = drv.odometry.pose

@@ -15,6 +15,7 @@ from .render import SceneRenderer, write_video
 
 BLOB_COLOUR = (255, 255, 0)  # yellow box around the detected patch
 LOST_COLOUR = (255, 0, 0)  # red frame when no patch was detected
+OFF_COLOUR = (160, 160, 160)  # grey frame when the controller had the camera off
 
 
 class FormationVideo:
@@ -41,6 +42,9 @@ class FormationVideo:
         lead = poses[scene.formation.leader, 2]
         cam.azimuth = float(np.degrees(lead)) + 180.0 + 30.0  # behind, a little to the side
         frame = self.renderer.render(scene.data, cam).copy()
+        for i, on in eyes.on.items():
+            if not on:  # camera off this step: a view for the video alone
+                eyes.view(i)
         inset(frame, eyes)
         self.frames.append(frame)
 
@@ -54,7 +58,8 @@ class FormationVideo:
 
 def inset(frame: np.ndarray, eyes) -> np.ndarray:
     """Paste each follower's last head frame into ``frame`` (top row, left to right) with
-    its detected blob's bounding box (yellow) or a red border when it saw no patch."""
+    its detected blob's bounding box (yellow), a red border when it saw no patch, or a
+    grey one when its controller had the camera off."""
     import cv2
 
     x = 4
@@ -66,6 +71,10 @@ def inset(frame: np.ndarray, eyes) -> np.ndarray:
             cv2.rectangle(view, (left - 1, top - 1), (left + w, top + h), BLOB_COLOUR, 1)
             cv2.drawMarker(view, (int(blob.x), int(blob.y)), BLOB_COLOUR, cv2.MARKER_CROSS,
                            6, 1)
+        elif not eyes.on.get(i, True):  # camera off (open loop): grey, labelled
+            cv2.rectangle(view, (0, 0), (view.shape[1] - 1, view.shape[0] - 1), OFF_COLOUR, 2)
+            cv2.putText(view, "camera off", (3, view.shape[0] - 5), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.35, OFF_COLOUR, 1, cv2.LINE_AA)
         else:
             cv2.rectangle(view, (0, 0), (view.shape[1] - 1, view.shape[0] - 1), LOST_COLOUR, 2)
         cv2.putText(view, f"robot {i}", (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35,

@@ -23,6 +23,8 @@ import time
 
 import numpy as np
 
+from mjpatrol.vision.tracker import PatchTracker
+
 from .robots.aibo_camera import HeadCamera
 
 
@@ -37,8 +39,6 @@ class FollowerEyes:
     """
 
     def __init__(self, scene, anchor: dict[int, int], size: tuple[int, int], timing) -> None:
-        from mjpatrol.vision.tracker import PatchTracker
-
         from .robots.aibo_vision import VisionSensor
 
         self.scene = scene
@@ -49,6 +49,7 @@ class FollowerEyes:
                                         patch_colour(scene, self.camera, i, a))
                         for i, a in self.anchor.items()}
         self.trackers = {i: PatchTracker() for i in self.anchor}
+        self.on: dict[int, bool] = {}  # camera on at the last look, per follower
         self.frames = 0
         self.last_frame: dict[int, np.ndarray] = {}
         self.last_blob: dict[int, object] = {}
@@ -59,12 +60,23 @@ class FollowerEyes:
         below the camera, 11° down at 0.5 m, inside the 22.6° half field of view."""
         return 0.0
 
-    def look(self, t: float) -> dict[int, object]:
-        """Render every follower's frame and return {follower: filtered PatchEstimate} for
-        those that see their anchor's patch now."""
+    def look(self, t: float, robots=None) -> dict[int, object]:
+        """Render the frames of the followers in ``robots`` (default: all) and return
+        {follower: filtered PatchEstimate} for those that see their anchor's patch now.
+
+        A follower left out has its camera off this step (its controller does not read
+        the patch: ``uses_camera``): no frame, no vision. When its camera comes back on,
+        its tracker starts afresh, since rates filtered before the gap would extrapolate
+        over it."""
         scene, out = self.scene, {}
         d = scene.data
         for i, sensor in self.sensors.items():
+            if robots is not None and i not in robots:
+                self.on[i] = False
+                continue
+            if not self.on.get(i, True):
+                self.trackers[i] = PatchTracker()
+            self.on[i] = True
             h = scene.handles[i]
             t0 = time.perf_counter()
             frame = self.camera.render(h, copy=True)  # kept for the video: the buffer is reused
@@ -83,6 +95,14 @@ class FollowerEyes:
             self.timing.render += t1 - t0
             self.timing.vision += time.perf_counter() - t1
         return out
+
+    def view(self, robot: int) -> np.ndarray:
+        """A frame of ``robot``'s head camera for the video only (its camera is off):
+        stored as its last frame, no detection."""
+        frame = self.camera.render(self.scene.handles[robot], copy=True)
+        self.last_frame[robot] = frame
+        self.last_blob[robot] = None
+        return frame
 
     def close(self) -> None:
         self.camera.close()
