@@ -51,3 +51,41 @@ def test_follow_camera_and_video(scene, tmp_path):
     assert path.stat().st_size > 1000
     # the tracking camera keeps the moving robot in view: frames are not all identical
     assert np.abs(rec.frames[0].astype(int) - rec.frames[-1].astype(int)).mean() > 0.5
+
+
+_THREADS_PROBE = """
+import os
+import mjpatrol.sim.mujoco.robots.aibo_camera  # noqa: F401  (the package sets the defaults)
+import mujoco
+before = len(os.listdir("/proc/self/task"))
+m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1' type='sphere'/>"
+                                   "</worldbody></mujoco>")
+r = mujoco.Renderer(m, 120, 160)
+r.update_scene(mujoco.MjData(m))
+r.render()
+from OpenGL import GL
+print(os.environ.get("LP_NUM_THREADS"), GL.glGetString(GL.GL_RENDERER).decode(),
+      len(os.listdir("/proc/self/task")) - before)
+"""
+
+
+def _probe(lp_threads):
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "LP_NUM_THREADS"}
+    if lp_threads is not None:
+        env["LP_NUM_THREADS"] = lp_threads
+    out = subprocess.run([sys.executable, "-c", _THREADS_PROBE], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    return out[0], " ".join(out[1:-1]), int(out[-1])
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts threads in /proc")
+def test_llvmpipe_rasterizes_in_the_calling_thread_by_default():
+    value, renderer, new_threads = _probe(None)
+    assert value == "0"  # set before the first GL context
+    kept, _, two = _probe("2")
+    assert kept == "2"  # a user's choice wins
+    if "llvmpipe" in renderer:  # it took effect: no rasterizer thread pool was started
+        assert new_threads < two, (new_threads, two)

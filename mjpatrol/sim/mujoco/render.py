@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-# Importing this module imports the package first, whose __init__ sets MUJOCO_GL=egl.
+# Importing this module imports the package first, whose __init__ sets MUJOCO_GL=egl and
+# LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread: faster for small frames).
 
 
 @dataclass(frozen=True)

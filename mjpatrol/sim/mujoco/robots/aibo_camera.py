@@ -17,6 +17,8 @@ import math
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# llvmpipe in the calling thread (faster for small frames): mjpatrol/sim/mujoco/__init__.py
+os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
