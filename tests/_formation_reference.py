@@ -1,5 +1,11 @@
 """REFERENCE copy of the kinematic formation engine as of efd004a (before the speed work),
-kept only to test that the optimised engine gives bit-identical logs. Do not edit.
+kept only to test that the optimised engine gives bit-identical logs. Do not edit, except
+to port a change of behaviour (not of speed) that the engine gets:
+
+- camera on demand (s3b): a follower's frame is taken only while its controller's
+  ``uses_camera`` is true (absent: true), after that step's noise was drawn, so the noise
+  stays tied to (seed, robot, step). :data:`CAMERA_ON_DEMAND` False restores the original
+  every-frame camera.
 
 Kinematic formation engine: unicycles, a synthetic head camera, IR ray casts
 (docs/formations.md, "Kinematic engine"). The same controllers as physics
@@ -53,6 +59,8 @@ from mjpatrol.locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from mjpatrol.vision.estimate import PatchEstimate
 
 INF = math.inf
+#: take a follower's frame only while its controller reads it (the engine's rule)
+CAMERA_ON_DEMAND = True
 #: Heights (m) of the level IR rays: head rangers (issue #10: about 0.20 m with the head
 #: level) and the chest ranger.
 IR_HEAD_Z = 0.20
@@ -304,6 +312,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             # -- camera: the anchor's patch (all robots as they are at t) -------------
             z = normals[i]
             z_r, z_b, z_h = z(), z(), z()  # this frame's noise, drawn whether seen or not
+            if CAMERA_ON_DEMAND and not getattr(team[i], "uses_camera", True):
+                continue
             x, y, th = true[i]
             ax, ay, ath = true[a]
             ca, sa = cos(ath), sin(ath)

@@ -34,7 +34,9 @@ class Probe:
 
     @property
     def uses_camera(self) -> bool:
-        return self.inner.uses_camera
+        # to the engine: every frame (the kinematic engine also follows uses_camera), so
+        # the steps where the inner controller says False do get a patch to ignore
+        return True
 
     def step(self, t, obs):
         use = self.inner.uses_camera

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import _formation_reference
 import _leader_reference
 import _lpsi_reference
 import numpy as np
@@ -68,6 +69,31 @@ def test_optimised_engine_is_bit_identical_to_the_reference(controller, course, 
             assert a[k] == b[k], k
     assert (formation_summary(new, engine="kinematic", seed=seed)
             == formation_summary(old, engine="kinematic", seed=seed))
+
+
+@pytest.mark.parametrize("controller,course,noise,seed,extra",
+                         [c for c in CASES if c[0] in ("communication", "multiplexing")])
+def test_camera_on_demand_changes_only_which_frames_are_taken(controller, course, noise, seed,
+                                                              extra, monkeypatch):
+    """Against the original every-frame camera: the same motion, commands and messages
+    (a controller that does not read the patch is not steered by it, and each frame's
+    noise belongs to its step, not to how many frames came before); only frames of steps
+    whose controller was in communication mode are missing."""
+    args = (triangle(), course, controller, 30.0)
+    new = run_formation_kinematic(*args, noise=noise, seed=seed, **extra)
+    with monkeypatch.context() as m:
+        m.setattr(_formation_reference, "CAMERA_ON_DEMAND", False)
+        old = reference(*args, noise=noise, seed=seed, **extra)
+    a, b = _fields(new), _fields(old)
+    for k in a:
+        if k != "seen":
+            assert np.array_equal(a[k], b[k]) if isinstance(a[k], np.ndarray) else a[k] == b[k]
+    assert not (new.seen & ~old.seen).any()  # a frame taken sees what it saw before
+    missing = old.seen & ~new.seen
+    assert missing.any()  # the rule did skip frames that would have seen the patch
+    for i, k in zip(*np.nonzero(missing)):
+        # uses_camera is asked before the step: the mode the previous step left
+        assert controller == "communication" or new.modes[i][k - 1] == "communication"
 
 
 def test_scalar_mean_factors_equal_motion_noise_exactly():
