@@ -250,6 +250,10 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     rows = [(i, team[i], modes[i], heads[i], inbox[i], true[i], odo[i], noises[i],
              noises[i].sigma, noises[i].tau) for i in range(n)]
     pl_lo, pl_hi = -PAN_LIMIT, PAN_LIMIT
+    # the true heading's trig, shared by the camera, IR and motion of a step (each robot's
+    # motion renews its own for the next step)
+    ct = [cos(p[2]) for p in true]
+    st = [sin(p[2]) for p in true]
     for k in range(N):
         t = k * dt
         while bus_next() <= t + 1e-9:
@@ -261,9 +265,6 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             flat_odo += p
         if k == steps:
             break
-        # the heading's trig, shared by the camera, IR and motion of this step
-        ct = [cos(p[2]) for p in true]
-        st = [sin(p[2]) for p in true]
         patches = [None] * n
         seen = [False] * n
         if k >= z1:
@@ -316,8 +317,9 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
             # __setattr__ (a quarter of the camera's cost)
             pe = new_patch(PatchEstimate)
-            pe.__dict__.update(t=t, range=rng_m, bearing=brg_m, range_std=r_std,
-                               bearing_std=b_std, range_valid=True, rel_heading=rel)
+            d = pe.__dict__
+            d["t"], d["range"], d["bearing"], d["range_std"] = t, rng_m, brg_m, r_std
+            d["bearing_std"], d["range_valid"], d["rel_heading"] = b_std, True, rel
             patches[i] = pe
             seen[i] = True
         flat_seen += seen
@@ -420,7 +422,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 ex, ey = r * sin(eth), r * (1.0 - cos(eth))
             pose[0] = x + (c * ex - s * ey)
             pose[1] = y + (s * ex + c * ey)
-            pose[2] = (th + eth + pi) % two_pi - pi
+            pose[2] = th = (th + eth + pi) % two_pi - pi
+            ct[i], st[i] = cos(th), sin(th)
             x, y, th = odom
             eth = wm * dt
             if -1e-9 < eth < 1e-9:
