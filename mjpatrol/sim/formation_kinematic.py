@@ -6,7 +6,8 @@ MotionNoise`); ground truth only for the log.
 Each control step (``dt``, default 0.1 s = 10 Hz) at time t:
 
 1. the bus delivers every message due by t;
-2. each robot senses: a follower's camera frame of its anchor's patch (field of view,
+2. each robot senses: a follower's camera frame of its anchor's patch, taken only while
+   its controller reads it (``uses_camera``, as in the physics engine; field of view,
    range limits, the patch facing the camera, occlusion by other robots and obstacles,
    Gaussian noise), IR ranges cast along the head and the chest against the obstacles;
 3. each controller steps on its own Observation and returns a Command;
@@ -20,9 +21,10 @@ Each control step (``dt``, default 0.1 s = 10 Hz) at time t:
 
 Camera noise per frame (fitted to ``mjpatrol bench vision``, docs/formations.md,
 "Camera noise"): range σ = range × a × (d/1 m)^p with d the camera-to-patch distance,
-bearing σ constant. Every follower draws three normals per control step from its own
-stream whether or not it sees the patch, so frame k's noise depends only on (seed, robot,
-k), not on what was visible before.
+bearing σ constant. Frame k's three normals are numbers 3k, 3k + 1, 3k + 2 of the
+follower's own stream (drawn in blocks of :data:`NOISE_BLOCK` steps) whether or not a
+frame is taken or sees the patch, so frame k's noise depends only on (seed, robot, k),
+not on which frames came before.
 """
 
 from __future__ import annotations
