@@ -256,15 +256,15 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     # motion renews its own for the next step)
     ct = [cos(p[2]) for p in true]
     st = [sin(p[2]) for p in true]
+    for p in true:  # the log's step 0; each robot's motion logs its poses of step k + 1
+        flat_true += p
+    for p in odo:
+        flat_odo += p
     for k in range(N):
         t = k * dt
         while bus_next() <= t + 1e-9:
             _, rid, msg = bus.pop()
             inbox[rid].append(msg)
-        for p in true:
-            flat_true += p
-        for p in odo:
-            flat_odo += p
         if k == steps:
             break
         patches = [None] * n
@@ -353,7 +353,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             p, pv = pan[i], pan_vel[i]
             obs = Observation(t, tuple(odom), twist, patches[i],
                               tuple(box) if box else (), ir, p)
-            box.clear()
+            if box:
+                box.clear()
             cmd = ctl.step(t, obs)
             mode_log[k] = cmd.mode
             head_log[k] = cmd.head
@@ -437,6 +438,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             odom[0] = x + (c * ex - s * ey)
             odom[1] = y + (s * ex + c * ey)
             odom[2] = (th + eth + pi) % two_pi - pi
+            flat_true += pose
+            flat_odo += odom
     T = np.arange(N) * dt
     TRUE = np.array(flat_true, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
     ODO = np.array(flat_odo, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
