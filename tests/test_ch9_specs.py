@@ -3,6 +3,7 @@ the scenarios' own checks (same seed, same numbers; bad parameters fail as data)
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -117,3 +118,45 @@ def test_kinematic_engine_hooks_wrap_followers_and_log_ir_ground_truth():
     hit = {(r, j) for _, r, j, sensor in log.ir_hits if sensor == "head"}
     assert (2, 0) in hit and all(j != 1 for _, j in hit)  # the low box is never seen
     assert 1 in log.contacts[1]  # ...but the left follower walks into it
+
+
+PHYSICS_SPECS = ["ch9_obstacles_physics", "ch9_sim_course_physics", "ch9_precision_physics",
+                 "ch9_timeout_physics"]
+
+
+@pytest.mark.parametrize("name", PHYSICS_SPECS)
+def test_physics_specs_are_their_kinematic_grids_in_mujoco(name):
+    """Each physics spec runs its kinematic twin's scenario in MuJoCo: same scenario and
+    parameters apart from the engine, every grid value of the twin's (the obstacle spec
+    drops the low-obstacle variant, which only the kinematic one needs)."""
+    import tomllib
+
+    phys = tomllib.loads((EXPERIMENTS / f"{name}.toml").read_text())
+    kin = tomllib.loads((EXPERIMENTS / f"{name.removesuffix('_physics')}.toml").read_text())
+    assert phys["scenario"] == kin["scenario"]
+    assert phys["params"].pop("engine") == "mujoco" and kin["params"].pop("engine") == "kinematic"
+    assert phys["params"] == kin["params"]
+    assert phys["grid"].keys() == kin["grid"].keys()
+    for k, vals in phys["grid"].items():
+        assert set(vals) <= set(kin["grid"][k]), k
+        assert set(kin["grid"][k]) - set(vals) <= {"right_low"}, k
+    spec = spec_from_dict(phys, source=name)
+    assert len(spec.tasks()) == phys["repetitions"] * math.prod(
+        len(v) for v in phys["grid"].values())
+
+
+def test_two_run_physics_smoke_sweep(tmp_path):
+    """The cheapest physics spec, cut to two runs, through the runner: it resumes (a second
+    call runs nothing) and its rows are the numbers a direct call gives."""
+    from mjpatrol.scenarios.ch9 import ch9_obstacles
+
+    spec = spec_from_dict(_two_runs("ch9_obstacles_physics"), source="ch9_obstacles_physics")
+    assert len(spec.tasks()) == 2
+    res = run_sweep(spec, tmp_path, workers=1, progress=False)
+    assert res.failed == 0
+    rows = list(ResultStore(tmp_path / "results.jsonl").latest().values())
+    assert len(rows) == 2 and {r["params"]["engine"] for r in rows} == {"mujoco"}
+    again = run_sweep(spec, tmp_path, workers=1, progress=False)
+    assert again.ran == 0
+    r = rows[0]
+    assert ch9_obstacles(r["params"], r["seed"]) == r["metrics"]
