@@ -201,3 +201,18 @@ def test_tracker_ego_motion_keeps_a_still_leader_still():
     tr.ego_motion(0.1, 0.0, 0.3)
     p = tr.predict(0.0)
     assert math.isclose(p.range, 0.9, rel_tol=1e-12) and math.isclose(p.bearing, -0.3)
+
+
+def test_a_sliver_cut_by_the_frame_corner_is_a_cut_blob_not_a_crash():
+    # a blob met in a physics run (160 x 120, bottom-right corner): its left and top
+    # sides fit one line, so they have no intersection
+    sub = np.array([[0, 0, 0, 0, 0, 0, 0, 0, 1, 1],
+                    [0, 0, 0, 0, 0, 1, 1, 1, 1, 1],
+                    [0, 0, 1, 1, 1, 1, 1, 1, 1, 1],
+                    [1, 1, 1, 1, 1, 1, 1, 1, 1, 1],
+                    [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]], bool)
+    img = _frame(160, 120)
+    img[115:, 150:][sub] = ORANGE
+    blobs = find_blobs(img, COLOUR, DetectorParams(open_mask=False))
+    assert len(blobs) == 1 and blobs[0].cut and blobs[0].area == sub.sum()
+    assert blobs[0].corners == ((150, 115), (160, 115), (160, 120), (150, 120))

@@ -154,8 +154,12 @@ def find_blobs(frame_rgb: np.ndarray, colour: PatchColour,
         if not cut and not (lo * params.aspect <= bw / bh <= hi * params.aspect):
             continue
         cx, cy = left + mo["m10"] / m00 + 0.5, top + mo["m01"] / m00 + 0.5
-        out.append(Blob(cx, cy, bw, bh, area, (left, top, w, h), fill, cut,
-                        _corners(sub.astype(bool), left, top)))
+        corners = _corners(sub.astype(bool), left, top)
+        if corners is None:  # sides on one line: not a patch, unless the border cut it
+            if not cut:
+                continue
+            corners = ((left, top), (left + w, top), (left + w, top + h), (left, top + h))
+        out.append(Blob(cx, cy, bw, bh, area, (left, top, w, h), fill, cut, corners))
     out.sort(key=lambda b: -b.area)
     return out
 
@@ -176,15 +180,21 @@ def _fit(u: np.ndarray, w: np.ndarray, lo: float = -np.inf,
     return mw - b * mu, b
 
 
-def _meet(lx: tuple[float, float], ly: tuple[float, float]) -> tuple[float, float]:
-    """Intersection of x = a + b y (``lx``) and y = a + b x (``ly``)."""
+def _meet(lx: tuple[float, float], ly: tuple[float, float]) -> tuple[float, float] | None:
+    """Intersection of x = a + b y (``lx``) and y = a + b x (``ly``); None when they are
+    parallel (two sides of the blob on one line: no quadrilateral)."""
     (al, bl), (at, bt) = lx, ly
-    x = (al + bl * at) / (1.0 - bl * bt)
+    den = 1.0 - bl * bt
+    if abs(den) < 1e-12:
+        return None
+    x = (al + bl * at) / den
     return float(x), float(at + bt * x)
 
 
-def _corners(sub: np.ndarray, left: int, top: int) -> tuple[tuple[float, float], ...]:
-    """Corners (TL, TR, BR, BL) of the quadrilateral blob ``sub`` (bbox at left, top).
+def _corners(sub: np.ndarray, left: int,
+             top: int) -> tuple[tuple[float, float], ...] | None:
+    """Corners (TL, TR, BR, BL) of the quadrilateral blob ``sub`` (bbox at left, top), or
+    None when two of its sides fit one line (a sliver cut by the frame's corner).
 
     Per-row left/right and per-column top/bottom edge samples; a first fit over all of
     them, then a refit of each side on the samples strictly between its two corners
@@ -202,6 +212,8 @@ def _corners(sub: np.ndarray, left: int, top: int) -> tuple[tuple[float, float],
     lft, rgt = _fit(y_rows, x_left), _fit(y_rows, x_right)
     tp, bt = _fit(x_cols, y_top), _fit(x_cols, y_bot)
     tl, tr, br, bl = _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
+    if None in (tl, tr, br, bl):
+        return None
 
     def span(a: float, b: float) -> tuple[float, float]:
         m = max(1.0, 0.1 * abs(b - a))
@@ -211,7 +223,8 @@ def _corners(sub: np.ndarray, left: int, top: int) -> tuple[tuple[float, float],
     rgt = _fit(y_rows, x_right, *span(tr[1], br[1]))
     tp = _fit(x_cols, y_top, *span(tl[0], tr[0]))
     bt = _fit(x_cols, y_bot, *span(bl[0], br[0]))
-    return _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
+    out = _meet(lft, tp), _meet(rgt, tp), _meet(rgt, bt), _meet(lft, bt)
+    return None if None in out else out
 
 
 def detect_patch(frame_rgb: np.ndarray, colour: PatchColour,
