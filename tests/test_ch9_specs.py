@@ -160,3 +160,30 @@ def test_two_run_physics_smoke_sweep(tmp_path):
     assert again.ran == 0
     r = rows[0]
     assert ch9_obstacles(r["params"], r["seed"]) == r["metrics"]
+
+
+@pytest.mark.physics
+def test_a_reused_physics_scene_gives_a_fresh_scenes_numbers():
+    """Physics runs share one scene per process (scenarios.ch9.physics_scene: reset per
+    run, its camera and colour models kept): bit-identical to a run on a fresh build,
+    also after another run has walked the robots around on it."""
+    import numpy as np
+
+    from mjpatrol.formation.combine import SwitchParams
+    from mjpatrol.formation.course import parse_course
+    from mjpatrol.formation.shape import triangle
+    from mjpatrol.scenarios.ch9 import _run, physics_scene
+    from mjpatrol.sim.mujoco.formation import run_formation
+    from mjpatrol.sim.mujoco.scenes.formation import build_formation_scene
+
+    course = parse_course("turn:30")
+    assert physics_scene(tuple(course.obstacles)) is physics_scene(tuple(course.obstacles))
+    _run(course, "visual", 2.0, 20.0, 5, 2.0, False, "mujoco")  # leaves the scene moved
+    reused = _run(course, "multiplexing", 4.0, 20.0, 3, 1.0, False, "mujoco").log
+    fresh = build_formation_scene(triangle(), obstacles=course.obstacles)
+    new = run_formation(triangle(), course, "multiplexing", 4.0, noise=20.0, seed=3,
+                        scene=fresh, switch=SwitchParams(timeout=1.0))
+    fresh.close()
+    for name in ("true", "odom", "cmd", "seen"):
+        assert np.array_equal(getattr(reused, name), getattr(new, name)), name
+    assert reused.modes == new.modes and "communication" in reused.modes[1]

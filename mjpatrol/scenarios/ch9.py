@@ -24,6 +24,7 @@ Collisions: body-disc overlap in kinematics, MuJoCo contacts in physics.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -83,6 +84,19 @@ def _switch_params(timeout: float):
     return SwitchParams(timeout=float(timeout))
 
 
+@functools.lru_cache(maxsize=2)
+def physics_scene(obstacles: tuple):
+    """The triangle's MuJoCo scene with ``obstacles`` (every obstacle at its own height),
+    built once per process and reused by every run on it: ``run_formation`` resets it,
+    and the scene keeps its head camera and patch colour models (``scene.cache``). A run
+    on a reused scene is bit-identical to one on a fresh build (tests/test_ch9_specs.py);
+    it saves the build and the calibration, ~0.5 s of each physics run."""
+    from ..formation.shape import triangle
+    from ..sim.mujoco.scenes.formation import build_formation_scene
+
+    return build_formation_scene(triangle(), obstacles=obstacles)
+
+
 def _run(course, controller: str, duration: float, noise: float, seed: int,
          timeout: float, avoid: bool, engine: str, chest_ir: bool = False,
          video: str | None = None, progress: bool = False) -> Trial:
@@ -104,10 +118,8 @@ def _run(course, controller: str, duration: float, noise: float, seed: int,
 
     if engine == "mujoco":
         from ..sim.mujoco.formation import run_formation
-        from ..sim.mujoco.scenes.formation import build_formation_scene
 
-        # every obstacle keeps its own height (the shapes carry it, _engine_shapes)
-        scene = build_formation_scene(formation, obstacles=course.obstacles)
+        scene = physics_scene(tuple(course.obstacles))
         log = run_formation(formation, course, controller, duration, noise=noise, seed=seed,
                             scene=scene, switch=_switch_params(timeout), wrap_follower=wrap,
                             video=video, progress=progress)

@@ -115,7 +115,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
     if not (math.isfinite(dt) and dt > 0):
         raise UserError(f"control step {dt!r} s", "give a positive dt")
     n = formation.n
-    if scene is None:
+    own_scene = scene is None
+    if own_scene:
         scene = build_formation_scene(formation, obstacles=course.obstacles)
     scene.reset()
     cfg = dataclasses.replace(locomotion or LocomotionConfig(), noise_level=float(noise),
@@ -239,6 +240,8 @@ def run_formation(formation: Formation, course: Course, controller: str, duratio
         out_video = monitor.close()
         timing.video += time.perf_counter() - t0
     eyes.close()
+    if own_scene:  # a caller's scene keeps its camera and colour models for its next run
+        scene.close()
     leader = team[formation.leader]
     log = FormationLog(formation, course, controller, dt, T, TRUE, ODO, CMD, modes, heads,
                        SEEN, team, list(leader.leg_ends), seen_ob, touched,

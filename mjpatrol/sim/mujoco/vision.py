@@ -44,10 +44,22 @@ class FollowerEyes:
         self.scene = scene
         self.anchor = dict(anchor)
         self.timing = timing
-        self.camera = HeadCamera(scene.physics, *size, quality="sensor")
+        # made once per scene (scene.cache): a run on a reused scene starts from the same
+        # reset state, so the camera and the colour models of the last run are this one's
+        cache = scene.cache
+        key = ("head_camera", tuple(size))
+        if key not in cache:
+            cache[key] = HeadCamera(scene.physics, *size, quality="sensor")
+        self.camera = cache[key]
+        colours = {}
+        for i, a in self.anchor.items():
+            ck = ("patch_colour", tuple(size), i, a)
+            if ck not in cache:
+                cache[ck] = patch_colour(scene, self.camera, i, a)
+            colours[i] = cache[ck]
         self.sensors = {i: VisionSensor(scene.physics, self.camera, scene.handles[i],
-                                        patch_colour(scene, self.camera, i, a))
-                        for i, a in self.anchor.items()}
+                                        colours[i])
+                        for i in self.anchor}
         self.trackers = {i: PatchTracker() for i in self.anchor}
         self.on: dict[int, bool] = {}  # camera on at the last look, per follower
         self.frames = 0
@@ -105,7 +117,7 @@ class FollowerEyes:
         return frame
 
     def close(self) -> None:
-        self.camera.close()
+        """Nothing to release: the camera belongs to the scene (``scene.close()``)."""
 
 
 def patch_colour(scene, camera: HeadCamera, follower: int, anchor: int):

@@ -63,6 +63,17 @@ class FormationScene:
     patch_rgba: list[tuple[float, float, float, float]]
     obstacle_names: list[str] = field(default_factory=list)
     obstacle_geoms: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    #: What is made once per scene and reused by every run on it (reset in between):
+    #: the followers' head camera (a GL context) and the patch colour models calibrated
+    #: on the start state (:class:`~mjpatrol.sim.mujoco.vision.FollowerEyes`).
+    cache: dict = field(default_factory=dict, repr=False)
+
+    def close(self) -> None:
+        """Release what :attr:`cache` holds (GL contexts); the scene stays usable."""
+        for v in self.cache.values():
+            if hasattr(v, "close"):
+                v.close()
+        self.cache.clear()
 
     @property
     def model(self):
