@@ -253,3 +253,68 @@ def test_vectorized_odometry_pieces_equal_the_reference(robots):
         d, th = planar_motion(feet[:, 4 * i:4 * i + 4].T[w], moved[:, 4 * i:4 * i + 4].T[w])
         assert np.allclose(mo, [d[0], d[1], th], atol=1e-9)
         assert np.allclose(mo, robots[i][3:6], atol=1e-9)
+
+
+# --- the scalar tick against the earlier numpy pass, bit for bit -------------------------
+# (tests/_locomotion_reference.py: physics trajectories stay bit-identical only if every
+# number is the same, so these compare with ==, not a tolerance)
+
+_gait_state = st.tuples(st.floats(0, 1, exclude_max=True), st.floats(-0.3, 0.3),
+                        st.floats(-1.2, 1.2), st.floats(-0.02, 0.02), st.floats(0, 0.025),
+                        st.floats(-0.1, 0.1), st.floats(-0.1, 0.1),
+                        st.sampled_from([0.0, 0.5, 1.0]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(_gait_state, min_size=1, max_size=4))
+def test_joint_targets_are_the_numpy_pass_bit_for_bit(robots):
+    import copy
+
+    from _locomotion_reference import trot_joint_targets as reference
+
+    from mjpatrol.locomotion.gait import GaitParams, TrotController, trot_joint_targets
+
+    gaits = []
+    for phase, vx, wz, lx, lift, roll, pitch, act in robots:
+        g = TrotController(GaitParams())
+        s = g.state
+        s.phase, s.twist, s.landing, s.lift, s.trim, s.activity = (
+            phase, (vx, wz), (lx, 0.0), lift, (roll, pitch), act)
+        gaits.append(g)
+    twins = copy.deepcopy(gaits)
+    assert np.array_equal(trot_joint_targets(gaits), reference(twins))
+    for g, r in zip(gaits, twins, strict=True):
+        assert g.state.stance == tuple(r.state.stance.tolist())
+        assert g.state.planted == tuple(np.asarray(r.state.planted).tolist())
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 3), st.integers(0, 2**31 - 1))
+def test_odometry_update_is_the_numpy_pass_bit_for_bit(n, seed):
+    """40 ticks of update_all on random legs, masks, twists, gyro rates and tilts (noise
+    20 %) from the same start: the same poses and speed windows to the bit."""
+    import copy
+
+    from _locomotion_reference import update_all as reference
+
+    from mjpatrol.locomotion.noise import MotionNoise
+    from mjpatrol.locomotion.odometry import update_all
+
+    rng = np.random.default_rng(seed)
+    odos = [Odometry(0.1, -0.2, 0.3, noise=MotionNoise(20.0, np.random.default_rng(i)))
+            for i in range(n)]
+    twins = copy.deepcopy(odos)
+    for o in twins:
+        o._ref_feet = o._ref_stance = None
+    q0 = rng.uniform(-0.5, 0.5, (n, 4, 3))
+    for k in range(40):
+        q = q0 + rng.normal(0.0, 0.01, (n, 4, 3))
+        masks = [rng.random(4) < 0.7 for _ in range(n)]
+        tw = [(float(rng.uniform(0, 0.3)), float(rng.uniform(-1, 1))) for _ in range(n)]
+        yr = [float(rng.uniform(-1, 1)) if rng.random() < 0.8 else None for _ in range(n)]
+        tl = [(float(rng.normal(0, 0.05)), float(rng.normal(0, 0.05))) for _ in range(n)]
+        reference(twins, 0.01, q, masks, tw, yr, tl, [0.01 * k] * n)
+        update_all(odos, 0.01, q.reshape(-1).tolist(), [tuple(m) for m in masks], tw, yr, tl,
+                   [0.01 * k] * n)
+    for a, b in zip(odos, twins, strict=True):
+        assert np.array_equal(a.pose, b.pose) and a._hist_sum == b._hist_sum

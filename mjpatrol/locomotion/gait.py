@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from .legs import HIP_POS, KNEE_SIGN, NOMINAL_FOOT, ik_flat
+from .legs import HIP_POS, KNEE_SIGN, NOMINAL_FOOT, ik_lists
 from .scalar import clip, interp
 
 # Phase offset of each leg (FL, FR, RL, RR) in the trot cycle.
@@ -164,8 +164,8 @@ class GaitState:
     yaw_int: float = 0.0  # integral heading correction (rad/s)
     tilt_int: tuple[float, float] = (0.0, 0.0)  # roll, pitch trims (rad)
     turn_target: float | None = None
-    stance: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
-    planted: np.ndarray = field(default_factory=lambda: np.ones(4, dtype=bool))
+    stance: tuple[bool, ...] = (True, True, True, True)  # per leg (FL, FR, RL, RR)
+    planted: tuple[bool, ...] = (True, True, True, True)  # legs odometry trusts
     twist: tuple[float, float] = (0.0, 0.0)  # body twist the legs were driven with
     desired: tuple[float, float] = (0.0, 0.0)  # twist wanted (ramped, uncalibrated)
     # what the leg layer needs this tick (set by TrotController.plan)
@@ -305,12 +305,18 @@ class TrotController:
 
 
 def trot_joint_targets(gaits: list[TrotController]) -> np.ndarray:
-    """Leg joint targets (n, 4, 3) of n planned gaits in one vectorized pass.
+    """Leg joint targets (n, 4, 3) of n planned gaits in one pass (:func:`joint_targets`)."""
+    return np.array(joint_targets(gaits)).reshape(len(gaits), 4, 3)
 
-    The flat-array form of :func:`foot_targets` (with :func:`stance_stride` and
-    :func:`attitude_heights`) followed by :func:`~mjpatrol.locomotion.legs.leg_ik`, over
-    all robots' legs at once; tests/test_quadruped_kinematics.py checks it against them.
-    It also stores each gait's stance and planted masks. All gaits share their duty,
+
+def joint_targets(gaits: list[TrotController]) -> list[float]:
+    """Leg joint targets of n planned gaits, flat (robot, leg, joint order: the MuJoCo
+    actuator order), and each gait's stance and planted legs stored in its state.
+
+    The flat form of :func:`foot_targets` (with :func:`stance_stride` and
+    :func:`attitude_heights`) followed by :func:`~mjpatrol.locomotion.legs.leg_ik`;
+    tests/test_quadruped_kinematics.py checks it against them, and bit for bit against
+    the earlier numpy pass (tests/_locomotion_reference.py). All gaits share their duty,
     frequency and planted window (one team, one gait).
 
     Stance and swing share one formula: with s_st = min(u / duty, 1) and s_sw =
@@ -318,68 +324,74 @@ def trot_joint_targets(gaits: list[TrotController]) -> np.ndarray:
     and the foot's horizontal position is nominal + stride·G + landing·L with
     G = s_st + g(s_sw) - 1 and L = 1 - s_st + h01(s_sw), where g, h01 come from the
     Hermite swing (:func:`swing_path`) and both terms reduce to the stance line when
-    s_sw = 0. No masks, no ``np.where``: the gait costs ~40 array operations per tick
-    whatever the number of robots.
+    s_sw = 0.
+
+    Why scalar: the arrays are 4 legs per robot, where a numpy call costs ~0.7 µs of
+    dispatch for four multiplications. The foot targets run on Python floats (the same
+    operations in the same order as the array formulas: identical numbers) and only the
+    inverse kinematics' hypot, arccos and arctan2 go through numpy, one call each for
+    the whole team, since numpy's versions of those differ from ``math``'s in the last
+    bit (its cos and sin do not).
     """
     p = gaits[0].params
-    n = len(gaits)
-    c = _leg_constants(n, p.duty, p.frequency)
-    rows = [(s.phase, s.twist[0], s.twist[1], s.landing[0], s.lift, s.trim[0], s.trim[1])
-            for s in (g.state for g in gaits)]
-    phase, vx, wz, lx, lift, roll, pitch = np.array(rows).T.repeat(4, axis=1)
-    ph = (phase + c.offsets) % 1.0
-    u = ph * (1.0 / p.duty)
-    s_st = np.minimum(u, 1.0)
-    s_sw = np.maximum((ph - p.duty) * (1.0 / (1.0 - p.duty)), 0.0)
-    s2 = s_sw * s_sw
-    s3 = s2 * s_sw
-    h01 = 3.0 * s2 - 2.0 * s3
-    # g = (h00 - h01) / 2 + k (h10 + h11): the stride's share along the swing
-    g = (2.0 * s3 - 3.0 * s2 + 0.5) + c.k * (2.0 * s3 - 3.0 * s2 + s_sw)
-    big_g = s_st + g - 1.0
-    sx = wz * c.ry_ts - vx * c.t_stance  # stance_stride: -(vx - wz ry) t, -(wz rx) t
-    sy = wz * c.mrx_ts
-    x = c.nom_hip_x + sx * big_g + lx * (1.0 - s_st + h01)
-    y = c.nom_hip_y + sy * big_g
-    dz = np.minimum(np.maximum(roll * c.ry - pitch * c.rx, -p.attitude_limit),
-                    p.attitude_limit)
-    z = c.nom_hip_z + lift * (0.5 - 0.5 * np.cos(c.two_pi * s_sw)) + dz
-    stance = (ph < p.duty).reshape(n, 4)
+    c = _scalar_constants(p.duty, p.frequency)
+    duty, lim = p.duty, p.attitude_limit
+    inv_duty, inv_swing = 1.0 / p.duty, 1.0 / (1.0 - p.duty)
     lo, hi = p.planted_window
-    planted = ((u >= lo) & (u <= hi)).reshape(n, 4)
-    for i, g_ in enumerate(gaits):
+    k, t_stance, two_pi = c.k, c.t_stance, c.two_pi
+    cos = math.cos
+    xs: list[float] = []
+    ys: list[float] = []
+    zs: list[float] = []
+    for g_ in gaits:
         s = g_.state
-        s.stance = stance[i]
-        s.planted = planted[i] if s.activity > 0 else _ALL_PLANTED
-    return ik_flat(x, y, z, c.knee_sign).reshape(n, 4, 3)
+        phase, lx, lift = s.phase, s.landing[0], s.lift
+        vx, wz = s.twist
+        roll, pitch = s.trim
+        stance, planted = [], []
+        for off, rx, ry, nx, ny, nz, ry_ts, mrx_ts in c.legs:
+            ph = (phase + off) % 1.0
+            u = ph * inv_duty
+            s_st = min(u, 1.0)
+            s_sw = max((ph - duty) * inv_swing, 0.0)
+            s2 = s_sw * s_sw
+            s3 = s2 * s_sw
+            h01 = 3.0 * s2 - 2.0 * s3
+            # g = (h00 - h01) / 2 + k (h10 + h11): the stride's share along the swing
+            big_g = s_st + ((2.0 * s3 - 3.0 * s2 + 0.5) + k * (2.0 * s3 - 3.0 * s2 + s_sw)) - 1.0
+            # stance_stride: -(vx - wz ry) t, -(wz rx) t
+            xs.append(nx + (wz * ry_ts - vx * t_stance) * big_g + lx * (1.0 - s_st + h01))
+            ys.append(ny + (wz * mrx_ts) * big_g)
+            dz = min(max(roll * ry - pitch * rx, -lim), lim)
+            zs.append(nz + lift * (0.5 - 0.5 * cos(two_pi * s_sw)) + dz)
+            stance.append(ph < duty)
+            planted.append(lo <= u <= hi)
+        s.stance = tuple(stance)
+        s.planted = tuple(planted) if s.activity > 0 else ALL_PLANTED
+    return ik_lists(xs, ys, zs, c.knee * len(gaits))
 
 
 @dataclass(frozen=True)
-class _LegConstants:
-    offsets: np.ndarray
-    rx: np.ndarray
-    ry: np.ndarray
-    nom_hip_x: np.ndarray
-    nom_hip_y: np.ndarray
-    nom_hip_z: np.ndarray
-    knee_sign: np.ndarray
-    ry_ts: np.ndarray
-    mrx_ts: np.ndarray
+class _ScalarConstants:
+    #: per leg: (phase offset, nominal foot x, y, hip-relative nominal x, y, z,
+    #: y·t_stance, -x·t_stance)
+    legs: tuple[tuple[float, ...], ...]
+    knee: list[float]
     t_stance: float
     k: float
     two_pi: float = 2 * math.pi
 
 
 @functools.lru_cache(maxsize=64)
-def _leg_constants(n: int, duty: float, frequency: float) -> _LegConstants:
-    """Per-leg constants tiled for n robots (flat arrays of 4 n)."""
+def _scalar_constants(duty: float, frequency: float) -> _ScalarConstants:
     t = duty / frequency
-    rx, ry = np.tile(NOMINAL_FOOT[:, 0], n), np.tile(NOMINAL_FOOT[:, 1], n)
-    rel = np.tile(NOMINAL_FOOT - HIP_POS, (n, 1))
-    return _LegConstants(np.tile(TROT_OFFSETS, n), rx, ry, rel[:, 0].copy(), rel[:, 1].copy(),
-                         rel[:, 2].copy(), np.tile(KNEE_SIGN, n), ry * t, -rx * t, t,
-                         (1.0 - duty) / duty)
+    rel = NOMINAL_FOOT - HIP_POS
+    ry_ts, mrx_ts = NOMINAL_FOOT[:, 1] * t, -NOMINAL_FOOT[:, 0] * t  # as the arrays had
+    legs = tuple(zip(TROT_OFFSETS.tolist(), NOMINAL_FOOT[:, 0].tolist(),
+                     NOMINAL_FOOT[:, 1].tolist(), rel[:, 0].tolist(), rel[:, 1].tolist(),
+                     rel[:, 2].tolist(), ry_ts.tolist(), mrx_ts.tolist(), strict=True))
+    return _ScalarConstants(legs, KNEE_SIGN.tolist(), t, (1.0 - duty) / duty)
 
 
-_ALL_PLANTED = np.ones(4, dtype=bool)
-_ALL_PLANTED.flags.writeable = False
+#: planted legs of a standing gait
+ALL_PLANTED = (True, True, True, True)

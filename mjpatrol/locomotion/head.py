@@ -151,31 +151,39 @@ class HeadController:
 
     def desired(self, body_yaw: float) -> np.ndarray:
         """The head pose the current mode asks for, inside the joint ranges."""
+        return np.array(self._desired(body_yaw))
+
+    def _desired(self, body_yaw: float) -> list[float]:
         if self.mode == "scan":
             pan = scan_pattern(self._t, self.scan_amplitude, self.scan_period)
         elif self.mode == "gaze":
             pan = gaze_pan(self.bearing, body_yaw)
         else:
             pan = self.pan
-        return np.array([clip(self.neck, *NECK_RANGE), clip(pan, -PAN_LIMIT, PAN_LIMIT),
-                         clip(self.tilt, *TILT_RANGE)])
+        return [clip(self.neck, *NECK_RANGE), clip(pan, -PAN_LIMIT, PAN_LIMIT),
+                clip(self.tilt, *TILT_RANGE)]
 
     def step(self, dt: float, body_yaw: float) -> np.ndarray:
         """Advance by ``dt``; returns the servo targets (reference + feed-forward)."""
+        return np.array(self.step_list(dt, body_yaw))
+
+    def step_list(self, dt: float, body_yaw: float) -> list[float]:
+        """:meth:`step` returning a list of floats (the control loop's form: three
+        joints, where numpy arrays cost more than the arithmetic)."""
         self._t += dt
-        want = self.desired(body_yaw)
+        want = self._desired(body_yaw)
         if self._ref is None:
             self.reset(want)
         out, ref, vel = [], [], []
-        for r, v, w, vm, am, ld, ff in zip(self._ref.tolist(), self._vel.tolist(),
-                                           want.tolist(), self._vmax, self._amax,
-                                           self._lead, self._ff, strict=True):
+        for r, v, w, vm, am, ld, ff in zip(self._ref.tolist(), self._vel.tolist(), want,
+                                           self._vmax, self._amax, self._lead, self._ff,
+                                           strict=True):
             r, v, a = limit_motion_joint(r, v, w, vm, am, dt)
             ref.append(r)
             vel.append(v)
             out.append(r + ld * v + ff * a)
         self._ref, self._vel = np.array(ref), np.array(vel)
-        return np.array(out)
+        return out
 
     @property
     def _vmax(self) -> list[float]:

@@ -18,6 +18,8 @@ FK∘IK = id and FK against MuJoCo's foot sites.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 LEGS = ("FL", "FR", "RL", "RR")
@@ -82,6 +84,31 @@ def ik_flat(x: np.ndarray, y: np.ndarray, z: np.ndarray, knee_sign: np.ndarray) 
     q2 = knee_sign * np.arccos(c2)
     out[:, 2] = q2
     out[:, 1] = np.arctan2(-x, -h) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+    return out
+
+
+_C2_OFFSET, _C2_SCALE = L1**2 + L2**2, 1.0 / (2 * L1 * L2)
+
+
+def ik_lists(x: list[float], y: list[float], z: list[float],
+             knee_sign: list[float]) -> list[float]:
+    """:func:`ik_flat` on lists of floats, returning the angles flat (foot by foot, three
+    each): the control loop's form. The same operations in the same order, so the same
+    numbers; hypot, arccos and arctan2 are numpy's (one call each for all the feet),
+    whose results differ from ``math``'s in the last bit, the rest plain floats."""
+    hyz = np.hypot(y, z).tolist()
+    h = [-v for v in hyz]  # sagittal height after undoing abduction
+    reach = np.hypot(x, h).tolist()
+    c2 = [min(max((r * r - _C2_OFFSET) * _C2_SCALE, -1.0), 1.0)
+          for r in (min(max(v, _R_MIN), _R_MAX) for v in reach)]
+    q2 = [k * a for k, a in zip(knee_sign, np.arccos(c2).tolist(), strict=True)]
+    sin, cos = math.sin, math.cos
+    m = len(x)
+    at = np.arctan2(y + [-v for v in x] + [L2 * sin(q) for q in q2],
+                    [-v for v in z] + hyz + [L1 + L2 * cos(q) for q in q2]).tolist()
+    out = []
+    for i in range(m):
+        out += (at[i], at[m + i] - at[2 * m + i], q2[i])
     return out
 
 

@@ -94,8 +94,8 @@ class Odometry:
         # that leg kinematics cannot see; measured by `mjpatrol bench quadruped --calibrate`.
         self.slip_table = (np.array([v for v, _ in slip]), np.array([r for _, r in slip]))
         self._slip = (self.slip_table[0].tolist(), self.slip_table[1].tolist())
-        self._feet: np.ndarray | None = None
-        self._stance: np.ndarray | None = None
+        self._feet: tuple[list[float], list[float]] | None = None  # last feet (x, y)
+        self._stance: tuple[bool, ...] | None = None  # which of them were planted
         self._hist: deque[tuple[float, float, float]] = deque()
         self._hist_sum = [0.0, 0.0, 0.0]
 
@@ -118,17 +118,19 @@ class Odometry:
         world time at the start of the step (s) for the motion noise; default: own clock.
         A team updates in one vectorized pass with :func:`update_all`.
         """
-        update_all([self], dt, np.asarray(leg_angles)[None], [np.asarray(stance, bool)],
-                   [twist], [yaw_rate], [tilt], [t])
+        update_all([self], dt, np.asarray(leg_angles)[None], [stance], [twist], [yaw_rate],
+                   [tilt], [t])
 
     def _integrate(self, dt: float, dx: float, dy: float, dth: float,
                    twist: tuple[float, float], yaw_rate: float | None,
-                   t: float | None = None) -> None:
+                   t: float | None = None,
+                   factors: tuple[float, float] | None = None) -> None:
         """Add one step's measured body motion (dx, dy, dθ) to the pose: slip-scaled, and
-        divided by the world's executed-motion factors at the step's start ``t``."""
+        divided by the world's executed-motion factors at the step's start ``t``
+        (``factors``: those factors when the caller already has them)."""
         t0 = self.t if t is None else float(t)
         self.t = t0 + dt
-        s_v, s_w = self.noise.factors(t0)
+        s_v, s_w = self.noise.factors(t0) if factors is None else factors
         k = interp(abs(twist[0]), *self._slip) / s_v  # belief = measured / executed factor
         dx, dy = dx * k, dy * k
         if yaw_rate is not None:
@@ -167,40 +169,42 @@ class Odometry:
 def ground_feet(leg_angles: np.ndarray, tilts: list[tuple[float, float]]) -> np.ndarray:
     """Feet (2, 4 n) of n robots in their yaw-only frames (x row, y row), from leg angles
     (n, 4, 3) and IMU (roll, pitch) per robot: :func:`level` of
-    :func:`~mjpatrol.locomotion.legs.foot_in_body`, on flat arrays."""
-    q = np.asarray(leg_angles, dtype=float).reshape(-1, 3)
-    n = len(q) // 4
-    a, q1, q2 = q[:, 0], q[:, 1], q[:, 2]
-    q12 = q1 + q2
-    h = -L1 * np.cos(q1) - L2 * np.cos(q12)
-    x = _HIP_X[n] - L1 * np.sin(q1) - L2 * np.sin(q12)
-    y = _HIP_Y[n] - np.sin(a) * h
-    z = _HIP_Z[n] + np.cos(a) * h
+    :func:`~mjpatrol.locomotion.legs.foot_in_body` (:func:`feet_xy` as an array)."""
+    q = np.asarray(leg_angles, dtype=float).reshape(-1).tolist()
+    xs, ys = [], []
+    for j, tilt in enumerate(tilts):
+        fx, fy = feet_xy(q[12 * j:12 * j + 12], tilt)
+        xs += fx
+        ys += fy
+    return np.array([xs, ys])
+
+
+_HIP_XYZ = tuple(map(tuple, HIP_POS.tolist()))
+_SIN, _COS = math.sin, math.cos
+
+
+def feet_xy(q: list[float], tilt: tuple[float, float]) -> tuple[list[float], list[float]]:
+    """One robot's feet in its yaw-only frame, x and y (4 each), from its 12 leg angles
+    (plain floats) and IMU (roll, pitch). Plain floats: for four feet numpy's dispatch
+    costs more than the arithmetic; the operations (cos and sin are the C library's in
+    both) and their order are those of the earlier array form, so the numbers are the
+    same to the bit (tests/_locomotion_reference.py)."""
+    roll, pitch = tilt
+    cr, sr, cp, sp = _COS(roll), _SIN(roll), _COS(pitch), _SIN(pitch)
     # Ry(pitch) Rx(roll) p, rows x and y: x' = cp x + sp sr y + sp cr z, y' = cr y - sr z
-    coef = []
-    for roll, pitch in tilts:
-        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        coef.append((cp, sp * sr, sp * cr, cr, -sr))
-    k = np.array(coef).T.repeat(4, axis=1)
-    out = np.empty((2, 4 * n))
-    out[0] = k[0] * x + k[1] * y + k[2] * z
-    out[1] = k[3] * y + k[4] * z
-    return out
-
-
-class _Tiled(dict):
-    """Hip coordinates tiled for n robots, built on first use."""
-
-    def __init__(self, column: np.ndarray) -> None:
-        super().__init__()
-        self.column = column
-
-    def __missing__(self, n: int) -> np.ndarray:
-        self[n] = v = np.tile(self.column, n)
-        return v
-
-
-_HIP_X, _HIP_Y, _HIP_Z = (_Tiled(HIP_POS[:, i].copy()) for i in range(3))
+    k1, k2, k4 = sp * sr, sp * cr, -sr
+    xs, ys = [], []
+    for leg in range(4):
+        a, q1, q2 = q[3 * leg:3 * leg + 3]
+        hx, hy, hz = _HIP_XYZ[leg]
+        q12 = q1 + q2
+        h = -L1 * _COS(q1) - L2 * _COS(q12)
+        x = hx - L1 * _SIN(q1) - L2 * _SIN(q12)
+        y = hy - _SIN(a) * h
+        z = hz + _COS(a) * h
+        xs.append(cp * x + k1 * y + k2 * z)
+        ys.append(cr * y + k4 * z)
+    return xs, ys
 
 
 def planar_motions(a: np.ndarray, b: np.ndarray, w: np.ndarray
@@ -209,52 +213,69 @@ def planar_motions(a: np.ndarray, b: np.ndarray, w: np.ndarray
 
     ``a``, ``b``: (2, 4 n) ground points (x row, y row) before and after; ``w``: (4 n,)
     bool, the feet that count. Returns (dx, dy, dθ) per robot, or None where fewer than
-    two feet count. One reduction gives every robot's weighted sums; the centred sums
-    follow from Σ w (b - b̄) × (a - ā) = Σ w b × a - N b̄ × ā (and the same for ·).
-    """
-    n = len(w) // 4
-    wf = w.astype(float)
-    ax, ay, bx, by = a[0], a[1], b[0], b[1]
-    sums = np.stack([wf, wf * ax, wf * ay, wf * bx, wf * by,
-                     wf * (bx * ay - by * ax), wf * (bx * ax + by * ay)])
-    out: list[tuple[float, float, float] | None] = []
-    for cnt, sax, say, sbx, sby, scr, sdot in sums.reshape(7, n, 4).sum(axis=2).T.tolist():
-        if cnt < 2:
-            out.append(None)
-            continue
-        amx, amy, bmx, bmy = sax / cnt, say / cnt, sbx / cnt, sby / cnt
-        dth = math.atan2(scr - cnt * (bmx * amy - bmy * amx), sdot - cnt * (bmx * amx + bmy * amy))
-        c, s = math.cos(dth), math.sin(dth)
-        out.append((amx - (c * bmx - s * bmy), amy - (s * bmx + c * bmy), dth))
-    return out
+    two feet count (:func:`masked_motion` robot by robot)."""
+    ax, ay = np.asarray(a, dtype=float).tolist()
+    bx, by = np.asarray(b, dtype=float).tolist()
+    wl = np.asarray(w, dtype=bool).tolist()
+    return [masked_motion(ax[j:j + 4], ay[j:j + 4], bx[j:j + 4], by[j:j + 4], wl[j:j + 4])
+            for j in range(0, len(wl), 4)]
 
 
-def update_all(odometries: list[Odometry], dt: float, leg_angles: np.ndarray,
-               stance: list[np.ndarray], twists: list[tuple[float, float]],
+def masked_motion(ax: list[float], ay: list[float], bx: list[float], by: list[float],
+                  w: list[bool]) -> tuple[float, float, float] | None:
+    """One robot's :func:`planar_motion` over its feet with ``w`` True: ground points
+    (x, y) before (a) and after (b), 4 each; None with fewer than two feet.
+
+    One pass of weighted sums; the centred sums follow from
+    Σ w (b - b̄) × (a - ā) = Σ w b × a - N b̄ × ā (and the same for ·). The sums are
+    formed as numpy's reduction over four feet forms them (0 + f0 + f1 + f2 + f3), so the
+    numbers match the earlier array form to the bit."""
+    cnt = sax = say = sbx = sby = scr = sdot = 0.0
+    for wi, axi, ayi, bxi, byi in zip(w, ax, ay, bx, by, strict=True):
+        wf = 1.0 if wi else 0.0
+        cnt += wf
+        sax += wf * axi
+        say += wf * ayi
+        sbx += wf * bxi
+        sby += wf * byi
+        scr += wf * (bxi * ayi - byi * axi)
+        sdot += wf * (bxi * axi + byi * ayi)
+    if cnt < 2:
+        return None
+    amx, amy, bmx, bmy = sax / cnt, say / cnt, sbx / cnt, sby / cnt
+    dth = math.atan2(scr - cnt * (bmx * amy - bmy * amx), sdot - cnt * (bmx * amx + bmy * amy))
+    c, s = _COS(dth), _SIN(dth)
+    return amx - (c * bmx - s * bmy), amy - (s * bmx + c * bmy), dth
+
+
+def update_all(odometries: list[Odometry], dt: float, leg_angles,
+               stance: list, twists: list[tuple[float, float]],
                yaw_rates: list[float | None], tilts: list[tuple[float, float]],
-               times: list[float | None] | None = None) -> None:
-    """:meth:`Odometry.update` for a team in one pass: leg angles (n, 4, 3), planted masks
-    (n of (4,)), and per robot the driven twist, yaw rate, (roll, pitch) and world time;
-    the feet kinematics and the 2-D Kabsch fits run vectorized over robots."""
+               times: list[float | None] | None = None,
+               factors: list[tuple[float, float]] | None = None) -> None:
+    """:meth:`Odometry.update` for a team in one pass: leg angles (n, 4, 3) or the flat
+    list of their 12 n values, planted masks (n of 4 bools), and per robot the driven
+    twist, yaw rate, (roll, pitch), world time and, when the caller has them, the
+    world's noise factors at that time (else each odometry asks its noise)."""
     n = len(odometries)
     motion: list[tuple[float, float, float] | None] = [None] * n
     kin = [i for i, o in enumerate(odometries) if o.source == "kinematic"]
     if kin:
-        ang = np.asarray(leg_angles, dtype=float).reshape(n, 4, 3)
-        if len(kin) < n:
-            ang = ang[kin]
-        feet = ground_feet(ang, [tilts[i] for i in kin])
-        mask = np.concatenate([stance[i] for i in kin]).astype(bool)
+        q = leg_angles if isinstance(leg_angles, list) else \
+            np.asarray(leg_angles, dtype=float).reshape(-1).tolist()
+        feet = [feet_xy(q[12 * i:12 * i + 12], tilts[i]) for i in kin]
+        masks = [tuple(bool(v) for v in stance[i]) for i in kin]
         prev = [odometries[i]._feet for i in kin]
         if all(f is not None for f in prev):
-            before = np.concatenate(prev, axis=1)
-            both = mask & np.concatenate([odometries[i]._stance for i in kin])
-            for i, mo in zip(kin, planar_motions(before, feet, both), strict=True):
-                motion[i] = mo
-        for j, i in enumerate(kin):
-            odometries[i]._feet = feet[:, 4 * j:4 * j + 4]
-            odometries[i]._stance = mask[4 * j:4 * j + 4]
+            for i, (ax, ay), (bx, by), mk in zip(kin, prev, feet, masks, strict=True):
+                old = odometries[i]._stance
+                motion[i] = masked_motion(ax, ay, bx, by,
+                                          [u and v for u, v in zip(mk, old, strict=True)])
+        for i, f, mk in zip(kin, feet, masks, strict=True):
+            odometries[i]._feet = f
+            odometries[i]._stance = mk
     for i, odo in enumerate(odometries):
         tw = twists[i]
         dx, dy, dth = motion[i] or (tw[0] * dt, 0.0, tw[1] * dt)
-        odo._integrate(dt, dx, dy, dth, tw, yaw_rates[i], None if times is None else times[i])
+        odo._integrate(dt, dx, dy, dth, tw, yaw_rates[i], None if times is None else times[i],
+                       None if factors is None else factors[i])

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from mjpatrol.errors import UserError
-from mjpatrol.locomotion.gait import GaitParams, TrotController, trot_joint_targets
+from mjpatrol.locomotion.gait import GaitParams, TrotController, joint_targets
 from mjpatrol.locomotion.head import HeadController
 from mjpatrol.locomotion.noise import DEFAULT_CORRELATION_TIME, MotionNoise
 from mjpatrol.locomotion.odometry import Odometry, update_all
@@ -196,7 +196,7 @@ class Team:
         t = float(d.time)
         quats = d.sensordata[sub.quat].tolist()
         gyro_now = d.sensordata[sub.gyro_z].tolist()
-        tilts, rates = [], []
+        tilts, rates, factors = [], [], []
         for drv, (w, x, y, z), g0 in zip(sub.drivers, quats, gyro_now, strict=True):
             roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
             pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
@@ -210,26 +210,35 @@ class Team:
                 turned = (yaw - prev + math.pi) % (2 * math.pi) - math.pi
                 if abs(turned) <= MAX_GYRO_RATE * dt:  # else the body was put elsewhere
                     gz = turned / dt
-            v_odo = drv.odometry.forward_speed if drv._speed_feedback else float("nan")
+            odo = drv.odometry
+            v_odo = odo.forward_speed if drv._speed_feedback else float("nan")
+            # the world's noise factors at t, once for the legs and the odometry
+            f = drv.noise.factors(t)
+            factors.append(f)
             # heading on the robot's own estimate; legs driven with the world's noise factors
-            drv.gait.plan(dt, drv.odometry.yaw, v_odo, roll, pitch, drv.noise.factors(t))
+            drv.gait.plan(dt, odo.yaw, v_odo, roll, pitch, f)
             tilts.append((roll, pitch))
             # white rate noise of a 4 ms read, as an angle random walk: std ∝ 1/√dt, so
             # the heading's random walk does not depend on the tick
             noise = cfg.gyro_noise * math.sqrt(GYRO_NOISE_DT / dt)
             rates.append(gz + drv._rng.normal(0.0, noise) + drv.gyro_bias)
         n = len(sub.drivers)
-        q = np.empty((n, 4, 3))
-        for rows, gaits in sub.groups:
-            q[rows] = trot_joint_targets(gaits)
-        d.ctrl[sub.leg_ctrl] = q.reshape(-1)
-        legs = d.qpos[sub.leg_q].reshape(n, 4, 3)
+        if len(sub.groups) == 1:
+            d.ctrl[sub.leg_ctrl] = joint_targets(sub.groups[0][1])
+        else:
+            q = [0.0] * (12 * n)
+            for rows, gaits in sub.groups:
+                flat = joint_targets(gaits)
+                for j, r in enumerate(rows):
+                    q[12 * r:12 * r + 12] = flat[12 * j:12 * j + 12]
+            d.ctrl[sub.leg_ctrl] = q
         dt = sub.drivers[0].config.control_dt
-        update_all(sub.odos, dt, legs, [drv.gait.state.planted for drv in sub.drivers],
-                   [drv.gait.state.twist for drv in sub.drivers], rates, tilts, [t] * n)
+        update_all(sub.odos, dt, d.qpos[sub.leg_q].tolist(),
+                   [drv.gait.state.planted for drv in sub.drivers],
+                   [drv.gait.state.twist for drv in sub.drivers], rates, tilts, [t] * n,
+                   factors)
         d.ctrl[sub.head_ctrl] = [v for drv in sub.drivers
-                                 for v in drv.head.step(drv.config.control_dt,
-                                                        drv.odometry.yaw)]
+                                 for v in drv.head.step_list(dt, drv.odometry.yaw)]
         for drv in sub.assisted:
             drv._assist(drv._true_yaw())
 
