@@ -56,6 +56,33 @@ def test_head_kinematics_composes_hinges():
                        axis_angle((0, 1, 0), 0.6))
 
 
+def test_camera_pose_is_the_chain_of_axis_angle_hinges_bit_for_bit():
+    """camera_pose keeps each link's constant arrays; the numbers must be those of the
+    plain chain (quat_to_mat of each link, axis_angle of each hinge), to the bit."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        links = tuple(Link(tuple(rng.normal(0, 0.05, 3)), tuple(rng.normal(0, 1, 4)),
+                           tuple(rng.normal(0, 0.02, 3)), tuple(rng.normal(0, 1, 3)))
+                      for _ in range(3))
+        kin = HeadKinematics(links, tuple(rng.normal(0, 0.05, 3)), tuple(rng.normal(0, 1, 4)))
+        angles = rng.uniform(-1.5, 1.5, 3).tolist()
+        rot, pos = np.eye(3), np.zeros(3)
+        for link, q in zip(links, angles, strict=True):
+            pos = pos + rot @ np.asarray(link.pos)
+            rot = rot @ quat_to_mat(link.quat)
+            anchor = np.asarray(link.joint_pos)
+            hinge = axis_angle(link.joint_axis, q)
+            pos = pos + rot @ (anchor - hinge @ anchor)
+            rot = rot @ hinge
+        got_rot, got_pos = kin.camera_pose(angles)
+        assert np.array_equal(got_rot, rot @ quat_to_mat(kin.cam_quat))
+        assert np.array_equal(got_pos, pos + rot @ np.asarray(kin.cam_pos))
+    intr = Intrinsics(160, 120, math.radians(45.2))
+    xs, ys = rng.uniform(0, 160, 4).tolist(), rng.uniform(0, 120, 4).tolist()
+    rays = intr.ray(xs, ys)  # estimate_patch takes the four corners' rays in one call
+    assert all(np.array_equal(r, intr.ray(x, y)) for r, x, y in zip(rays, xs, ys, strict=True))
+
+
 @pytest.mark.parametrize("x0,y0,w,h", [(50, 40, 24, 18), (100, 100, 9, 7), (3, 70, 40, 30)])
 def test_detector_measures_a_drawn_rectangle_exactly(x0, y0, w, h):
     img = _frame()

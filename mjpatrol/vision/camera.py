@@ -15,6 +15,7 @@ about the head's geometry is hard-coded here.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -99,17 +100,36 @@ class HeadKinematics:
         """How far ahead of the torso centre the pan axis sits at zero neck tilt (m)."""
         return float(self.links[0].pos[0] + self.links[1].pos[0])
 
+    @functools.cached_property
+    def _arrays(self) -> tuple:
+        """The chain's constant arrays, made once: per link (offset, rotation, hinge
+        anchor, the axis's cross-product matrix), then the camera's rotation and offset."""
+        links = []
+        for link in self.links:
+            k = np.asarray(link.joint_axis, float) / np.linalg.norm(link.joint_axis)
+            kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+            links.append((np.asarray(link.pos), quat_to_mat(link.quat),
+                          np.asarray(link.joint_pos), kx))
+        return tuple(links), quat_to_mat(self.cam_quat), np.asarray(self.cam_pos)
+
     def camera_pose(self, angles: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        """(R, t): camera frame -> torso frame for the joint ``angles`` (one per link)."""
+        """(R, t): camera frame -> torso frame for the joint ``angles`` (one per link).
+
+        Each hinge is :func:`axis_angle` of its axis (the same operations, with the
+        axis's constant matrix made once)."""
+        links, cam_rot, cam_pos = self._arrays
         rot, pos = np.eye(3), np.zeros(3)
-        for link, q in zip(self.links, angles, strict=True):
-            pos = pos + rot @ np.asarray(link.pos)
-            rot = rot @ quat_to_mat(link.quat)
-            anchor = np.asarray(link.joint_pos)
-            hinge = axis_angle(link.joint_axis, q)
+        for (offset, link_rot, anchor, kx), q in zip(links, angles, strict=True):
+            pos = pos + rot @ offset
+            rot = rot @ link_rot
+            hinge = _EYE3 + math.sin(q) * kx + (1 - math.cos(q)) * kx @ kx
             pos = pos + rot @ (anchor - hinge @ anchor)
             rot = rot @ hinge
-        return rot @ quat_to_mat(self.cam_quat), pos + rot @ np.asarray(self.cam_pos)
+        return rot @ cam_rot, pos + rot @ cam_pos
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 
 def level_rotation(roll: float, pitch: float) -> np.ndarray:

@@ -103,7 +103,8 @@ def estimate_patch(blob: Blob, t: float, intr: Intrinsics, cam_rot: np.ndarray,
     lev = level_rotation(roll, pitch)
     rot = lev @ np.asarray(cam_rot)
     c = lev @ np.asarray(cam_pos)
-    tl, tr, br, bl = (rot @ intr.ray(x, y) for x, y in blob.corners)
+    rays = intr.ray(*zip(*blob.corners))  # the four corners' rays in one call
+    tl, tr, br, bl = (rot @ r for r in rays)
     p_left, _ = _edge_foot(c, tl, bl, patch.height)
     p_right, _ = _edge_foot(c, tr, br, patch.height)
     p = 0.5 * (p_left + p_right)
