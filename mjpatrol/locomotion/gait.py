@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .legs import HIP_POS, KNEE_SIGN, NOMINAL_FOOT, ik_lists
+from .legs import HIP_POS, KNEE_SIGN, NOMINAL_FOOT, ik_flat, ik_lists
 from .scalar import clip, interp
 
 # Phase offset of each leg (FL, FR, RL, RR) in the trot cycle.
@@ -331,7 +331,9 @@ def joint_targets(gaits: list[TrotController]) -> list[float]:
     operations in the same order as the array formulas: identical numbers) and only the
     inverse kinematics' hypot, arccos and arctan2 go through numpy, one call each for
     the whole team, since numpy's versions of those differ from ``math``'s in the last
-    bit (its cos and sin do not).
+    bit (its cos and sin do not); for a team of several robots the whole inverse
+    kinematics is one array pass (:func:`~mjpatrol.locomotion.legs.ik_flat`), cheaper
+    there than the lists, and the same numbers.
     """
     p = gaits[0].params
     c = _scalar_constants(p.duty, p.frequency)
@@ -368,7 +370,16 @@ def joint_targets(gaits: list[TrotController]) -> list[float]:
             planted.append(lo <= u <= hi)
         s.stance = tuple(stance)
         s.planted = tuple(planted) if s.activity > 0 else ALL_PLANTED
-    return ik_lists(xs, ys, zs, c.knee * len(gaits))
+    if len(gaits) == 1:  # 4 feet: plain floats are cheaper than arrays
+        return ik_lists(xs, ys, zs, c.knee)
+    # a team: one array pass is cheaper than the lists (the same numbers either way)
+    q = ik_flat(np.array(xs), np.array(ys), np.array(zs), _knee_signs(len(gaits)))
+    return q.ravel().tolist()
+
+
+@functools.lru_cache(maxsize=16)
+def _knee_signs(n: int) -> np.ndarray:
+    return np.tile(KNEE_SIGN, n)
 
 
 @dataclass(frozen=True)

@@ -117,13 +117,13 @@ class HeadController:
     lead: np.ndarray = field(default_factory=lambda: np.zeros(3))
     accel_ff: np.ndarray = field(default_factory=lambda: np.zeros(3))
     _t: float = 0.0
-    _ref: np.ndarray | None = None
-    _vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _ref: list[float] | None = None  # plain floats: the per-tick path
+    _vel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def reset(self, angles: np.ndarray) -> None:
         """Start the reference at the measured head angles, at rest."""
-        self._ref = np.asarray(angles, dtype=float).copy()
-        self._vel = np.zeros(3)
+        self._ref = np.asarray(angles, dtype=float).tolist()
+        self._vel = [0.0, 0.0, 0.0]
 
     def look(self, pan: float, tilt: float = 0.0) -> None:
         self.mode, self.pan, self.tilt = "fixed", float(pan), float(tilt)
@@ -143,11 +143,11 @@ class HeadController:
     @property
     def reference(self) -> np.ndarray | None:
         """The speed-limited head pose being followed (None before the first step)."""
-        return None if self._ref is None else self._ref.copy()
+        return None if self._ref is None else np.array(self._ref)
 
     @property
     def velocity(self) -> np.ndarray:
-        return self._vel.copy()
+        return np.array(self._vel)
 
     def desired(self, body_yaw: float) -> np.ndarray:
         """The head pose the current mode asks for, inside the joint ranges."""
@@ -175,14 +175,13 @@ class HeadController:
         if self._ref is None:
             self.reset(want)
         out, ref, vel = [], [], []
-        for r, v, w, vm, am, ld, ff in zip(self._ref.tolist(), self._vel.tolist(), want,
-                                           self._vmax, self._amax, self._lead, self._ff,
-                                           strict=True):
+        for r, v, w, vm, am, ld, ff in zip(self._ref, self._vel, want, self._vmax,
+                                           self._amax, self._lead, self._ff, strict=True):
             r, v, a = limit_motion_joint(r, v, w, vm, am, dt)
             ref.append(r)
             vel.append(v)
             out.append(r + ld * v + ff * a)
-        self._ref, self._vel = np.array(ref), np.array(vel)
+        self._ref, self._vel = ref, vel
         return out
 
     @property
