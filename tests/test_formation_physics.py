@@ -116,3 +116,42 @@ def test_head_frames_are_rendered_only_where_the_controller_reads_them():
         rendered += len(m) - len(blind)
         assert not log.seen[i, blind].any()
     assert run.timing.frames == rendered
+
+
+def test_a_follower_whose_camera_was_off_restarts_its_tracker():
+    """FollowerEyes: the first frame after a gap gives the raw estimate (a fresh alpha-beta
+    filter), not one extrapolated with rates filtered before the gap; without a gap the
+    filter's memory shows (the head turned between the frames)."""
+    import mujoco
+
+    from mjpatrol.sim.mujoco.formation import Timing
+    from mjpatrol.sim.mujoco.scenes.formation import build_formation_scene
+    from mjpatrol.sim.mujoco.vision import FollowerEyes
+    from mjpatrol.vision.tracker import PatchTracker
+
+    scene = build_formation_scene(triangle())
+    scene.reset()
+    eyes = FollowerEyes(scene, {1: 0}, (160, 120), Timing())
+    m, d, h = scene.model, scene.data, scene.handles[1]
+    pan = h.head_qpos[1]
+
+    def turn_head(by):
+        d.qpos[pan] += by
+        d.time += 0.1
+        mujoco.mj_forward(m, d)
+
+    def raw():  # the frame's own estimate, no filter
+        return eyes.sensors[1].observe(None, frame=eyes.last_frame[1])
+
+    turn_head(-0.6)  # look at the patch
+    first = eyes.look(d.time)
+    turn_head(0.05)
+    kept = eyes.look(d.time)  # camera on throughout: filtered
+    assert 1 in first and 1 in kept
+    assert kept[1].bearing != PatchTracker().update(raw()).bearing
+    turn_head(0.05)
+    assert eyes.look(d.time, robots=[]) == {} and eyes.frames == 2  # camera off: no frame
+    turn_head(0.05)
+    back = eyes.look(d.time, robots=[1])
+    assert eyes.frames == 3 and back[1] == PatchTracker().update(raw())
+    scene.close()
