@@ -414,34 +414,51 @@ def test_full_plan_is_deterministic():
 
 
 def test_walk_conflicts_predict_the_executor():
-    """walk_conflicts(k) is empty iff k robots exactly L/k apart on the walk never share a
-    cell in the executor's occupancy model (uniform costs, k | L: every robot on a cell)."""
+    """role_conflicts(k) is non-empty iff k roles exactly L/k apart share a cell or swap
+    across an edge in the executor's model, and walk_conflicts(k) iff they still do after
+    the role exchange (uniform costs, k | L: every role on a cell; built here with
+    along_cycle from integer steps, not as walk.equidistant_roles does)."""
     from mjpatrol.sim.kinematic import flat_of_cycle
-    from mjpatrol.sim.schedule import along_cycle, find_collisions
+    from mjpatrol.sim.roles import exchange_roles
+    from mjpatrol.sim.schedule import along_cycle, find_collisions, find_swaps
 
     free = grid.pad_even(dead_end_map())
     w = free.shape[1]
     cyc = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
     L = len(cyc)
     flat = flat_of_cycle(cyc, w)
-    checked = set()
+    seen_roles, seen_robots = set(), set()
+
+    def meet(tls):
+        T = 3 * cyc.cost
+        return any(cyc.cost <= c.time < 2 * cyc.cost
+                   for c in find_collisions(tls, w, T, limit=10**6)
+                   + find_swaps(tls, w, T, limit=10**6))
+
     for k in range(1, L + 1):
         if L % k:
             continue
         tls = [along_cycle(cyc, flat, j, j * (L // k), 0.0, 3 * cyc.cost) for j in range(k)]
-        collide = bool(find_collisions(tls, w, 3 * cyc.cost))
-        assert collide == bool(walk.walk_conflicts(cyc, k, w)), k
-        checked.add(collide)
-    assert checked == {True, False}
+        roles_meet, robots_meet = meet(tls), meet(exchange_roles(tls).timelines)
+        assert roles_meet == bool(walk.role_conflicts(cyc, k, w)), k
+        assert robots_meet == bool(walk.walk_conflicts(cyc, k, w)), k
+        seen_roles.add(roles_meet)
+        seen_robots.add(robots_meet)
+    assert seen_roles == seen_robots == {True, False}
+    # the old rule (one cell) refused 4 and 6, which the role exchange makes safe
+    assert walk.role_conflicts(cyc, 4, w) and not walk.walk_conflicts(cyc, 4, w)
+    assert not walk.walk_conflicts(cyc, 6, w)
 
 
 def test_death_to_an_unsafe_count_is_reported():
+    """12 robots are safe on the dead-end room, 11 are not (a junction beside the 1-wide
+    dead end, where no exchange helps): a death is counted and its collisions recorded."""
     from mjpatrol.commands.simulate_area import simulate
     from mjpatrol.sim.area_scheduler import Kill
 
-    plan = plan_area(grid.AreaMap(grid.pad_even(dead_end_map())), k=7, seed=0,
+    plan = plan_area(grid.AreaMap(grid.pad_even(dead_end_map())), k=12, seed=0,
                      coverage="full")
-    assert 6 not in plan.info["safe_robot_counts"] and 7 in plan.info["safe_robot_counts"]
+    assert 11 not in plan.info["safe_robot_counts"] and 12 in plan.info["safe_robot_counts"]
     C = plan.cycle.cost
     res, rp, _ = simulate(plan, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
     assert res["reorganizations"][0]["walk_conflicts"] > 0

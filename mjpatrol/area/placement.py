@@ -278,17 +278,26 @@ class Initialization:
 
 
 def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
-                   bw: float | str, progress=None
+                   bw: float | str, progress=None, cells: np.ndarray | None = None
                    ) -> tuple[int, np.ndarray, Assignment, np.ndarray, np.ndarray, int, int]:
     """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
 
     Returns ``(phase_index, phases, assignment, goals, waits_and_tau, n_phases, n_evaluated)``
     where the optimum is lexicographic (bottleneck, total, phase index).
+
+    ``cells`` (the cell of each cycle index; a covering walk repeats cells): phases that
+    would give two robots one goal *cell* (two entries of a revisited cell) are skipped
+    while any phase keeps them apart — two robots cannot wait in one cell for the start.
     """
     phases = phase_candidates(offsets, length, k, bw)
     tau, goals, wait = goal_cells(offsets, length, k, phases)
     nearest = dist.min(axis=0)  # per cycle cell: the closest robot's distance
     lower = nearest[goals].max(axis=1)  # no rotation beats its farthest-from-everyone slot
+    if cells is not None and k > 1:
+        g = np.sort(np.asarray(cells)[goals], axis=1)
+        shared = (g[:, 1:] == g[:, :-1]).any(axis=1)
+        if not shared.all():
+            lower = np.where(shared, np.inf, lower)
     best: tuple[float, float, int] = (np.inf, np.inf, -1)
     best_assign: Assignment | None = None
     evaluated = 0
@@ -375,8 +384,9 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
                         f"give --bw >= {length / k / 1e7:.3g} or --bw exact")
     if progress is not None:
         progress("placement: phases", 0.0)
-    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(dist, offsets, length, k, bw,
-                                                         progress)
+    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(
+        dist, offsets, length, k, bw, progress,
+        cells=cyc_ids if cycle.direction == "walk" else None)
     tau, wait = tw
     placements = []
     for robot in range(k):

@@ -328,14 +328,17 @@ def cell_intervals(cycle: Cycle, k: int, width: int) -> dict[int, np.ndarray]:
     return out
 
 
-def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
-    """Cells where k robots equidistant in time along the walk would stand together.
+def role_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
+    """Cells where two of k *roles* equidistant in time along the walk would meet: share
+    the cell, or swap it with a neighbour at one instant (a head-on pass that the one-cell
+    rule misses). What :mod:`mjpatrol.sim.roles` has to resolve; :func:`walk_conflicts`
+    is what it cannot.
 
-    Robot j occupies the cell of walk step i while its walk time mod L is in
-    [o_i, o_i + e_i) (from entering it until entering the next cell). Two robots, a
+    Role j occupies the cell of walk step i while its walk time mod L is in
+    [o_i, o_i + e_i) (from entering it until entering the next cell). Two roles, a
     multiple of P = L / k apart, share a cell iff two such intervals of that cell overlap
-    on the circle of length P (the same step overlaps itself iff e_i > P). Returns
-    ``(row, col)`` of every such cell (empty: the walk is safe for k robots).
+    on the circle of length P (the same step overlaps itself iff e_i > P); they swap the
+    cells of an edge iff steps i (x→y) and j (y→x) arrive at the same time mod P.
     """
     period = cycle.cost / k
     tol = 1e-9 * max(cycle.cost, 1.0)
@@ -356,7 +359,61 @@ def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
             nxt = np.concatenate([lo[1:], [lo[0] + period]])
             if (hi > nxt + tol).any():
                 bad.add(int(c))
+        if len(cycle) > 1:
+            to = np.roll(flat, -1)
+            arr = np.mod(off + cycle.edge_cost, period)
+            edges: dict[tuple[int, int], list[int]] = {}
+            for i, (a, b) in enumerate(zip(flat.tolist(), to.tolist())):
+                edges.setdefault((a, b), []).append(i)
+            for (a, b), fwd in edges.items():
+                back = edges.get((b, a))
+                if a < b and back:
+                    d = np.mod(arr[fwd][:, None] - arr[back][None, :], period)
+                    if (np.minimum(d, period - d) <= tol).any():
+                        bad.update((a, b))
     return [divmod(int(c), width) for c in sorted(bad)]
+
+
+def equidistant_roles(cycle: Cycle, k: int, width: int, t_end: float) -> list:
+    """k role timelines exactly L/k apart in time along the walk from t = 0 (role j at walk
+    time j·L/k at t = 0, first entering the step at or after it) until ``t_end``."""
+    from ..sim.schedule import along_cycle
+
+    flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
+    off = cycle.offsets[:len(cycle)]
+    period = cycle.cost / k
+    out = []
+    for j in range(k):
+        tau = j * period
+        s = int(np.searchsorted(off, tau - 1e-12 * max(cycle.cost, 1.0), side="left"))
+        t0 = (off[s] if s < len(cycle) else cycle.cost) - tau
+        out.append(along_cycle(cycle, flat, j, s, t0, t_end))
+    return out
+
+
+def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
+    """Cells where k robots equidistant in time along the walk would still meet after the
+    role exchange of :mod:`mjpatrol.sim.roles`: share a cell, or pass each other across an
+    edge (empty: the walk is safe for k robots).
+
+    Where :func:`role_conflicts` finds nothing, nothing is to resolve. Otherwise the
+    exchange is run on k equidistant roles for three laps and the robots' collisions and
+    swaps during the middle lap are returned: the team's state is L/k-periodic (robot
+    j + 1 is where robot j was L/k earlier, up to relabelling), so one lap holds every
+    configuration, and after the first lap every pair of stays is in the timelines.
+    """
+    if k <= 1 or not role_conflicts(cycle, k, width):
+        return []
+    from ..sim.roles import exchange_roles
+    from ..sim.schedule import find_collisions, find_swaps
+
+    L = cycle.cost
+    ex = exchange_roles(equidistant_roles(cycle, k, width, 3 * L))
+    bad = {c.cell for c in find_collisions(ex.timelines, width, 3 * L, limit=10**9)
+           if L <= c.time < 2 * L}
+    bad |= {cell for s in find_swaps(ex.timelines, width, 3 * L, limit=10**9)
+            if L <= s.time < 2 * L for cell in s.cells}
+    return sorted(bad)
 
 
 def max_safe_robots(cycle: Cycle, k: int, width: int) -> int:

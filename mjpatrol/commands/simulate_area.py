@@ -135,7 +135,8 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
     if engine == "kinematic":
         ex = kinematic.execute(rp.timelines, plan.cycle, plan.area.shape, duration,
                                on_collision="record", meta={"engine": "kinematic"})
-        log, collisions = ex.log, [c.as_dict() for c in ex.collisions]
+        log = ex.log
+        collisions = [c.as_dict() for c in ex.collisions] + [c.as_dict() for c in ex.swaps]
     else:
         try:
             from ..sim.mujoco.executor import run_area_plan

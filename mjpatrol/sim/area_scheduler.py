@@ -45,6 +45,7 @@ from ..area.types import AreaPlan
 from ..errors import UserError
 from .kinematic import flat_of_cycle, legs_of_walks
 from .reservation import Grid, Reservations, WalkRequest, placement_walks, plan_walks
+from .roles import exchange_roles
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
@@ -133,6 +134,10 @@ class RunPlan:
     #: prioritized planning failed ("fallback": the old walk is kept; the executor flags
     #: its collisions)
     reservation: dict = field(default_factory=dict)
+    #: the roles' timelines the decisions were made on; ``timelines`` are the robots'
+    #: after the role exchange (:mod:`mjpatrol.sim.roles`), and ``exchanges`` counts them
+    roles: list = field(default_factory=list)
+    exchanges: int = 0
 
 
 class _Robot:
@@ -189,6 +194,8 @@ class AreaScheduler:
         self._active_until = -math.inf
         self._first_handler = 0
         self._queue: list[EventReport] = []
+        self.exchanges = 0                 # role exchanges materialized so far
+        self._renamed = -math.inf          # handlers before this are physical already
 
     def _count(self, n_walks: int, got) -> None:
         r = self.reservation
@@ -292,12 +299,35 @@ class AreaScheduler:
             if len(ids) > 1 else 0.0
 
     # ------------------------------------------------------------------ deaths
+    def materialize(self, t: float) -> None:
+        """Turn the roles into the robots up to t + two laps (:mod:`mjpatrol.sim.roles`):
+        every robot's past becomes its physical timeline, so that the decision at t
+        commits what the robots really do (one standing where its role would cross) and
+        robot ids are the physical ones. Event handlers are renamed after the robots
+        playing their roles; later exchanges are found again from these timelines."""
+        until = t + 2 * self.C
+        ex = exchange_roles([self.timeline(i, until) for i in range(len(self.robots))])
+        if not ex.pairs:
+            return
+        self.exchanges += ex.pairs
+        self._rename_handlers(ex)
+        self._renamed = t
+        for r, tl in zip(self.robots, ex.timelines):
+            r.past, r.waits = tl, {}
+
+    def _rename_handlers(self, ex) -> None:
+        for rep in self.events:
+            rep.handlers = [(ex.robot_of(r, s), s, a) if s >= self._renamed - 1e-9 else
+                            (r, s, a) for r, s, a in rep.handlers]
+
     def kill(self, robot: int, t: float) -> Reorganization:
+        """Robot ``robot`` (physical: the roles are materialized first) dies at t."""
         if not 0 <= robot < len(self.robots):
             raise UserError(f"unknown robot {robot}",
                             f"robot ids are 0..{len(self.robots) - 1}")
         if not self.robots[robot].alive:
             raise UserError(f"robot {robot} is killed twice", "kill each robot at most once")
+        self.materialize(t)
         self._interrupt_event(t)
         for prev in self.reorganizations:
             if not prev.interrupted and prev.end > t:
@@ -396,6 +426,7 @@ class AreaScheduler:
         if not ids:
             rep.outcome, rep.reason = "cannot_handle", "no robot is alive"
             return
+        self.materialize(t)
         for i in ids:
             self.commit(i, t)
         l_flat = ev.cell[0] * self.w + ev.cell[1]
@@ -585,9 +616,10 @@ class AreaScheduler:
         return handlers
 
     def _meets_anyone(self, t: float, until: float) -> bool:
-        """Do the living robots' timelines share a cell between t and ``until`` (+ one
-        largest edge, so that the robots leaving l are covered)?"""
-        from .schedule import find_collisions
+        """Would the living robots, after their role exchanges, share a cell or pass each
+        other between t and ``until`` (+ two largest edges, so that the robots leaving l
+        are covered)?"""
+        from .schedule import find_collisions, find_swaps
 
         until = until + 2 * float(np.max(self.cycle.edge_cost))
         tls = []
@@ -596,7 +628,9 @@ class AreaScheduler:
             lo = max(int(np.searchsorted(tl.arrive, t, side="right")) - 1, 0)
             tls.append(Timeline(i, tl.flat[lo:], tl.arrive[lo:], tl.depart[lo:],
                                 tl.step[lo:], tl.death))
-        return bool(find_collisions(tls, self.w, until, limit=1))
+        phys = exchange_roles(tls).timelines
+        return bool(find_collisions(phys, self.w, until, limit=1)
+                    or find_swaps(phys, self.w, until, limit=1))
 
     def _reserved_detours(self, ids, src, free_at, pred, direct_eta, cycle_eta, l_flat,
                           l_idx, t, c_l) -> dict[int, Timeline]:
@@ -739,9 +773,11 @@ class AreaScheduler:
                 self.kill(obj.robot, t)
             else:
                 self._queue.append(reports[id(obj)])
-        tls = [self.timeline(i) for i in range(len(self.robots))]
-        return RunPlan(tls, self.t0, self.t_end, self.reorganizations, self.events,
-                       self.reservation)
+        roles = [self.timeline(i) for i in range(len(self.robots))]
+        ex = exchange_roles(roles)
+        self._rename_handlers(ex)   # handlers are named by the robot playing the role then
+        return RunPlan(ex.timelines, self.t0, self.t_end, self.reorganizations, self.events,
+                       self.reservation, roles, self.exchanges + ex.pairs)
 
 
 def plan_run(plan: AreaPlan, duration: float, kills: list[Kill] = (), events: list[Event] = (),

@@ -28,10 +28,12 @@ from ..errors import SimulationError
 from ..visits import VisitLog
 from .schedule import (
     Collision,
+    Swap,
     Timeline,
     along_cycle,
     along_path,
     collisions_sorted,
+    find_swaps,
     group_by_cell,
     occupancy_records,
     path_costs,
@@ -160,12 +162,16 @@ class Execution:
     log: VisitLog
     timelines: list[Timeline]
     collisions: list[Collision] = field(default_factory=list)
+    #: head-on passes across an edge (:func:`mjpatrol.sim.schedule.find_swaps`)
+    swaps: list[Swap] = field(default_factory=list)
 
 
 def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_end: float,
             t_start: float = 0.0, on_collision: str = "raise",
             meta: dict | None = None) -> Execution:
-    """Run timelines: check that no two robots share a cell, and log the visits.
+    """Run timelines: check that no two robots share a cell or pass each other across an
+    edge, and log the visits (entries; a repeated cell in a timeline is a presence the
+    role exchange kept, :mod:`mjpatrol.sim.roles`, and counts as a visit).
 
     ``on_collision``: "raise" (:class:`SimulationError` naming the first one) or "record"
     (returned in :attr:`Execution.collisions`: the scheduler's walks are planned
@@ -174,13 +180,18 @@ def execute(timelines: list[Timeline], cycle: Cycle, shape: tuple[int, int], t_e
     """
     cell, start, end, robot = _sorted_occupancy(timelines, shape, t_end)  # one sort, both
     collisions = collisions_sorted(cell, start, end, robot, shape[1])
+    swaps = find_swaps(timelines, shape[1], t_end)
     if collisions and on_collision == "raise":
         c = collisions[0]
         raise SimulationError(f"robots {c.robots[0]} and {c.robots[1]} are both in cell "
                               f"{c.cell} at t={c.time:.6g}")
+    if swaps and on_collision == "raise":
+        c = swaps[0]
+        raise SimulationError(f"robots {c.robots[0]} and {c.robots[1]} pass each other "
+                              f"between cells {c.cells[0]} and {c.cells[1]} at t={c.time:.6g}")
     lookup, pos = cycle_points(cycle, shape)
     log = _log_from_sorted(cell, start, robot, lookup, pos, t_start, t_end, meta)
-    return Execution(log, timelines, collisions)
+    return Execution(log, timelines, collisions, swaps)
 
 
 def check_spacing(plan: AreaPlan) -> None:

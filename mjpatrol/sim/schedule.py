@@ -21,6 +21,7 @@ The same timelines drive the MuJoCo executor (waypoint i at ``arrive[i]``, hold 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -273,3 +274,90 @@ def collisions_sorted(cell: np.ndarray, start: np.ndarray, end: np.ndarray,
     idx = np.flatnonzero(bad)[:limit]
     return [Collision((int(cell[i] // width), int(cell[i] % width)),
                       (int(robot[i]), int(robot[i + 1])), float(start[i + 1])) for i in idx]
+
+
+@dataclass(frozen=True)
+class Swap:
+    """Two robots crossing one edge in opposite directions at overlapping times: a
+    head-on pass through each other, which the one-cell rule of :func:`find_collisions`
+    misses when both enter their cells at one instant."""
+
+    cells: tuple[tuple[int, int], tuple[int, int]]
+    robots: tuple[int, int]
+    time: float
+
+    def as_dict(self) -> dict:
+        return {"cells": [list(c) for c in self.cells], "robots": list(self.robots),
+                "time": self.time, "kind": "swap"}
+
+
+def moves(timelines: list[Timeline], t_end: float = math.inf, lo: str = "depart"
+          ) -> tuple[np.ndarray, ...]:
+    """Every move of every robot (from one cell to another; a repeated cell is a stay)
+    that starts before ``min(death, t_end)``: ``(robot, index, from, to, lo, hi)``, the move
+    leaving entry ``index``. ``hi`` is the arrival in ``to``; ``lo`` the departure
+    (``lo="depart"``: the crossing) or the entry into ``from`` (``lo="arrive"``: the stay
+    in ``from`` and the crossing, which is what a role exchange looks at)."""
+    out = [[] for _ in range(6)]
+    for tl in timelines:
+        if tl.flat.size < 2:
+            continue
+        i = np.flatnonzero(tl.flat[1:] != tl.flat[:-1])
+        start = (tl.depart if lo == "depart" else tl.arrive)[i]
+        keep = start < min(tl.death, t_end)
+        i = i[keep]
+        for o, v in zip(out, (np.full(i.size, tl.robot), i, tl.flat[i], tl.flat[i + 1],
+                              start[keep], tl.arrive[i + 1])):
+            o.append(v)
+    cat = [np.concatenate(o) if o else np.zeros(0) for o in out]
+    return (cat[0].astype(np.int64), cat[1].astype(np.int64), cat[2].astype(np.int64),
+            cat[3].astype(np.int64), cat[4].astype(float), cat[5].astype(float))
+
+
+def opposite_overlaps(frm: np.ndarray, to: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                      robot: np.ndarray, tol: float = 1e-9, closed: bool = False
+                      ) -> list[tuple[int, int]]:
+    """Pairs ``(m, n)`` of moves over one edge in opposite directions (m: x→y, n: y→x, by
+    different robots) whose time intervals ``[lo, hi]`` intersect: with ``closed``, touching
+    counts; else they must overlap by more than ``tol``. Sorted sweep per edge and
+    direction: each move meets the few of the other direction its interval reaches."""
+    if frm.size == 0:
+        return []
+    a, b = np.minimum(frm, to), np.maximum(frm, to)
+    fwd = frm < to
+    out = []
+    order = np.lexsort((lo, fwd, b, a))
+    a, b, fwd = a[order], b[order], fwd[order]
+    key = np.stack([a, b], axis=1)
+    brk = np.flatnonzero(np.any(key[1:] != key[:-1], axis=1)) + 1
+    bounds = np.concatenate([[0], brk, [order.size]])
+    slack = -tol if closed else tol
+    for s, e in zip(bounds[:-1], bounds[1:]):
+        f = fwd[s:e]
+        if f.all() or not f.any():
+            continue
+        idx = order[s:e]
+        back, ahead = idx[~f], idx[f]           # sorted by lo within each direction
+        # candidates n of m: lo_n <= hi_m - slack and hi_n >= lo_m + slack
+        right = np.searchsorted(lo[back], hi[ahead] - slack, side="right")
+        reach = np.maximum.accumulate(hi[back])  # walk back while one may still reach
+        for m, r in zip(ahead.tolist(), right.tolist()):
+            j = r - 1
+            while j >= 0 and reach[j] >= lo[m] + slack:
+                n = int(back[j])
+                if hi[n] >= lo[m] + slack and robot[n] != robot[m]:
+                    out.append((m, n))
+                j -= 1
+    return out
+
+
+def find_swaps(timelines: list[Timeline], width: int, t_end: float, tol: float = 1e-9,
+               limit: int = 100) -> list[Swap]:
+    """All head-on passes (:class:`Swap`, up to ``limit``): two robots whose crossings of
+    one edge in opposite directions overlap in time by more than ``tol``."""
+    robot, _, frm, to, lo, hi = moves(timelines, t_end)
+    pairs = opposite_overlaps(frm, to, lo, hi, robot, tol)
+    pairs.sort(key=lambda p: max(lo[p[0]], lo[p[1]]))
+    return [Swap((divmod(int(frm[m]), width), divmod(int(to[m]), width)),
+                 (int(robot[m]), int(robot[n])), float(max(lo[m], lo[n])))
+            for m, n in pairs[:limit]]

@@ -58,9 +58,16 @@ def legs_of(timeline, area) -> list[_Leg]:
     """Split a timeline into legs that end where the robot stands still: its waits, the
     points where its path doubles back, and its end."""
     flat = np.asarray(timeline.flat, dtype=np.int64)
+    arrive, depart = np.asarray(timeline.arrive), np.asarray(timeline.depart)
+    # a repeated cell (a role taken over where the robot stands, mjpatrol.sim.roles) is
+    # one stay: from the first arrival to the last departure
+    first = np.concatenate([[True], flat[1:] != flat[:-1]]) if flat.size else flat.astype(bool)
+    if not first.all():
+        last = np.concatenate([np.flatnonzero(first)[1:] - 1, [flat.size - 1]])
+        flat, arrive, depart = flat[first], arrive[first], depart[last]
     h, w = area.shape
     xy = area.cell_center(np.stack(np.divmod(flat, w), axis=1))
-    wait = np.asarray(timeline.depart) - np.asarray(timeline.arrive)
+    wait = depart - arrive
     stops = [i for i in range(len(flat)) if wait[i] > MIN_WAIT] + [len(flat) - 1]
     # a path that doubles back (a placement path running straight into the cycle the
     # other way) also ends a leg: the robot stops there and turns in place
@@ -70,7 +77,7 @@ def legs_of(timeline, area) -> list[_Leg]:
         stops += [int(i) + 1 for i in np.flatnonzero(back)]
     legs, a = [], 0
     for b in sorted(set(stops)):
-        legs.append(_Leg(xy[a:b + 1], float(timeline.depart[b]), float(wait[b]),
+        legs.append(_Leg(xy[a:b + 1], float(depart[b]), float(wait[b]),
                          b == len(flat) - 1))
         a = b
     return legs

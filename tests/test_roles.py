@@ -1,0 +1,199 @@
+"""Role exchange (mjpatrol.sim.roles) and head-on pass detection (schedule.find_swaps):
+against hand-built passes, the definition (visits kept, moves legal and priced), the
+analytic interval pattern (walk.cell_intervals) and the scheduler (deaths, events)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+from test_area_walk import dead_end_map
+
+from mjpatrol.area import grid, walk
+from mjpatrol.area.plan import plan_area
+from mjpatrol.area.terrain import uniform_costs
+from mjpatrol.area.types import STEPS
+from mjpatrol.sim.roles import exchange_roles
+from mjpatrol.sim.schedule import Timeline, find_collisions, find_swaps, moves, opposite_overlaps
+
+
+def tl(robot, flat, arrive, depart=None):
+    arrive = np.asarray(arrive, dtype=float)
+    return Timeline(robot, np.asarray(flat), arrive,
+                    arrive.copy() if depart is None else np.asarray(depart, dtype=float),
+                    np.full(len(flat), -1))
+
+
+def test_find_swaps_catches_a_head_on_pass():
+    """Two robots exchanging cells 0 and 1 of a corridor at one instant: the one-cell rule
+    sees nothing (each enters as the other leaves), the swap rule sees the pass."""
+    a = tl(0, [0, 1, 2], [0.0, 1.0, 2.0])
+    b = tl(1, [1, 0], [0.0, 1.0])
+    assert find_collisions([a, b], 3, 10.0) == []
+    (s,) = find_swaps([a, b], 3, 10.0)
+    assert s.robots == (0, 1) and {s.cells[0][1], s.cells[1][1]} == {0, 1}
+    # real costs: crossings of different length that overlap are a pass too
+    c = tl(1, [1, 0], [0.0, 1.0], [0.4, 1.0])
+    assert find_swaps([a, c], 3, 10.0)
+    # following each other, or crossing one edge both ways at disjoint times: no pass
+    assert find_swaps([a, tl(1, [1, 2], [-1.0, 0.0])], 3, 10.0) == []
+    assert find_swaps([a, tl(1, [1, 0], [1.5, 2.5], [2.0, 2.5])], 3, 10.0) == []
+    # a robot that dies before it sets off does not pass anyone
+    dead = Timeline(1, np.array([1, 0]), np.array([0.0, 1.0]), np.array([0.6, 1.0]),
+                    np.full(2, -1), death=0.5)
+    assert find_swaps([a, dead], 3, 10.0) == []
+
+
+def test_exchange_resolves_the_hand_built_pass_and_keeps_the_visits():
+    a = tl(0, [0, 1, 2], [0.0, 1.0, 2.0])
+    b = tl(1, [1, 0], [0.0, 1.0])
+    ex = exchange_roles([a, b])
+    assert ex.pairs == 1
+    assert find_swaps(ex.timelines, 3, 10.0) == [] == find_collisions(ex.timelines, 3, 10.0)
+    # robot 0 stays in 0 and plays b from its entry into 0; robot 1 stays in 1 and plays a
+    assert ex.timelines[0].flat.tolist() == [0, 0]
+    assert ex.timelines[1].flat.tolist() == [1, 1, 2]
+    assert ex.role_at(0, 0.5) == 0 and ex.role_at(0, 1.0) == 1 and ex.robot_of(0, 1.5) == 1
+    assert visits(ex.timelines) == visits([a, b])
+
+
+def visits(tls):
+    return sorted((int(f), round(float(t), 9)) for x in tls for f, t in zip(x.flat, x.arrive))
+
+
+def check_legal(tls, costs, width):
+    """Each robot's timeline is a motion: time runs forward, a move joins 4-neighbours and
+    takes exactly its directional cost from the departure."""
+    for x in tls:
+        assert (np.diff(x.arrive) >= -1e-9).all() and (x.depart >= x.arrive - 1e-9).all()
+        for i in range(len(x) - 1):
+            a, b = int(x.flat[i]), int(x.flat[i + 1])
+            if a == b:          # a presence: the robot stands
+                assert x.arrive[i + 1] == pytest.approx(x.depart[i])
+                continue
+            d = np.array(divmod(b, width)) - np.array(divmod(a, width))
+            dirn = int(np.flatnonzero((STEPS == d).all(axis=1))[0])
+            r, c = divmod(a, width)
+            assert x.arrive[i + 1] - x.depart[i] == pytest.approx(costs[dirn, r, c])
+
+
+def head_on_left(tls, tol=1e-9):
+    """Head-on pairs the exchange would still resolve (should be none after it)."""
+    robot, _, frm, to, lo, hi = moves(tls, lo="arrive")
+    return opposite_overlaps(frm, to, lo, hi, robot, tol, closed=True)
+
+
+def measured_intervals(tls, width, t0, t1):
+    """Per cell, the gaps between consecutive visits (entries, presences included) that
+    start in [t0, t1)."""
+    by = {}
+    for x in tls:
+        for f, t in zip(x.flat.tolist(), x.arrive.tolist()):
+            by.setdefault(f, []).append(t)
+    out = {}
+    for f, ts in by.items():
+        ts = np.sort(ts)
+        g = np.diff(ts)
+        out[f] = g[(ts[:-1] >= t0) & (ts[:-1] < t1)]
+    return out
+
+
+def check_walk_for_every_k(cyc, costs, width, ks):
+    L = cyc.cost
+    safe = []
+    for k in ks:
+        roles = walk.equidistant_roles(cyc, k, width, 4 * L)
+        ex = exchange_roles(roles)
+        assert visits(ex.timelines) == visits(roles)
+        check_legal(ex.timelines, costs, width)
+        assert head_on_left(ex.timelines) == []
+        T = 4 * L
+        meet = [c for c in find_collisions(ex.timelines, width, T, limit=10**6)
+                + find_swaps(ex.timelines, width, T, limit=10**6) if L <= c.time < 3 * L]
+        assert bool(meet) == bool(walk.walk_conflicts(cyc, k, width)), k
+        if meet:
+            continue
+        safe.append(k)
+        # every interval as predicted: each cell's gaps are its circular gaps mod L/k
+        want = walk.cell_intervals(cyc, k, width)
+        got = measured_intervals(ex.timelines, width, L, 3 * L)
+        for f, gaps in want.items():
+            g = got[f]
+            assert g.size >= gaps.size
+            np.testing.assert_allclose(np.sort(g[:gaps.size]), np.sort(gaps), atol=1e-9)
+            assert g.max() == pytest.approx(gaps.max(), abs=1e-9)
+    return safe
+
+
+def test_exchange_on_the_dead_end_room_for_every_k():
+    free = grid.pad_even(dead_end_map())
+    w = free.shape[1]
+    costs = uniform_costs(free.shape)
+    cyc = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
+    n = int(np.unique(cyc.cells[:, 0] * w + cyc.cells[:, 1]).size)
+    safe = check_walk_for_every_k(cyc, costs, w, range(1, n + 1))
+    # measured: the one-cell rule allowed 1, 2, 3, 7 (k <= 16); with the exchange
+    assert safe == [1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 14, 16]
+    assert safe == [k for k in range(1, n + 1) if not walk.walk_conflicts(cyc, k, w)]
+
+
+def random_corridor_grids(count, seed):
+    """Largest components of sparse random grids: 1-wide corridors and dead ends."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        h, w = rng.integers(3, 7, 2) * 2
+        free = rng.random((h, w)) < 0.62
+        lab, m = ndimage.label(free)
+        if m == 0:
+            continue
+        sizes = np.bincount(lab.ravel())
+        sizes[0] = 0
+        target = lab == np.argmax(sizes)
+        if 6 <= target.sum() <= 22:
+            costs = uniform_costs((h, w)) if len(out) % 2 else rng.uniform(0.5, 2.0, (4, h, w))
+            out.append((target, costs))
+    return out
+
+
+def test_exchange_on_random_grids_with_dead_ends():
+    resolved = 0
+    for free, costs in random_corridor_grids(10, seed=4):
+        w = free.shape[1]
+        cyc = walk.covering_walk(free, costs, free)
+        n = int(free.sum())
+        assert len(cyc) > n   # dead ends: the walk comes back
+        safe = check_walk_for_every_k(cyc, costs, w, range(1, n + 1))
+        resolved += sum(bool(walk.role_conflicts(cyc, k, w)) for k in safe)
+        assert 1 in safe
+    assert resolved > 0       # the exchange made some team sizes safe
+
+
+@pytest.mark.parametrize("strategy", ["a", "b"])
+def test_every_death_to_a_safe_count_is_collision_free(strategy):
+    """k -> k - 1 on the dead-end room for every k whose k - 1 is safe (7 -> 6 among them,
+    53-54 collisions before the exchange): no collision, no pass, and one lap after the
+    reorganization every cell's worst interval is the prediction for k - 1."""
+    from mjpatrol.commands.simulate_area import simulate
+    from mjpatrol.metrics import visit_intervals, window
+    from mjpatrol.sim.area_scheduler import Kill
+
+    free = grid.pad_even(dead_end_map())
+    w = free.shape[1]
+    checked = []
+    for k in range(2, 10):
+        plan = plan_area(grid.AreaMap(free), k=k, seed=0, coverage="full")
+        assert k - 1 in plan.info["safe_robot_counts"]
+        C = plan.cycle.cost
+        res, rp, log = simulate(plan, 9 * C, kills=[Kill(k // 2, 3 * C + 0.3)],
+                                strategy=strategy)
+        assert res["collisions"] == [], k
+        (ro,) = rp.reorganizations
+        assert ro.walk_conflicts == 0 and ro.survivors == k - 1
+        assert visits(rp.timelines) == visits(rp.roles)
+        point, gap = visit_intervals(window(log, ro.end + C))
+        want = walk.cell_intervals(plan.cycle, k - 1, w)
+        for p, (r, c) in enumerate(log.positions):
+            assert gap[point == p].max() == pytest.approx(want[r * w + c].max(), rel=1e-9)
+        checked.append(k)
+    assert 7 in checked
