@@ -173,6 +173,11 @@ class AreaScheduler:
         self.flat = flat_of_cycle(plan.cycle, self.w)
         self.index = np.full(self.h * self.w, -1, dtype=np.int64)
         self.index[self.flat] = np.arange(self.L)
+        # cycle indices whose cell the walk enters once (None on a cycle: all of them)
+        self._single = None
+        if plan.cycle.direction == "walk":
+            count = np.bincount(self.flat, minlength=self.h * self.w)
+            self._single = count[self.flat] == 1
         self._graph = graph
         self._grid: Grid | None = None
         # walks planned against each other (space-time reservations): T0 is the last
@@ -195,6 +200,8 @@ class AreaScheduler:
         self._first_handler = 0
         self._queue: list[EventReport] = []
         self.exchanges = 0                 # role exchanges materialized so far
+        self._t_disp = -math.inf           # the dispatch being planned
+        self._isolated_now = self._froze = False
         self._renamed = -math.inf          # handlers before this are physical already
 
     def _count(self, n_walks: int, got) -> None:
@@ -272,7 +279,11 @@ class AreaScheduler:
         ``printed_r0`` (the robot at the event) IsolatedRecovery (Alg. 7) as printed.
 
         Returns (end of the last wait, largest wait). Waits are taken at each robot's
-        committed cell.
+        committed cell; on a covering walk at the first cell from there that the walk
+        enters once (:meth:`wait_step`), since a robot standing in a revisited cell blocks
+        the robots that come through it the other way — unless that meets someone (a
+        robot behind, which goes on longer before its own wait, catching up), then at the
+        committed cells.
         """
         ids = self.alive()
         for i in ids:
@@ -284,14 +295,32 @@ class AreaScheduler:
             waits, d_star = isolated_recovery(x, self.C, ids.index(printed_r0))
         else:
             waits, d_star = respace_waits(x, self.C)
-        end = t
         tol = 1e-9 * max(self.C, 1.0)
-        for i, wj in zip(ids, waits):
-            if wj > tol:
-                m, a, _ = self.state(i)
-                self.robots[i].waits[m] = self.robots[i].waits.get(m, 0.0) + float(wj)
-                end = max(end, a + float(wj))
+        saved = self._save()
+        for shift in ((True, False) if self._single is not None else (False,)):
+            self._restore(saved)
+            end = t
+            for i, wj in zip(ids, waits):
+                if wj > tol:
+                    m, a, _ = self.state(i)
+                    m2 = self.wait_step(m) if shift else m
+                    self.robots[i].waits[m2] = self.robots[i].waits.get(m2, 0.0) + float(wj)
+                    end = max(end, a + float(wj) + float(unrolled_offset(self.cycle, m2)
+                                                         - unrolled_offset(self.cycle, m)))
+            if not shift or not self._meets_anyone(t, end):
+                break
         return end, d_star
+
+    def wait_step(self, m: int, before: int | None = None) -> int:
+        """The first unrolled step >= m (and < ``before``) whose cell the walk enters once
+        (m on a cycle, or when there is none). Only robots following the same stretch of
+        walk come there, and a wait-only respacing never lets them catch up."""
+        if self._single is None:
+            return m
+        ahead = np.flatnonzero(np.roll(self._single, -(m % self.L)))
+        if not ahead.size or (before is not None and m + int(ahead[0]) >= before):
+            return m
+        return m + int(ahead[0])
 
     def spacing_error(self, t: float) -> float:
         ids = self.alive()
@@ -422,6 +451,7 @@ class AreaScheduler:
         ev = rep.event
         ids = self.alive()
         rep.dispatched_at = t
+        self._t_disp, self._froze = t, False
         remaining = ev.duration - rep.handled
         if not ids:
             rep.outcome, rep.reason = "cannot_handle", "no robot is alive"
@@ -492,6 +522,7 @@ class AreaScheduler:
         else:
             x_cap = float(d.numbers["x_cap"])
             deadline_at = t + sub.deadline
+            self._isolated_now = d.outcome == "isolated"
             if d.outcome == "isolated":
                 handlers = self._isolated(rep, d, ids, detours, overlap, t, remaining,
                                           l_idx, c_l, x_cap, deadline_at, pred, src, l_flat,
@@ -499,19 +530,34 @@ class AreaScheduler:
             else:
                 cur = ids[d.order[0]]
                 cur_step, cur_t = nv[d.order[0]]
+                before = self._save()
                 handlers, held = self._share(cur, cur_step, cur_t, remaining, l_idx, c_l,
                                              x_cap, deadline_at, k)
+                if not held and not self._clean(t, handlers, False) \
+                        and cur_t + remaining <= deadline_at + 1e-9 * self.C:
+                    # on a walk the relay's (or its recovery's) changed spacings would
+                    # meet another robot at a junction: one robot holding may not
+                    relay = self._save()
+                    self._restore(before)
+                    hold = self._hold_clean(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                            False)
+                    if self._clean(t, hold, False):
+                        handlers, held = hold, True
+                        rep.reason += "; a relay would meet another robot on the walk"
+                    else:
+                        self._restore(relay)
                 if held:
                     rep.outcome = d.outcome + "_hold"
                     rep.reason += HOLD_REASON
+        if self._froze and rep.outcome.endswith("_hold"):
+            rep.reason += "; the whole team stands still meanwhile (robots queueing behind " \
+                "l would meet on the walk)"
         finish = max(s + a for _, s, a in handlers) if handlers else t
         self._first_handler = len(rep.handlers)
         rep.handlers = rep.handlers + handlers
         rep.finished_at = finish
         self._active, self._active_until = rep, finish
-        r0 = None
-        if self.recovery == "printed" and rep.outcome.startswith("isolated") and handlers:
-            r0 = max(handlers, key=lambda h: h[1] + h[2])[0]    # the robot at l at the end
+        r0 = self._r0(handlers, rep.outcome.startswith("isolated"))
         end, d_star = self.respace(finish, r0)
         # respace() committed at finish: handling waits before it are in the pasts
         rep.recovery_time = end - finish
@@ -545,7 +591,8 @@ class AreaScheduler:
             return handlers, False
         # sharing would be late: criterion (a) first, one robot stands it all out
         self._restore(saved)
-        return self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l), True
+        return self._hold_clean(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                self._isolated_now), True
 
     def _isolated(self, rep, d, ids, detours, overlap, t, remaining, l_idx, c_l, x_cap,
                   deadline_at, pred, src, l_flat, nv) -> list[tuple[int, float, float]]:
@@ -567,7 +614,8 @@ class AreaScheduler:
             self.robots[cur].waits = {}
             cur_step, cur_t = int(leg.step[-1]), float(leg.arrive[-1])
             if hold_first:
-                return leg, cur, self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l), True
+                return leg, cur, self._hold_clean(cur, cur_step, cur_t, remaining, l_idx, c_l,
+                                                  True), True
             return (leg, cur, *self._share(cur, cur_step, cur_t, remaining, l_idx, c_l,
                                            x_cap, deadline_at, k))
 
@@ -576,7 +624,8 @@ class AreaScheduler:
             for hold_first in (False, True):
                 leg, cur, handlers, held = attempt(j, hold_first)
                 finish = max(s + a for _, s, a in handlers)
-                if finish <= deadline_at + 1e-9 * self.C and not self._meets_anyone(t, finish):
+                if finish <= deadline_at + 1e-9 * self.C and not self._meets_anyone(t, finish) \
+                        and self._clean(t, handlers, True):
                     last = False
                     break
                 if held:
@@ -591,7 +640,8 @@ class AreaScheduler:
             cur = ids[j0]
             handlers, held = self._share(cur, nv[j0][0], nv[j0][1], remaining, l_idx, c_l,
                                          x_cap, deadline_at, k)
-            if not self._meets_anyone(t, max(s + a for _, s, a in handlers)):
+            if not self._meets_anyone(t, max(s + a for _, s, a in handlers)) \
+                    and self._clean(t, handlers, True):
                 rep.outcome = "isolated_from_cycle" + ("_hold" if held else "")
                 rep.reason += "; every detour would meet another robot, so the first robot " \
                     "along the cycle handles it (late)" + (HOLD_REASON if held else "")
@@ -614,6 +664,26 @@ class AreaScheduler:
         if ids[d.order[0]] != cur:
             rep.reason += f" (robot {ids[d.order[0]]}, the fastest, would meet another)"
         return handlers
+
+    def _r0(self, handlers: list, isolated: bool) -> int | None:
+        """The robot IsolatedRecovery as printed starts from: the one at l at the end."""
+        if self.recovery == "printed" and isolated and handlers:
+            return max(handlers, key=lambda h: h[1] + h[2])[0]
+        return None
+
+    def _clean(self, t: float, handlers: list, isolated: bool) -> bool:
+        """On a covering walk: do the handling just planned and the recovery respacing
+        after it meet nobody, after role exchanges (the changed spacings can make two
+        robots cross at a junction, which no exchange resolves)? True on a cycle (not
+        checked: nothing changes there)."""
+        if self.cycle.direction != "walk" or not handlers:
+            return True
+        finish = max(s + a for _, s, a in handlers)
+        saved = self._save()
+        end, _ = self.respace(finish, self._r0(handlers, isolated))
+        ok = not self._meets_anyone(t, end)
+        self._restore(saved)
+        return ok
 
     def _meets_anyone(self, t: float, until: float) -> bool:
         """Would the living robots, after their role exchanges, share a cell or pass each
@@ -697,16 +767,55 @@ class AreaScheduler:
         w[cur_step] = w.get(cur_step, 0.0) + remaining
         prev = cur_t + remaining                  # the handler leaves l then
         g = max(float(np.max(self.cycle.edge_cost)), c_l)
-        others = sorted((self.next_visit(j, l_idx, cur_t)[1], j) for j in self.alive()
+        others = sorted((self.next_visit(j, l_idx, cur_t)[::-1], j) for j in self.alive()
                         if j != cur)
-        for natural, j in others:
+        for (natural, s_l), j in others:
             need = prev + g - natural
             if need > 0:
-                m, _, _ = self.state(j)
+                m = self.wait_step(self.state(j)[0], before=s_l)   # not in a revisited cell
                 self.robots[j].waits[m] = self.robots[j].waits.get(m, 0.0) + need
                 natural += need
             prev = natural
         return [(cur, cur_t, remaining)]
+
+    def _freeze(self, cur: int, cur_step: int, cur_t: float, remaining: float
+                ) -> list[tuple[int, float, float]]:
+        """A hold where the whole team stands still: robot ``cur`` stands ``remaining`` at
+        l, every other robot as long in the first cell it enters at or after ``cur_t``.
+        The team's configuration (a collision-free steady state) is kept, and the spacing
+        too, so nothing meets and no recovery is needed; every cell waits ``remaining``
+        longer once. The walk's fallback when followers queueing behind l would meet."""
+        w = self.robots[cur].waits
+        w[cur_step] = w.get(cur_step, 0.0) + remaining
+        g = float(np.max(self.cycle.edge_cost))
+        for j in self.alive():
+            if j == cur:
+                continue
+            tl = self.timeline(j, cur_t + 2 * g)
+            i = int(np.searchsorted(tl.arrive, cur_t - 1e-9 * self.C, side="left"))
+            on = np.flatnonzero(tl.step[i:] >= 0)
+            if on.size:
+                m = int(tl.step[i + int(on[0])])
+                self.robots[j].waits[m] = self.robots[j].waits.get(m, 0.0) + remaining
+        return [(cur, cur_t, remaining)]
+
+    def _hold_clean(self, cur: int, cur_step: int, cur_t: float, remaining: float,
+                    l_idx: int, c_l: float, isolated: bool) -> list[tuple[int, float, float]]:
+        """:meth:`_hold`; on a walk, if its queue (or the recovery) would meet another
+        robot, :meth:`_freeze` instead when that meets nobody."""
+        self._froze = False
+        saved = self._save()
+        held = self._hold(cur, cur_step, cur_t, remaining, l_idx, c_l)
+        if self._clean(self._t_disp, held, isolated):
+            return held
+        queued = self._save()
+        self._restore(saved)
+        frozen = self._freeze(cur, cur_step, cur_t, remaining)
+        if self._clean(self._t_disp, frozen, isolated):
+            self._froze = True
+            return frozen
+        self._restore(queued)
+        return held
 
     def _relay(self, cur: int, cur_step: int, cur_t: float, remaining: float, l_idx: int,
                c_l: float, max_handovers: int = 10000
