@@ -197,3 +197,34 @@ def test_every_death_to_a_safe_count_is_collision_free(strategy):
             assert gap[point == p].max() == pytest.approx(want[r * w + c].max(), rel=1e-9)
         checked.append(k)
     assert 7 in checked
+
+
+def test_events_inside_a_one_wide_dead_end():
+    """Relays, holds and IsolatedEvent detours at the two dead-end tips of the room (and
+    one cell before them): no collision, no pass, handled in full and on time (a deadline
+    nobody can reach is refused, not missed). Before the role exchange a relay handover
+    there met the arriving follower head-on (2 collisions for t = 30 s)."""
+    from mjpatrol.area.events import Event
+    from mjpatrol.commands.simulate_area import simulate
+
+    free = grid.pad_even(dead_end_map())
+    outcomes = set()
+    for k, seed in ((2, 0), (2, 1), (3, 0), (3, 1), (7, 0)):
+        rng = np.random.default_rng(seed)
+        costs = None if seed == 0 else rng.uniform(0.5, 2.0, (4, *free.shape))
+        plan = plan_area(grid.AreaMap(free), k=k, costs=costs, seed=seed, coverage="full")
+        C = plan.cycle.cost
+        for cell in ((7, 3), (6, 3), (5, 10)):
+            for dur, deadline, arrival in ((30, 2 * C, 2 * C), (30, 40, 2 * C + 5),
+                                           (10, 15, 2 * C + 1)):
+                res, rp, _ = simulate(plan, 10 * C, events=[Event(cell, dur, deadline,
+                                                                  arrival)])
+                (e,) = res["events"]
+                assert res["collisions"] == [], (k, seed, cell, dur, e["outcome"])
+                assert visits(rp.timelines) == visits(rp.roles)
+                outcomes.add(e["outcome"])
+                if e["outcome"] == "cannot_handle":
+                    assert deadline == 15
+                    continue
+                assert e["handled"] == pytest.approx(dur) and e["on_time"]
+    assert {"relay", "isolated", "relay_hold"} <= outcomes
