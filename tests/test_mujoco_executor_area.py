@@ -204,3 +204,49 @@ def test_physics_patrols_the_full_walk_of_a_bundled_map_crop():
             worst = max(worst, float(np.diff(ts).max()))
             assert np.diff(ts).max() <= want[r * free.shape[1] + c].max() * 1.2
     assert plan.period < worst < 1.2 * plan.period
+
+
+def test_legs_merge_the_presences_of_a_role_exchange():
+    """A robot that takes over a role where it stands repeats the cell in its timeline;
+    the physics driver makes that one stop (no zero-length leg), from the first arrival to
+    the last departure."""
+    from mjpatrol.sim.mujoco.area_executor import legs_of
+    from mjpatrol.sim.schedule import Timeline
+
+    flat = np.array([0, 1, 1, 2])                 # cells (0,0), (0,1), (0,1), (0,2)
+    arrive = np.array([0.0, 1.0, 3.0, 4.0])
+    depart = np.array([0.0, 3.0, 3.0, 4.0])
+    legs = legs_of(Timeline(0, flat, arrive, depart, np.full(4, -1)), AREA)
+    assert [len(lg.points) for lg in legs] == [2, 2]
+    assert legs[0].wait == pytest.approx(2.0) and legs[0].depart == pytest.approx(3.0)
+    assert not any((np.diff(lg.points, axis=0) == 0).all(axis=1).any() for lg in legs)
+
+
+def test_physics_drives_robots_that_exchange_roles():
+    """4 robots on the full walk of the DIAG_labs crop (its 1-wide dead end needs role
+    exchanges at this count; the one-cell rule refused it): the plan is collision-free,
+    robots exchange roles, and the physics patrol visits every reachable cell."""
+    from scipy import ndimage
+
+    from mjpatrol.area import walk
+    from mjpatrol.area.grid import load_map
+    from mjpatrol.sim.area_scheduler import plan_run
+    from mjpatrol.sim.kinematic import execute, patrol_start
+
+    free = load_map("DIAG_labs", D).free[12:24, 20:36]
+    crop = AreaMap(free, D, (0.0, 0.0), "DIAG_labs-crop")
+    plan = plan_area(crop, k=4, costs=np.full((4, *free.shape), 2.007), seed=0,
+                     coverage="full")
+    assert walk.role_conflicts(plan.cycle, 4, free.shape[1])
+    t0 = patrol_start(plan) + max(r.start_wait for r in plan.robots)
+    T = t0 + 2.5 * plan.period
+    rp = plan_run(plan, T)
+    ex = execute(rp.timelines, plan.cycle, free.shape, T, on_collision="raise")
+    assert rp.exchanges > 0 and not ex.swaps
+    run = run_area_plan(plan, T, timelines=rp.timelines)
+    log = run.log.window(t0)
+    labels, _ = ndimage.label(free)
+    reach = labels == labels[plan.robots[0].start]
+    visited = np.zeros_like(free)
+    visited[tuple(log.positions[log.counts() >= 1].T)] = True
+    assert (visited == reach).all()
