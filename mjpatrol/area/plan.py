@@ -193,8 +193,8 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
     conflicts = wk.walk_conflicts(walk, k, amap.shape[1])
     if conflicts:
         raise UserError(f"{k} robots equidistant on the covering walk would meet in cell "
-                        f"{tuple(conflicts[0])} ({len(conflicts)} cells: a dead end or a "
-                        "revisit shorter than the spacing)",
+                        f"{tuple(conflicts[0])} ({len(conflicts)} cells: robots crossing at a "
+                        "junction, which no role exchange resolves)",
                         f"use at most {wk.max_safe_robots(walk, k, amap.shape[1])} robots "
                         "or a smaller --tool-size")
     if starts is None:
