@@ -228,3 +228,30 @@ def test_events_inside_a_one_wide_dead_end():
                     continue
                 assert e["handled"] == pytest.approx(dur) and e["on_time"]
     assert {"relay", "isolated", "relay_hold"} <= outcomes
+
+
+def test_deaths_on_random_grids_with_dead_ends():
+    """Every k -> k - 1 whose k - 1 the walk holds, on random grids with dead ends and
+    1-wide corridors (random directional costs on half of them), both strategies: no
+    collision, no pass; a death to an unsafe count is predicted by walk_conflicts."""
+    from mjpatrol.commands.simulate_area import simulate
+    from mjpatrol.errors import UserError
+    from mjpatrol.sim.area_scheduler import Kill
+
+    checked = 0
+    for gi, (free, costs) in enumerate(random_corridor_grids(12, seed=7)):
+        for k in range(2, 8):
+            try:
+                plan = plan_area(grid.AreaMap(free), k=k, costs=costs, seed=gi,
+                                 coverage="full")
+            except UserError:      # k itself unsafe on this walk (reported, refused)
+                continue
+            C = plan.cycle.cost
+            safe = (k - 1) in plan.info["safe_robot_counts"]
+            for strategy in "ab":
+                res, rp, _ = simulate(plan, 8 * C, kills=[Kill(k // 2, 2.5 * C + 0.37)],
+                                      strategy=strategy)
+                assert (res["collisions"] == []) == safe, (gi, k, strategy)
+                assert (res["reorganizations"][0]["walk_conflicts"] == 0) == safe
+                checked += safe
+    assert checked >= 10

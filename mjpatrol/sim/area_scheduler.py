@@ -457,6 +457,7 @@ class AreaScheduler:
             rep.outcome, rep.reason = "cannot_handle", "no robot is alive"
             return
         self.materialize(t)
+        uncommitted = self._save()     # restored if nothing is handled: no plan changes
         for i in ids:
             self.commit(i, t)
         l_flat = ev.cell[0] * self.w + ev.cell[1]
@@ -509,6 +510,7 @@ class AreaScheduler:
             rep.reason += f" (a shortest path, {d_short:.6g} s, would cross another robot)"
         rep.outcome, rep.reason = d.outcome, d.reason
         if d.outcome == "cannot_handle":
+            self._restore(uncommitted)
             return
         handlers: list[tuple[int, float, float]] = []
         if d.outcome in ("cooperate", "single_round"):
