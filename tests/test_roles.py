@@ -255,3 +255,21 @@ def test_deaths_on_random_grids_with_dead_ends():
                 assert (res["reorganizations"][0]["walk_conflicts"] == 0) == safe
                 checked += safe
     assert checked >= 10
+
+
+def test_exchange_is_the_identity_on_stc_cycles():
+    """All robots move the same way around a cycle: nothing to exchange, deaths and events
+    included, so --coverage stc runs are what they were."""
+    from mjpatrol.area.events import Event
+    from mjpatrol.sim.area_scheduler import Kill, plan_run
+
+    for name, D, k in (("1r5", 0.5, 4), ("grid", 1.0, 6)):
+        plan = plan_area(grid.load_map(name, D), k=k, seed=0, coverage="stc")
+        C = plan.cycle.cost
+        cell = tuple(int(v) for v in plan.cycle.cells[len(plan.cycle) // 3])
+        for strategy in "ab":
+            rp = plan_run(plan, 6 * C, kills=[Kill(1, 2 * C + 0.3)],
+                          events=[Event(cell, C / 5, C, 3 * C)], strategy=strategy)
+            assert rp.exchanges == 0
+            for a, b in zip(rp.timelines, rp.roles):
+                assert np.array_equal(a.flat, b.flat) and np.array_equal(a.arrive, b.arrive)
