@@ -87,7 +87,7 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
     k = len(roles)
     given = roles
     roles = [replace(tl, robot=i) for i, tl in enumerate(roles)]   # roles by position
-    robot, index, frm, to, lo, hi = moves(roles, lo="arrive")
+    robot, index, frm, to, lo, hi = moves(roles, lo="arrive", both_ways=True)
     scale = max([1.0] + [float(tl.arrive[-1]) for tl in roles if tl.flat.size])
     eps = tol * scale
     cand = [(max(lo[m], lo[n]), min(hi[m], hi[n]), int(m), int(n))
@@ -123,6 +123,8 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
         bisect.insort(cuts[ra], ia)
         bisect.insort(cuts[rb], jb)
         pairs += 1
+    if not pairs:        # nothing to exchange (a cycle): the robots are the roles
+        return Exchange(list(given), [[(-math.inf, p)] for p in range(k)], 0)
     out, plays = [], []
     for p in range(k):
         parts, sw = [], [(-math.inf, p)]

@@ -291,23 +291,62 @@ class Swap:
                 "time": self.time, "kind": "swap"}
 
 
-def moves(timelines: list[Timeline], t_end: float = math.inf, lo: str = "depart"
-          ) -> tuple[np.ndarray, ...]:
+def _edge_key(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A key per undirected grid edge {a, b} (4-neighbours): its lower cell and whether it
+    is vertical. Other steps may share keys; callers only use it to drop moves early."""
+    lo = np.minimum(a, b)
+    return 2 * lo + (np.maximum(a, b) - lo != 1)
+
+
+def moves(timelines: list[Timeline], t_end: float = math.inf, lo: str = "depart",
+          both_ways: bool = False) -> tuple[np.ndarray, ...]:
     """Every move of every robot (from one cell to another; a repeated cell is a stay)
     that starts before ``min(death, t_end)``: ``(robot, index, from, to, lo, hi)``, the move
     leaving entry ``index``. ``hi`` is the arrival in ``to``; ``lo`` the departure
     (``lo="depart"``: the crossing) or the entry into ``from`` (``lo="arrive"``: the stay
-    in ``from`` and the crossing, which is what a role exchange looks at)."""
-    out = [[] for _ in range(6)]
+    in ``from`` and the crossing, which is what a role exchange looks at).
+
+    ``both_ways``: only the moves over edges that some moves cross each way (all that
+    can pass or exchange; on a cycle almost none), found in a first pass that keeps only
+    each move's edge key, so that long runs gather little."""
+    first = []
     for tl in timelines:
         if tl.flat.size < 2:
+            first.append(None)
             continue
         i = np.flatnonzero(tl.flat[1:] != tl.flat[:-1])
+        if not both_ways:       # else after the edge filter, on what is left
+            i = i[(tl.depart if lo == "depart" else tl.arrive)[i] < min(tl.death, t_end)]
+        first.append(i)
+    if both_ways:
+        keys, fwds = [], []
+        for tl, i in zip(timelines, first):
+            if i is not None and i.size:
+                a, b = tl.flat[i], tl.flat[i + 1]
+                keys.append(_edge_key(a, b))
+                fwds.append(a < b)
+        if not keys:
+            first = [None] * len(timelines)
+        else:
+            n = int(max(int(k.max()) for k in keys)) + 1
+            f = np.zeros(n, dtype=bool)
+            g = np.zeros(n, dtype=bool)
+            for k, d in zip(keys, fwds):
+                f[k[d]] = True
+                g[k[~d]] = True
+            both = f & g
+            kept = iter(both[k] for k in keys)
+            first = [i[next(kept)] if i is not None and i.size else i for i in first]
+    out = [[] for _ in range(6)]
+    for tl, i in zip(timelines, first):
+        if i is None or not i.size:
+            continue
         start = (tl.depart if lo == "depart" else tl.arrive)[i]
-        keep = start < min(tl.death, t_end)
-        i = i[keep]
+        if both_ways:
+            alive = start < min(tl.death, t_end)
+            i, start = i[alive], start[alive]
         for o, v in zip(out, (np.full(i.size, tl.robot), i, tl.flat[i], tl.flat[i + 1],
-                              start[keep], tl.arrive[i + 1])):
+                              start, tl.arrive[i + 1])):
             o.append(v)
     cat = [np.concatenate(o) if o else np.zeros(0) for o in out]
     return (cat[0].astype(np.int64), cat[1].astype(np.int64), cat[2].astype(np.int64),
@@ -325,8 +364,18 @@ def opposite_overlaps(frm: np.ndarray, to: np.ndarray, lo: np.ndarray, hi: np.nd
         return []
     a, b = np.minimum(frm, to), np.maximum(frm, to)
     fwd = frm < to
+    # only edges crossed both ways can pair: one O(n) pass (a key per grid edge: its
+    # lower cell and whether it is horizontal; other steps may share keys, which only
+    # keeps more moves for the exact sweep) before sorting what is left
+    key = _edge_key(a, b)
+    n_key = int(key.max()) + 1
+    both = (np.bincount(key[fwd], minlength=n_key) > 0) \
+        & (np.bincount(key[~fwd], minlength=n_key) > 0)
+    keep = np.flatnonzero(both[key])
+    if keep.size == 0:
+        return []
     out = []
-    order = np.lexsort((lo, fwd, b, a))
+    order = keep[np.lexsort((lo[keep], fwd[keep], b[keep], a[keep]))]
     a, b, fwd = a[order], b[order], fwd[order]
     key = np.stack([a, b], axis=1)
     brk = np.flatnonzero(np.any(key[1:] != key[:-1], axis=1)) + 1
@@ -355,7 +404,7 @@ def find_swaps(timelines: list[Timeline], width: int, t_end: float, tol: float =
                limit: int = 100) -> list[Swap]:
     """All head-on passes (:class:`Swap`, up to ``limit``): two robots whose crossings of
     one edge in opposite directions overlap in time by more than ``tol``."""
-    robot, _, frm, to, lo, hi = moves(timelines, t_end)
+    robot, _, frm, to, lo, hi = moves(timelines, t_end, both_ways=True)
     pairs = opposite_overlaps(frm, to, lo, hi, robot, tol)
     pairs.sort(key=lambda p: max(lo[p[0]], lo[p[1]]))
     return [Swap((divmod(int(frm[m]), width), divmod(int(to[m]), width)),
