@@ -191,6 +191,13 @@ def test_every_death_to_a_safe_count_is_collision_free(strategy):
         (ro,) = rp.reorganizations
         assert ro.walk_conflicts == 0 and ro.survivors == k - 1
         assert visits(rp.timelines) == visits(rp.roles)
+        # the executor's log of the robots (entries and presences) is the roles' log
+        from mjpatrol.sim.kinematic import execute
+        role_log = execute(rp.roles, plan.cycle, free.shape, 9 * C,
+                           on_collision="record").log
+        for p in range(log.n_points):
+            np.testing.assert_allclose(np.sort(log.times(p)), np.sort(role_log.times(p)),
+                                       rtol=0, atol=1e-9)
         point, gap = visit_intervals(window(log, ro.end + C))
         want = walk.cell_intervals(plan.cycle, k - 1, w)
         for p, (r, c) in enumerate(log.positions):
