@@ -797,7 +797,10 @@ class AreaScheduler:
             i = int(np.searchsorted(tl.arrive, cur_t - 1e-9 * self.C, side="left"))
             on = np.flatnonzero(tl.step[i:] >= 0)
             if on.size:
-                m = int(tl.step[i + int(on[0])])
+                past = self.robots[j].past
+                # an entry the robot is already committed to: it stands at its end
+                m = int(tl.step[i + int(on[0])]) if i + int(on[0]) >= len(past) - 1 \
+                    else int(past.step[-1])
                 self.robots[j].waits[m] = self.robots[j].waits.get(m, 0.0) + remaining
         return [(cur, cur_t, remaining)]
 
