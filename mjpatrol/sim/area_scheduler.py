@@ -203,6 +203,8 @@ class AreaScheduler:
         self._t_disp = -math.inf           # the dispatch being planned
         self._isolated_now = self._froze = False
         self._renamed = -math.inf          # handlers before this are physical already
+        self._keep: set = set()            # stands the commits at _keep_t keep
+        self._keep_t = -math.inf
 
     def _count(self, n_walks: int, got) -> None:
         r = self.reservation
@@ -243,6 +245,13 @@ class AreaScheduler:
         r = self.robots[i]
         tl = self.timeline(i, max(t, float(r.past.depart[-1])) + 2 * self.C)
         c = tl.commit(t, keep_wait=False)
+        e = len(c) - 1
+        if t == self._keep_t and (i, e) in self._keep:
+            # both robots of a role exchange stand in their cells: keep the stand, free
+            # from the taken-over entry on, as that role (exactly the exchanged plan)
+            c = Timeline(i, tl.flat[:e + 2], tl.arrive[:e + 2],
+                         np.concatenate([tl.depart[:e + 1], tl.arrive[e + 1:e + 2]]),
+                         tl.step[:e + 2])
         if c.step[-1] < 0:  # on an off-cycle path: walk it to its end on the cycle
             nxt = len(c) + int(np.flatnonzero(tl.step[len(c):] >= 0)[0])
             c = Timeline(i, tl.flat[:nxt + 1], tl.arrive[:nxt + 1],
@@ -336,8 +345,15 @@ class AreaScheduler:
         playing their roles; later exchanges are found again from these timelines."""
         until = t + 2 * self.C
         ex = exchange_roles([self.timeline(i, until) for i in range(len(self.robots))])
+        self._keep, self._keep_t = set(), t
         if not ex.pairs:
             return
+        # a pair both of whose robots already stand in their cells at t is kept by the
+        # commits at t; one where either is still on its way is cut (free where it is)
+        for (p, i), (q, j) in ex.stands:
+            a, b = ex.timelines[p], ex.timelines[q]
+            if a.arrive[i] <= t < a.arrive[i + 1] and b.arrive[j] <= t < b.arrive[j + 1]:
+                self._keep.update(((p, i), (q, j)))
         self.exchanges += ex.pairs
         self._rename_handlers(ex)
         self._renamed = t

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -57,11 +57,14 @@ class Exchange:
 
     ``timelines[p]`` is robot p's motion; ``roles[p]`` the roles it plays,
     ``[(from_time, role), ...]`` (time-sorted; the first from -inf; a switch at the
-    first of the two roles' arrivals); ``pairs`` the exchanges made."""
+    first of the two roles' arrivals); ``pairs`` the exchanges made; ``stands`` for each
+    the two robots' stand entries ``((p, i), (p', i'))`` (entry i of robot p, followed by
+    its presence i + 1)."""
 
     timelines: list[Timeline]
     roles: list[list[tuple[float, int]]]
     pairs: int = 0
+    stands: list = field(default_factory=list)
 
     def role_at(self, robot: int, t: float) -> int:
         """The role robot ``robot`` plays at time t."""
@@ -95,7 +98,7 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
     cand.sort()
     # links[(role, entry)] = (next role, its entry, switch time); back[(role, entry)]: the
     # segment of that role starting at entry is preceded by (role', its last entry)
-    links: dict[tuple[int, int], tuple[int, int, float]] = {}
+    links: dict[tuple[int, int], tuple[int, int, float, int]] = {}
     back: dict[tuple[int, int], tuple[int, int]] = {}
     cuts: dict[int, list[int]] = {r: [] for r in range(k)}
 
@@ -116,8 +119,8 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
         if owner(ra, ia) == owner(rb, jb):
             continue    # one robot going there and back (roles exchanged before): no pair
         used.update((m, n))
-        links[(ra, ia)] = (rb, jb + 1, tau)
-        links[(rb, jb)] = (ra, ia + 1, tau)
+        links[(ra, ia)] = (rb, jb + 1, tau, pairs)
+        links[(rb, jb)] = (ra, ia + 1, tau, pairs)
         back[(rb, jb + 1)] = (ra, ia)
         back[(ra, ia + 1)] = (rb, jb)
         bisect.insort(cuts[ra], ia)
@@ -126,8 +129,9 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
     if not pairs:        # nothing to exchange (a cycle): the robots are the roles
         return Exchange(list(given), [[(-math.inf, p)] for p in range(k)], 0)
     out, plays = [], []
+    stands: list[list[tuple[int, int]]] = [[] for _ in range(pairs)]
     for p in range(k):
-        parts, sw = [], [(-math.inf, p)]
+        parts, sw, n_out = [], [(-math.inf, p)], 0
         r, s, death = p, 0, math.inf
         for _ in range(len(links) + 2):
             tl = roles[r]
@@ -136,11 +140,13 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
             e = c[j] if j < len(c) else len(tl) - 1
             parts.append([tl.flat[s:e + 1], tl.arrive[s:e + 1], tl.depart[s:e + 1].copy(),
                           tl.step[s:e + 1]])
+            n_out += e + 1 - s
             link = links.get((r, e))
             if link is None:
                 death = tl.death
                 break
-            nr, ns, tau = link
+            nr, ns, tau, pid = link
+            stands[pid].append((p, n_out - 1))
             parts[-1][2][-1] = max(float(parts[-1][1][-1]), float(roles[nr].arrive[ns]))
             sw.append((tau, nr))
             r, s = nr, int(ns)
@@ -152,4 +158,4 @@ def exchange_roles(roles: list[Timeline], tol: float = TOL) -> Exchange:
         flat, arrive, depart, step = (np.concatenate([q[f] for q in parts]) for f in range(4))
         out.append(Timeline(given[p].robot, flat, arrive, depart, step, death))
         plays.append(sw)
-    return Exchange(out, plays, pairs)
+    return Exchange(out, plays, pairs, [tuple(x) for x in stands])
