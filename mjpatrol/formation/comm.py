@@ -37,6 +37,10 @@ class Broadcaster:
         self.port, self.period = port, float(period)
         self._next = 0.0
 
+    def due(self, t: float) -> bool:
+        """Is a message due at t (the test :meth:`maybe_send` makes first)?"""
+        return t + 1e-9 >= self._next
+
     def maybe_send(self, t: float, obs: Observation) -> None:
         if t + 1e-9 >= self._next:
             x, y, th = obs.pose
@@ -61,7 +65,9 @@ class Broadcasting:
 
     def step(self, t: float, obs: Observation) -> Command:
         cmd = self.inner.step(t, obs)
-        self.broadcaster.maybe_send(t, obs)
+        b = self.broadcaster
+        if t + 1e-9 >= b._next:  # Broadcaster.due: no call on the steps between messages
+            b.maybe_send(t, obs)
         return cmd
 
     def __getattr__(self, name):

@@ -36,8 +36,12 @@ class VisualFollower:
         self.losses: list = []
         self.switches: list = []
         self._t_mode = 0.0
+        self._visual = False  # in visual mode after the first step: step has one test
 
     def step(self, t: float, obs: Observation) -> Command:
+        if self._visual:  # visual mode after the first step: the tests below all fall through
+            cmd = self.visual.step(t, obs)
+            return cmd if cmd is not None else self._lost(t)
         if not self.switches:
             self.mode = "reacquire"  # look where the patch should be, from the ideal slot
             self.switches.append((t, "reacquire"))
@@ -49,11 +53,20 @@ class VisualFollower:
             self.switches.append((t, "visual"))
         if self.mode == "visual":
             cmd = self.visual.step(t, obs)
-            if cmd is not None:
-                return cmd
-            self.losses.append((t, "visual"))
-            self.mode, self._t_mode = "search", t
-            self.switches.append((t, "search"))
+            if cmd is None:
+                return self._lost(t)
+            self._visual = True
+            return cmd
+        return self._scan(t)
+
+    def _lost(self, t: float) -> Command:
+        self._visual = False
+        self.losses.append((t, "visual"))
+        self.mode, self._t_mode = "search", t
+        self.switches.append((t, "search"))
+        return self._scan(t)
+
+    def _scan(self, t: float) -> Command:
         pan = scan_pattern(t - self._t_mode, self.amp, self.period)
         return Command(0.0, 0.0, pan, "scan", "search")
 

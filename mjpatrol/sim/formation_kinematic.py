@@ -188,13 +188,14 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     team = build_team(formation, course, controller, bus, broadcast_period,
                       wrap_follower=wrap_follower, limits=limits, **params)
     starts = start_poses(formation)
-    true = [list(p) for p in starts]
+    # per robot: true pose and odometry pose, (x, y, θ) tuples renewed by each motion step
+    true = [tuple(p) for p in starts]
     for r, off in (start_offsets or {}).items():
-        true[r] = [true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2])]
-    odo = [list(p) for p in starts]
+        true[r] = (true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2]))
+    odo = [tuple(p) for p in starts]
     vel = [(initial_speed, 0.0)] * n
     pan = [0.0] * n
-    pan_vel = [0.0] * n
+    head = [(0.0, 0.0)] * n  # per robot: (pan, pan rate)
     inbox: list[list] = [[] for _ in range(n)]
     anchor = {s.robot: s.anchor for s in formation.slots}
     obstacles = tuple(course.obstacles)
@@ -223,6 +224,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pan_sub = max(1, int(round(dt / motion.pan_dt)))
     pan_h = dt / pan_sub
     pan_2a = 2.0 * pan_a
+    neg_a = -pan_a
+    pan_ah, neg_ah = pan_a * pan_h, -pan_a * pan_h
     sqrt = math.sqrt
     half_fov = 0.5 * camera.fov
     half_w = camera.half_width
@@ -236,9 +239,9 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
     pi, two_pi = math.pi, 2.0 * math.pi
     new_patch = object.__new__
-    # noise factors are piecewise constant: keep each robot's pair until its next edge
-    fac = [(1.0, 1.0)] * n
-    edge = [-INF] * n
+    # noise factors are piecewise constant: keep each robot's pair (s_v, s_w) while t stays
+    # in [lo, hi - dt] (hi: the interval's end; -inf: ask again next step)
+    fac = [(-INF, -INF, 1.0, 1.0)] * n
     # camera noise by control step (NOISE_BLOCK): frame k's noise depends on (seed, robot, k)
     # only, whether or not earlier frames were taken or the patch was seen
     cam_rng = {i: np.random.default_rng(kids[n + i]) for i in range(n) if i in anchor}
@@ -249,8 +252,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     no_ir = (INF, INF, INF)
     bus_next = bus.next_time
     # per robot: its controller, log rows, inbox, poses and motion noise (sigma, interval)
-    rows = [(i, team[i], modes[i], heads[i], inbox[i], true[i], odo[i], noises[i],
-             noises[i].sigma, noises[i].tau) for i in range(n)]
+    rows = [(i, team[i], modes[i], heads[i], inbox[i], noises[i], noises[i].sigma,
+             noises[i].tau) for i in range(n)]
     pl_lo, pl_hi = -PAN_LIMIT, PAN_LIMIT
     # the true heading's trig, shared by the camera, IR and motion of a step (each robot's
     # motion renews its own for the next step)
@@ -319,16 +322,17 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
             # __setattr__ (a quarter of the camera's cost)
             pe = new_patch(PatchEstimate)
-            d = pe.__dict__
-            d["t"], d["range"], d["bearing"], d["range_std"] = t, rng_m, brg_m, r_std
-            d["bearing_std"], d["range_valid"], d["rel_heading"] = b_std, True, rel
+            pe.__dict__.update({"t": t, "range": rng_m, "bearing": brg_m, "range_std": r_std,
+                                "bearing_std": b_std, "range_valid": True,
+                                "rel_heading": rel})
             patches[i] = pe
             seen[i] = True
         flat_seen += seen
         # every robot senses at the same instant t, then moves for dt: robot i's motion
         # changes only its own pose, which no later robot of this step senses
-        for i, ctl, mode_log, head_log, box, pose, odom, nz, sigma, ntau in rows:
-            x, y, th = pose
+        t1 = t + dt
+        for i, ctl, mode_log, head_log, box, nz, sigma, ntau in rows:
+            x, y, th = true[i]
             c, s = ct[i], st[i]
             # -- IR --------------------------------------------------------------------
             if obstacles:
@@ -350,8 +354,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             else:
                 ir = no_ir
             v0, w0 = twist = vel[i]
-            p, pv = pan[i], pan_vel[i]
-            obs = Observation(t, tuple(odom), twist, patches[i],
+            p, pv = head[i]
+            obs = Observation(t, odo[i], twist, patches[i],
                               tuple(box) if box else (), ir, p)
             if box:
                 box.clear()
@@ -366,35 +370,51 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             # travel: the same operations, the sign factor ±1 folded in) -----------------
             tp = pl_lo if tp < pl_lo else (pl_hi if tp > pl_hi else tp)
             if p != tp or pv != 0.0:
-                for _ in range(pan_sub):
-                    e = tp - p
-                    if e > 0.0:
+                # the head never passes its target (it lands on it), so the direction of
+                # travel is that of the first sub-step's error; a clipped acceleration adds
+                # the constant pan_a·h (the same double as acc·h with acc = ±pan_a)
+                e = tp - p
+                if e > 0.0:
+                    for _ in range(pan_sub):
                         want = sqrt(pan_2a * e)
                         acc = ((pan_v if pan_v < want else want) - pv) / pan_h
-                        acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
-                        pv = pv + acc * pan_h
+                        if acc > pan_a:
+                            pv = pv + pan_ah
+                        elif acc < neg_a:
+                            pv = pv + neg_ah
+                        else:
+                            pv = pv + acc * pan_h
                         nxt = p + pv * pan_h
-                        if not tp - nxt > 0.0:
+                        e = tp - nxt
+                        if not e > 0.0:
                             p, pv = tp, 0.0  # it would pass the target: land on it at rest
                             break
-                    elif e < 0.0:
+                        p = nxt
+                elif e < 0.0:
+                    for _ in range(pan_sub):
                         want = sqrt(pan_2a * -e)
                         acc = (-(pan_v if pan_v < want else want) - pv) / pan_h
-                        acc = pan_a if acc > pan_a else (-pan_a if acc < -pan_a else acc)
-                        pv = pv + acc * pan_h
+                        if acc > pan_a:
+                            pv = pv + pan_ah
+                        elif acc < neg_a:
+                            pv = pv + neg_ah
+                        else:
+                            pv = pv + acc * pan_h
                         nxt = p + pv * pan_h
-                        if not tp - nxt < 0.0:
+                        e = tp - nxt
+                        if not e < 0.0:
                             p, pv = tp, 0.0
                             break
-                    else:
-                        p, pv = tp, 0.0
-                        break
-                    p = nxt
-                pan[i], pan_vel[i] = p, pv
+                        p = nxt
+                else:
+                    p, pv = tp, 0.0
+                pan[i] = p
+                head[i] = (p, pv)
             # -- motion ----------------------------------------------------------------
             v1 = vc + (v0 - vc) * a_v
             w1 = wc + (w0 - wc) * a_v
-            if abs(v1 - v0) > dv_max or abs(w1 - w0) > dw_max:
+            dv, dw = v1 - v0, w1 - w0  # abs(dv) > dv_max, as two comparisons
+            if dv > dv_max or dv < -dv_max or dw > dw_max or dw < -dw_max:
                 v1 = v0 + max(-dv_max, min(dv_max, v1 - v0))
                 w1 = w0 + max(-dw_max, min(dw_max, w1 - w0))
                 vm, wm = 0.5 * (v0 + v1), 0.5 * (w0 + w1)
@@ -403,16 +423,16 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 wm = wc + (w0 - wc) * mean_k
             vel[i] = (v1, w1)
             if sigma:
-                ed = edge[i]
-                if t + dt > ed or t < ed - ntau:
+                hi, lo, sv, sw = fac[i]
+                if t1 > hi or t < lo:
                     kk = nz.interval(t)
-                    if kk == nz.interval(t + dt):
-                        fac[i] = nz.factors(t)
-                        edge[i] = (kk + 1) * ntau - nz.phase
+                    if kk == nz.interval(t1):
+                        sv, sw = nz.factors(t)
+                        hi = (kk + 1) * ntau - nz.phase
+                        fac[i] = (hi, hi - ntau, sv, sw)
                     else:  # the step straddles an edge: its exact mean
-                        fac[i] = _mean_factors(nz, t, t + dt)
-                        edge[i] = -INF
-                sv, sw = fac[i]
+                        sv, sw = _mean_factors(nz, t, t1)
+                        fac[i] = (-INF, -INF, sv, sw)
                 vv, ww = vm * sv, wm * sw
             else:
                 vv, ww = vm, wm
@@ -423,11 +443,10 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             else:
                 r = vv / ww
                 ex, ey = r * sin(eth), r * (1.0 - cos(eth))
-            pose[0] = x + (c * ex - s * ey)
-            pose[1] = y + (s * ex + c * ey)
-            pose[2] = th = (th + eth + pi) % two_pi - pi
+            th = (th + eth + pi) % two_pi - pi
+            true[i] = pose = (x + (c * ex - s * ey), y + (s * ex + c * ey), th)
             ct[i], st[i] = cos(th), sin(th)
-            x, y, th = odom
+            x, y, th = odo[i]
             eth = wm * dt
             if -1e-9 < eth < 1e-9:
                 ex, ey = vm * dt * (1.0 - eth * eth / 6.0), vm * dt * eth * 0.5
@@ -435,9 +454,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 r = vm / wm
                 ex, ey = r * sin(eth), r * (1.0 - cos(eth))
             c, s = cos(th), sin(th)
-            odom[0] = x + (c * ex - s * ey)
-            odom[1] = y + (s * ex + c * ey)
-            odom[2] = (th + eth + pi) % two_pi - pi
+            odo[i] = odom = (x + (c * ex - s * ey), y + (s * ex + c * ey),
+                             (th + eth + pi) % two_pi - pi)
             flat_true += pose
             flat_odo += odom
     T = np.arange(N) * dt
