@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+_INF = float("inf")
 EXTERNAL = -1  # sender id of messages that come from outside the team (event reports)
 
 
@@ -76,7 +77,7 @@ class Bus:
         return Port(robot_id, self.post)
 
     def next_time(self) -> float:
-        return self._queue[0][0] if self._queue else float("inf")
+        return self._queue[0][0] if self._queue else _INF
 
     def pop(self) -> tuple[float, int, Message]:
         """The next delivery: (time, recipient id, message)."""

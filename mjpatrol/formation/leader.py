@@ -13,8 +13,8 @@ stretch of the line at least ``clearance`` (body radius + margin) from it.
 from __future__ import annotations
 
 import math
+from math import atan2, cos, hypot, sin
 
-from ..locomotion.head import scan_pattern
 from .course import Course
 from .geometry import TWO_PI, from_frame, wrap
 from .interface import (
@@ -40,6 +40,8 @@ def avoid_offset(points: list[tuple[float, float]], clearance: float) -> float:
     return 0.0
 
 
+_INF = math.inf
+_PI = math.pi
 TURN_TOLERANCE = math.radians(1.0)  # rad: a turn in place ends inside this band
 
 
@@ -64,6 +66,7 @@ class LeaderController:
         self._heading = 0.0
         self._wp = 0
         self.offset = 0.0
+        self._clip = (limits.v_min, limits.v_max, -limits.w_max, limits.w_max)
 
     # -- legs -------------------------------------------------------------------------
     def _start_leg(self, t: float, obs: Observation) -> None:
@@ -112,7 +115,7 @@ class LeaderController:
 
     def _follow_line(self, obs: Observation) -> tuple[float, float]:
         x, y, th = obs.pose
-        ox, oy, lh = self._line
+        ox, oy, _ = self._line
         c, s = self._line_cs
         along = c * (x - ox) + s * (y - oy)
         if self.points:
@@ -126,12 +129,13 @@ class LeaderController:
             self.offset = 0.0  # avoid_offset([])
         tx = ox + c * (along + self.lookahead) - s * self.offset
         ty = oy + s * (along + self.lookahead) + c * self.offset
-        alpha = (math.atan2(ty - y, tx - x) - th + math.pi) % TWO_PI - math.pi  # wrap
+        dx, dy = tx - x, ty - y
+        alpha = (atan2(dy, dx) - th + _PI) % TWO_PI - _PI  # wrap
         v = self.course.speed
-        if abs(alpha) > 0.8:  # far off the line: turn toward it first
+        if alpha > 0.8 or alpha < -0.8:  # far off the line: turn toward it first
             return 0.0, math.copysign(self.course.turn_rate, alpha)
-        dist = math.hypot(tx - x, ty - y)
-        return v * math.cos(alpha), 2.0 * v * math.sin(alpha) / (dist if dist >= 1e-3 else 1e-3)
+        dist = hypot(dx, dy)
+        return v * cos(alpha), 2.0 * v * sin(alpha) / (dist if dist >= 1e-3 else 1e-3)
 
     def step(self, t: float, obs: Observation) -> Command:
         if not self.switches:
@@ -139,7 +143,7 @@ class LeaderController:
         if self.leg < 0:
             self._start_leg(t, obs)
         ir = obs.ir
-        if ir and min(ir) != math.inf:
+        if ir and min(ir) != _INF:
             self._sense(obs)
         v = w = 0.0
         legs = self.course.legs
@@ -177,8 +181,9 @@ class LeaderController:
                     self._heading = self._line[2]
                 v, w = self._follow_line(obs)
             break
-        lim = self.limits  # Limits.clip, inlined
-        v = lim.v_min if v < lim.v_min else (lim.v_max if v > lim.v_max else v)
-        w = -lim.w_max if w < -lim.w_max else (lim.w_max if w > lim.w_max else w)
-        pan = scan_pattern(t, self.amp, self.period)
-        return Command(v, w, pan, "scan", "leader")
+        v_lo, v_hi, w_lo, w_hi = self._clip  # Limits.clip, inlined
+        v = v_lo if v < v_lo else (v_hi if v > v_hi else v)
+        w = w_lo if w < w_lo else (w_hi if w > w_hi else w)
+        u = (t / self.period + 0.25) % 1.0  # scan_pattern(t, amp, period), inlined
+        return Command(v, w, float(self.amp * (4 * u - 1 if u < 0.5 else 3 - 4 * u)), "scan",
+                       "leader")

@@ -321,7 +321,19 @@ class VisualController:
         else:
             self.w_l = w_l = 0.0  # a turn is not observable from the track: a disturbance
             if has_vel and speed > heading_speed and span >= heading_span:
-                self._heading(t, atan2(vy, vx), heading_tau)
+                # self._heading(t, atan2(vy, vx), heading_tau), inlined
+                h = atan2(vy, vx)
+                theta = self.theta_l
+                t_h = self._t_heading
+                dt = t - t_h if t_h is not None else 0.0
+                gain = 1.0 if heading_tau <= 0 else dt / (heading_tau + dt)
+                step = gain * ((h - theta + _PI) % _TWO_PI - _PI)
+                u = self._unwrapped + step
+                self._unwrapped = u
+                self.theta_l = (theta + step + _PI) % _TWO_PI - _PI
+                self._t_heading = t
+                self.heads.add(t, u, 0.0)
+                self.heading_updates += 1
             elif self.hint is not None:
                 # no visual heading now (anchor turning or stopped, track too short):
                 # a combined follower takes the heading communication predicts
