@@ -252,7 +252,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     no_ir = (INF, INF, INF)
     bus_next = bus.next_time
     # per robot: its controller, log rows, inbox, poses and motion noise (sigma, interval)
-    rows = [(i, team[i], modes[i], heads[i], inbox[i], noises[i], noises[i].sigma,
+    rows = [(i, team[i].step, modes[i], heads[i], inbox[i], noises[i], noises[i].sigma,
              noises[i].tau) for i in range(n)]
     pl_lo, pl_hi = -PAN_LIMIT, PAN_LIMIT
     # the true heading's trig, shared by the camera, IR and motion of a step (each robot's
@@ -322,16 +322,16 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             # finite and >= 0 by construction: skip PatchEstimate's checks and its frozen
             # __setattr__ (a quarter of the camera's cost)
             pe = new_patch(PatchEstimate)
-            pe.__dict__.update({"t": t, "range": rng_m, "bearing": brg_m, "range_std": r_std,
-                                "bearing_std": b_std, "range_valid": True,
-                                "rel_heading": rel})
+            d = pe.__dict__
+            d["t"], d["range"], d["bearing"], d["range_std"] = t, rng_m, brg_m, r_std
+            d["bearing_std"], d["range_valid"], d["rel_heading"] = b_std, True, rel
             patches[i] = pe
             seen[i] = True
         flat_seen += seen
         # every robot senses at the same instant t, then moves for dt: robot i's motion
         # changes only its own pose, which no later robot of this step senses
         t1 = t + dt
-        for i, ctl, mode_log, head_log, box, nz, sigma, ntau in rows:
+        for i, ctl_step, mode_log, head_log, box, nz, sigma, ntau in rows:
             x, y, th = true[i]
             c, s = ct[i], st[i]
             # -- IR --------------------------------------------------------------------
@@ -359,7 +359,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                               tuple(box) if box else (), ir, p)
             if box:
                 box.clear()
-            cmd = ctl.step(t, obs)
+            cmd = ctl_step(t, obs)
             mode_log[k] = cmd.mode
             head_log[k] = cmd.head
             vc, wc, tp = cmd.v, cmd.omega, cmd.pan  # Limits.clip, inlined
