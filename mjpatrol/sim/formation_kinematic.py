@@ -29,6 +29,7 @@ not on which frames came before.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -97,6 +98,49 @@ class CameraParams:
     range_exponent: float = 1.6
     bearing_std: float = math.radians(0.087)
     rel_heading_std: float | None = None
+
+
+def head_substeps(p: float, pv: float, tp: float, speed: float, accel: float, h: float,
+                  n: int) -> tuple[float, float, int]:
+    """The head's pan p and rate pv after ``n`` sub-steps of ``h`` toward the target tp
+    (:func:`~mjpatrol.locomotion.head.limit_motion_joint`: time-optimal within the speed
+    and acceleration limits, landing on the target at rest where it would pass it), and
+    the sub-steps used (n + 1 when it has not landed). The engine's loop does the same
+    operations inline."""
+    for k in range(n):
+        e = tp - p
+        if e == 0.0:
+            return tp, 0.0, k + 1
+        sign = 1.0 if e > 0.0 else -1.0
+        want = math.sqrt(2.0 * accel * (sign * e))
+        acc = (sign * (speed if speed < want else want) - pv) / h
+        acc = accel if acc > accel else (-accel if acc < -accel else acc)
+        pv = pv + acc * h
+        nxt = p + pv * h
+        if not sign * (tp - nxt) > 0.0:
+            return tp, 0.0, k + 1
+        p = nxt
+    return p, pv, n + 1
+
+
+@functools.lru_cache(maxsize=16)
+def rest_landing_bound(speed: float, accel: float, h: float, n: int, spare: int = 2,
+                       grid: int = 4000) -> float:
+    """A distance E below which a head at rest lands on its target within the ``n``
+    sub-steps of a control step, so that the step's result is (target, 0) without the
+    loop: the largest of ``grid`` distances up to ``speed`` × n h such that it and every
+    smaller one land in at most n - ``spare`` sub-steps (a margin: a move's landing
+    sub-step grows with its length, and rounding shifts it by a sub-step at most near
+    the grid's thresholds; tests/test_formation_kinematic_head.py checks random moves of
+    any start pan). 0.0 when none does."""
+    bound = 0.0
+    top = speed * n * h  # no move longer than this can land within the step
+    for j in range(1, grid + 1):
+        e = top * j / grid
+        if head_substeps(0.0, 0.0, e, speed, accel, h, n)[2] > n - spare:
+            break
+        bound = e
+    return bound
 
 
 def overlaps(x: float, y: float, radius: float, ob) -> bool:
@@ -223,6 +267,8 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pan_v, pan_a = motion.pan_speed, motion.pan_accel
     pan_sub = max(1, int(round(dt / motion.pan_dt)))
     pan_h = dt / pan_sub
+    # a head at rest closer to its target than this lands within the step (no loop)
+    rest_land = rest_landing_bound(pan_v, pan_a, pan_h, pan_sub)
     pan_2a = 2.0 * pan_a
     neg_a = -pan_a
     pan_ah, neg_ah = pan_a * pan_h, -pan_a * pan_h
@@ -374,7 +420,9 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                 # travel is that of the first sub-step's error; a clipped acceleration adds
                 # the constant pan_a·h (the same double as acc·h with acc = ±pan_a)
                 e = tp - p
-                if e > 0.0:
+                if pv == 0.0 and -rest_land < e < rest_land:
+                    p, pv = tp, 0.0  # what the loop gives: it lands (rest_landing_bound)
+                elif e > 0.0:
                     for _ in range(pan_sub):
                         want = sqrt(pan_2a * e)
                         acc = ((pan_v if pan_v < want else want) - pv) / pan_h
