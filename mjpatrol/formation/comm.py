@@ -37,10 +37,6 @@ class Broadcaster:
         self.port, self.period = port, float(period)
         self._next = 0.0
 
-    def due(self, t: float) -> bool:
-        """Is a message due at t (the test :meth:`maybe_send` makes first)?"""
-        return t + 1e-9 >= self._next
-
     def maybe_send(self, t: float, obs: Observation) -> None:
         if t + 1e-9 >= self._next:
             x, y, th = obs.pose
@@ -66,7 +62,7 @@ class Broadcasting:
     def step(self, t: float, obs: Observation) -> Command:
         cmd = self.inner.step(t, obs)
         b = self.broadcaster
-        if t + 1e-9 >= b._next:  # Broadcaster.due: no call on the steps between messages
+        if t + 1e-9 >= b._next:  # maybe_send's own test: no call between messages
             b.maybe_send(t, obs)
         return cmd
 
