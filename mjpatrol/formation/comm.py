@@ -61,7 +61,9 @@ class Broadcasting:
 
     def step(self, t: float, obs: Observation) -> Command:
         cmd = self.inner.step(t, obs)
-        self.broadcaster.maybe_send(t, obs)
+        b = self.broadcaster
+        if t + 1e-9 >= b._next:  # maybe_send's own test: no call between messages
+            b.maybe_send(t, obs)
         return cmd
 
     def __getattr__(self, name):
