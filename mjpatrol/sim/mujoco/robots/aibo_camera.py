@@ -31,6 +31,7 @@ from .aibo import AiboHandles  # noqa: E402
 NATIVE_SIZE = (208, 160)  # ERS-7 camera, width × height
 SENSOR_SIZE = (160, 120)
 FOVY_DEG = 45.2
+SENSOR_SLICES, SENSOR_STACKS = 12, 8  # MuJoCo default 28, 16: 4.9 -> 3.8 ms a frame
 
 
 def horizontal_fov(fovy: float, width: int, height: int) -> float:
@@ -68,16 +69,20 @@ class HeadCamera:
             raise UserError(f"unknown camera quality {quality!r}", "use 'sensor' or 'video'")
         self.physics = physics
         model = physics.model.ptr
-        offsamples = model.vis.quality.offsamples
+        q = model.vis.quality
+        saved = (q.offsamples, q.numslices, q.numstacks)
         if quality == "sensor":
-            model.vis.quality.offsamples = 0  # no multisampling: read at context creation
+            q.offsamples = 0  # no multisampling: read at context creation
+            # coarser capsules/spheres (baked into the context's display lists): the
+            # robots' shells are drawn with fewer triangles; the patches are boxes
+            q.numslices, q.numstacks = SENSOR_SLICES, SENSOR_STACKS
         try:
             self.renderer = mujoco.Renderer(model, height, width)
         except ValueError as err:  # too large for the offscreen buffer
             fix = "render smaller or raise <visual><global offwidth/offheight>"
             raise UserError(str(err).splitlines()[0], fix) from err
         finally:
-            model.vis.quality.offsamples = offsamples
+            q.offsamples, q.numslices, q.numstacks = saved
         self.option = mujoco.MjvOption()
         self.option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0  # no IR rays in the image
         self.quality = quality
