@@ -270,34 +270,12 @@ class VisualController:
                                               else tr.last[1:]))
                 rng = hypot(px, py)
                 sx, sy = rng * cos(b), rng * sin(b)
-            # _Track.add of the patch's odometry-frame position
-            ox, oy = x + cth * sx - sth * sy, y + sth * sx + cth * sy
-            t0 = tr.t0
-            if t0 is None:
-                t0 = tr.t0 = t
-            u = t - t0
-            q = tr.q
-            q.append((u, ox, oy))
-            n, st, stt, tx, stx, ty, sty = tr.s
-            n, st, stt, tx, stx, ty, sty = (n + 1, st + u, stt + u * u, tx + ox, stx + u * ox,
-                                            ty + oy, sty + u * oy)
-            limit = tr.limit
-            while q and u - q[0][0] > limit:
-                v, ox, oy = q.popleft()
-                n -= 1
-                st -= v
-                stt -= v * v
-                tx -= ox
-                stx -= v * ox
-                ty -= oy
-                sty -= v * oy
-            tr.s = (n, st, stt, tx, stx, ty, sty)
+            tr.add(t, x + cth * sx - sth * sy, y + sth * sx + cth * sy)  # odometry frame
             self.frames += 1
         elif not tr.s[0] or t - tr.last[0] > hold:
             return None
-        else:
-            q = tr.q
-            n, st, stt, tx, stx, ty, sty = tr.s
+        q = tr.q
+        n, st, stt, tx, stx, ty, sty = tr.s
         # filtered patch position (the track's line at t) and the leader's velocity
         span = q[-1][0] - q[0][0]
         has_vel = False
