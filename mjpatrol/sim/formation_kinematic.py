@@ -105,8 +105,8 @@ def head_substeps(p: float, pv: float, tp: float, speed: float, accel: float, h:
     """The head's pan p and rate pv after ``n`` sub-steps of ``h`` toward the target tp
     (:func:`~mjpatrol.locomotion.head.limit_motion_joint`: time-optimal within the speed
     and acceleration limits, landing on the target at rest where it would pass it), and
-    the sub-steps used (n + 1 when it has not landed). The engine's loop does the same
-    operations inline."""
+    the sub-steps used (n + 1 when it has not landed). The engine calls it for every head
+    move that :func:`rest_landing_bound` does not settle at once."""
     for k in range(n):
         e = tp - p
         if e == 0.0:
@@ -269,10 +269,6 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pan_h = dt / pan_sub
     # a head at rest closer to its target than this lands within the step (no loop)
     rest_land = rest_landing_bound(pan_v, pan_a, pan_h, pan_sub)
-    pan_2a = 2.0 * pan_a
-    neg_a = -pan_a
-    pan_ah, neg_ah = pan_a * pan_h, -pan_a * pan_h
-    sqrt = math.sqrt
     half_fov = 0.5 * camera.fov
     half_w = camera.half_width
     cos_facing = math.cos(camera.facing)
@@ -412,50 +408,14 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             vc = v_lo if vc < v_lo else (v_hi if vc > v_hi else vc)
             wc = -w_hi if wc < -w_hi else (w_hi if wc > w_hi else wc)
             flat_cmd += (vc, wc)
-            # -- head (head.limit_motion_joint on pan_sub steps, inlined per direction of
-            # travel: the same operations, the sign factor ±1 folded in) -----------------
+            # -- head (head.limit_motion_joint on pan_sub steps: head_substeps) ---------
             tp = pl_lo if tp < pl_lo else (pl_hi if tp > pl_hi else tp)
             if p != tp or pv != 0.0:
-                # the head never passes its target (it lands on it), so the direction of
-                # travel is that of the first sub-step's error; a clipped acceleration adds
-                # the constant pan_a·h (the same double as acc·h with acc = ±pan_a)
                 e = tp - p
                 if pv == 0.0 and -rest_land < e < rest_land:
                     p, pv = tp, 0.0  # what the loop gives: it lands (rest_landing_bound)
-                elif e > 0.0:
-                    for _ in range(pan_sub):
-                        want = sqrt(pan_2a * e)
-                        acc = ((pan_v if pan_v < want else want) - pv) / pan_h
-                        if acc > pan_a:
-                            pv = pv + pan_ah
-                        elif acc < neg_a:
-                            pv = pv + neg_ah
-                        else:
-                            pv = pv + acc * pan_h
-                        nxt = p + pv * pan_h
-                        e = tp - nxt
-                        if not e > 0.0:
-                            p, pv = tp, 0.0  # it would pass the target: land on it at rest
-                            break
-                        p = nxt
-                elif e < 0.0:
-                    for _ in range(pan_sub):
-                        want = sqrt(pan_2a * -e)
-                        acc = (-(pan_v if pan_v < want else want) - pv) / pan_h
-                        if acc > pan_a:
-                            pv = pv + pan_ah
-                        elif acc < neg_a:
-                            pv = pv + neg_ah
-                        else:
-                            pv = pv + acc * pan_h
-                        nxt = p + pv * pan_h
-                        e = tp - nxt
-                        if not e < 0.0:
-                            p, pv = tp, 0.0
-                            break
-                        p = nxt
                 else:
-                    p, pv = tp, 0.0
+                    p, pv, _ = head_substeps(p, pv, tp, pan_v, pan_a, pan_h, pan_sub)
                 pan[i] = p
                 head[i] = (p, pv)
             # -- motion ----------------------------------------------------------------
