@@ -5,3 +5,7 @@ Patrolling": area patrol (Part I), fence patrol (Part II), formations (Part III)
 """
 
 __version__ = "0.1.0"
+
+from . import _speedups
+
+_speedups.install()  # a compiled module older than its source is not run

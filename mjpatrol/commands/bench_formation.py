@@ -9,6 +9,8 @@ Kinematic section (:func:`kinematic_section`, measured in this run):
   for the visual controller (the camera every frame).
 - baseline: the bare motion of the same 3 unicycles (first-order lag + exact arcs, true
   pose and odometry, no sensing, no control), the least any step can cost in Python.
+- the visual row again from the same source run uncompiled (a fresh interpreter with
+  ``MJPATROL_PURE=1``, :mod:`mjpatrol._speedups`), when the install compiled it.
 
 Physics section (:func:`physics_section`):
 
@@ -94,6 +96,13 @@ def kinematic_section(args: argparse.Namespace) -> bool:
     print(_row("bare motion of 3 unicycles (baseline)", f"{T / w_bare:.0f}x", "1.00x", "-",
                None))
     ok = True
+    from .. import _speedups
+
+    state = _speedups.status()
+    n_c = sum(v == "compiled" for v in state.values())
+    print(f"compiled speedups (mjpatrol/_speedups.py): {n_c} of {len(state)} modules compiled"
+          + ("" if n_c == len(state) else
+             f"; pure Python: {', '.join(k for k, v in state.items() if v != 'compiled')}"))
     for ctl in ("visual", "communication", "multiplexing", "fusing", "adaptive"):
         w, c = best_times(lambda ctl=ctl: run_formation_kinematic(f, course, ctl, T, noise=20.0,
                                                               seed=0), args.repeat)
@@ -107,7 +116,47 @@ def kinematic_section(args: argparse.Namespace) -> bool:
                    else "-", passed))
         if target:
             ok = ok and bool(passed)
+            if n_c:  # the same source run uncompiled, in this run: what compiling buys
+                w_p, c_p = pure_python_times(ctl, T, args.repeat)
+                print(_row(f"{ctl}: the same, pure Python, CPU", f"{T / c_p:.0f}x",
+                           f"{c_p / c_bare:.1f}x slower", "-", None))
+                print(_row("  compiled / pure Python (CPU)", f"{c_p / c:.2f}x", "", "-",
+                           None))
     return ok
+
+
+_PURE_TIMER = """
+import sys, time
+from mjpatrol.formation.course import parse_course
+from mjpatrol.formation.shape import triangle
+from mjpatrol.sim.formation_kinematic import run_formation_kinematic
+from mjpatrol import _speedups
+assert not any(v == "compiled" for v in _speedups.status().values())
+ctl, T, repeat = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+f, course = triangle(), parse_course("turn:30")
+wall = cpu = float("inf")
+for _ in range(repeat):
+    t0, c0 = time.perf_counter(), time.process_time()
+    run_formation_kinematic(f, course, ctl, T, noise=20.0, seed=0)
+    wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+print(wall, cpu)
+"""
+
+
+def pure_python_times(ctl: str, T: float, repeat: int) -> tuple[float, float]:
+    """Best (wall, CPU) seconds of the kinematic run in a fresh interpreter with
+    ``MJPATROL_PURE=1`` (the compiled modules' .py sources)."""
+    import os
+    import subprocess
+    import sys
+
+    from .. import _speedups
+
+    env = dict(os.environ, **{_speedups.PURE_ENV: "1"})
+    out = subprocess.run([sys.executable, "-c", _PURE_TIMER, ctl, repr(T), str(repeat)],
+                         env=env, capture_output=True, text=True, check=True)
+    wall, cpu = out.stdout.split()
+    return float(wall), float(cpu)
 
 
 PHYSICS_TARGET = 6.0

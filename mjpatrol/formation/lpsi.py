@@ -30,7 +30,14 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from math import atan2, cos, hypot, sin
+from math import hypot
+
+import cython
+
+if cython.compiled:  # libm itself, as math's own (the same numbers for finite input)
+    from cython.cimports.libc.math import atan2, cos, sin
+else:
+    from math import atan2, cos, sin
 
 import numpy as np
 
@@ -101,6 +108,10 @@ class _Track:
     def n(self) -> int:
         return self.s[0]
 
+    @cython.locals(t=cython.double, x=cython.double, y=cython.double, u=cython.double,
+                   st=cython.double, stt=cython.double, sx=cython.double, stx=cython.double,
+                   sy=cython.double, sty=cython.double, v=cython.double, ox=cython.double,
+                   oy=cython.double, limit=cython.double)
     def add(self, t: float, x: float, y: float) -> None:
         t0 = self.t0
         if t0 is None:
@@ -248,6 +259,19 @@ class VisualController:
         self.heads.add(t, u, 0.0)
         self.heading_updates += count
 
+    @cython.locals(t=cython.double, x=cython.double, y=cython.double, th=cython.double,
+                   cth=cython.double, sth=cython.double, b=cython.double, r=cython.double,
+                   sx=cython.double, sy=cython.double, rng=cython.double, span=cython.double,
+                   den=cython.double, vx=cython.double, vy=cython.double, u=cython.double,
+                   wx=cython.double, wy=cython.double, dx=cython.double, dy=cython.double,
+                   speed=cython.double, w_l=cython.double, h=cython.double, dt=cython.double,
+                   gain=cython.double, step=cython.double, v_l=cython.double, gamma=cython.double,
+                   cg=cython.double, sg=cython.double, cx=cython.double, cy=cython.double,
+                   rx=cython.double, ry=cython.double, l=cython.double, psi=cython.double,
+                   ldot=cython.double, lpsidot=cython.double, c=cython.double, s=cython.double,
+                   bx=cython.double, by=cython.double, v=cython.double, w=cython.double,
+                   st=cython.double, stt=cython.double, tx=cython.double, stx=cython.double,
+                   ty=cython.double, sty=cython.double)
     def step(self, t: float, obs: Observation) -> Command | None:
         # the per-frame hot path: the track's velocity and line, the heading filter's
         # wrap, lpsi_law and Limits.clip are inlined (the same operations in the same order)
@@ -294,8 +318,8 @@ class VisualController:
         speed = hypot(vx, vy) if has_vel else 0.0
         if patch is not None and patch.rel_heading is not None:
             self._heading(t, th + patch.rel_heading, 0.0)
-            w = self.heads.velocity(0.3)
-            self.w_l = w_l = w[0] if w is not None else 0.0
+            hv = self.heads.velocity(0.3)
+            self.w_l = w_l = hv[0] if hv is not None else 0.0
         else:
             self.w_l = w_l = 0.0  # a turn is not observable from the track: a disturbance
             if has_vel and speed > heading_speed and span >= heading_span:

@@ -31,6 +31,13 @@ from __future__ import annotations
 
 import functools
 import math
+
+import cython
+
+if cython.compiled:  # libm itself, as math's own (the same numbers for finite input)
+    from cython.cimports.libc.math import atan, atan2, cos, sin
+else:
+    from math import atan, atan2, cos, sin
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -202,6 +209,20 @@ class FormationLog:
     ir_hits: list = field(default_factory=list)
 
 
+@cython.locals(t=cython.double, t1=cython.double, x=cython.double, y=cython.double,
+               th=cython.double, ax=cython.double, ay=cython.double, ath=cython.double,
+               ca=cython.double, sa=cython.double, px=cython.double, py=cython.double,
+               c=cython.double, s=cython.double, cx=cython.double, cy=cython.double,
+               dx=cython.double, dy=cython.double, dist=cython.double, ang=cython.double,
+               L2=cython.double, qx=cython.double, qy=cython.double, u=cython.double,
+               ex=cython.double, ey=cython.double, bx=cython.double, by=cython.double,
+               rng=cython.double, r_std=cython.double, rng_m=cython.double, brg_m=cython.double,
+               v0=cython.double, w0=cython.double, p=cython.double, pv=cython.double,
+               vc=cython.double, wc=cython.double, tp=cython.double, e=cython.double,
+               v1=cython.double, w1=cython.double, dv=cython.double, dw=cython.double,
+               vm=cython.double, wm=cython.double, vv=cython.double, ww=cython.double,
+               eth=cython.double, r=cython.double, sv=cython.double, sw=cython.double,
+               hi=cython.double, lo=cython.double)
 def run_formation_kinematic(formation: Formation, course: Course, controller: str,
                             duration: float, noise: float = 0.0, seed: int = 0,
                             dt: float = 0.1, latency: float = 0.05, drop: float = 0.0,
@@ -233,15 +254,15 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
                       wrap_follower=wrap_follower, limits=limits, **params)
     starts = start_poses(formation)
     # per robot: true pose and odometry pose, (x, y, θ) tuples renewed by each motion step
-    true = [tuple(p) for p in starts]
-    for r, off in (start_offsets or {}).items():
-        true[r] = (true[r][0] + off[0], true[r][1] + off[1], wrap(true[r][2] + off[2]))
-    odo = [tuple(p) for p in starts]
+    true = [tuple(pz) for pz in starts]
+    for ri, off in (start_offsets or {}).items():
+        true[ri] = (true[ri][0] + off[0], true[ri][1] + off[1], wrap(true[ri][2] + off[2]))
+    odo = [tuple(pz) for pz in starts]
     vel = [(initial_speed, 0.0)] * n
     pan = [0.0] * n
     head = [(0.0, 0.0)] * n  # per robot: (pan, pan rate)
     inbox: list[list] = [[] for _ in range(n)]
-    anchor = {s.robot: s.anchor for s in formation.slots}
+    anchor = {sl.robot: sl.anchor for sl in formation.slots}
     obstacles = tuple(course.obstacles)
     # per ranger: the obstacles tall enough for its level ray, and their course indices
     head_idx = [j for j, o in enumerate(obstacles) if o.height >= IR_HEAD_Z]
@@ -278,7 +299,7 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     r_rel, b_std, h_std = camera.range_rel_std, camera.bearing_std, camera.rel_heading_std
     r_exp = camera.range_exponent
     v_lo, v_hi, w_hi = limits.v_min, limits.v_max, limits.w_max
-    cos, sin, atan2, hypot, atan = math.cos, math.sin, math.atan2, math.hypot, math.atan
+    hypot = math.hypot  # CPython's own algorithm, not libm's hypot: kept
     pi, two_pi = math.pi, 2.0 * math.pi
     new_patch = object.__new__
     # noise factors are piecewise constant: keep each robot's pair (s_v, s_w) while t stays
@@ -299,12 +320,12 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
     pl_lo, pl_hi = -PAN_LIMIT, PAN_LIMIT
     # the true heading's trig, shared by the camera, IR and motion of a step (each robot's
     # motion renews its own for the next step)
-    ct = [cos(p[2]) for p in true]
-    st = [sin(p[2]) for p in true]
-    for p in true:  # the log's step 0; each robot's motion logs its poses of step k + 1
-        flat_true += p
-    for p in odo:
-        flat_odo += p
+    ct = [cos(pz[2]) for pz in true]
+    st = [sin(pz[2]) for pz in true]
+    for pz in true:  # the log's step 0; each robot's motion logs its poses of step k + 1
+        flat_true += pz
+    for pz in odo:
+        flat_odo += pz
     for k in range(N):
         t = k * dt
         while bus_next() <= t + 1e-9:

@@ -1,0 +1,111 @@
+"""Optional compiled speedups (docs/architecture.md, "Compiled speedups").
+
+At install time ``setup.py`` compiles the modules of :data:`COMPILED` with Cython from
+their unchanged ``.py`` sources (pure-Python mode: same code, same semantics, same
+floating-point operations) and writes :data:`MANIFEST`: each source's SHA-256 as built.
+Python imports an extension module before a ``.py`` of the same name, so a compiled
+module that no longer matches its source (edited after the build) would run stale code;
+:class:`StaleGuard`, installed by ``mjpatrol/__init__.py``, imports the ``.py`` instead
+whenever the recorded hash differs, or when ``MJPATROL_PURE=1``. Without a compiler (or
+Cython) the install is pure Python and everything runs the same, only slower.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import sys
+from pathlib import Path
+
+#: the modules compiled at install time (the kinematic formation engine's hot path)
+COMPILED = (
+    "mjpatrol.sim.formation_kinematic",
+    "mjpatrol.formation.lpsi",
+    "mjpatrol.formation.leader",
+    "mjpatrol.formation.followers",
+    "mjpatrol.formation.comm",
+    "mjpatrol.formation.combine",
+    "mjpatrol.formation.geometry",
+    "mjpatrol.formation.course",
+    "mjpatrol.locomotion.noise",
+    "mjpatrol.fence.bus",
+)
+ROOT = Path(__file__).resolve().parent
+#: {module: sha256 of the source it was compiled from}, written by setup.py
+MANIFEST = ROOT / "_compiled.json"
+PURE_ENV = "MJPATROL_PURE"
+
+
+def source_path(name: str) -> Path:
+    """The ``.py`` file of module ``name`` (``mjpatrol.a.b`` -> ``<package>/a/b.py``)."""
+    return ROOT.joinpath(*name.split(".")[1:]).with_suffix(".py")
+
+
+def source_hash(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _built() -> dict[str, str]:
+    try:
+        return json.loads(MANIFEST.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _extension(name: str) -> Path | None:
+    src = source_path(name)
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        p = src.with_name(src.stem + suffix)
+        if p.exists():
+            return p
+    return None
+
+
+def status() -> dict[str, str]:
+    """Per module of :data:`COMPILED`: "compiled" (the extension runs), "stale" (an
+    extension exists but its source changed since: the .py runs), "pure" (no extension,
+    or ``MJPATROL_PURE=1``)."""
+    built, pure = _built(), os.environ.get(PURE_ENV) == "1"
+    out = {}
+    for name in COMPILED:
+        if _extension(name) is None or pure:
+            out[name] = "pure"
+        elif built.get(name) != source_hash(source_path(name)):
+            out[name] = "stale"
+        else:
+            out[name] = "compiled"
+    return out
+
+
+def in_use() -> bool:
+    """True when every module of :data:`COMPILED` runs compiled."""
+    return all(s == "compiled" for s in status().values())
+
+
+class StaleGuard:
+    """A meta-path finder that sends a compiled module's import to its ``.py`` source
+    when the extension is stale or ``MJPATROL_PURE=1`` (else it lets the normal finders
+    import the extension)."""
+
+    _warned = False
+
+    def find_spec(self, name, path=None, target=None):
+        if name not in COMPILED or _extension(name) is None:
+            return None
+        src = source_path(name)
+        if os.environ.get(PURE_ENV) != "1":
+            if _built().get(name) == source_hash(src):
+                return None
+            if not StaleGuard._warned:
+                StaleGuard._warned = True
+                print(f"mjpatrol: the compiled {name} is older than its source; running "
+                      "the pure-Python code (rebuild with: pip install -e .)", file=sys.stderr)
+        return importlib.util.spec_from_file_location(name, src)
+
+
+def install() -> None:
+    if not any(isinstance(f, StaleGuard) for f in sys.meta_path):
+        sys.meta_path.insert(0, StaleGuard())
