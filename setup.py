@@ -2,18 +2,20 @@
 mjpatrol/_speedups.py (optional: without Cython or a C compiler, or with
 MJPATROL_NO_COMPILE=1, the install is pure Python). See docs/architecture.md."""
 
-import hashlib
+import importlib.util
 import json
 import os
-import re
 from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_ext import build_ext
 
 HERE = Path(__file__).resolve().parent
-SPEEDUPS = (HERE / "mjpatrol" / "_speedups.py").read_text()
-MODULES = re.findall(r'"(mjpatrol\.[\w.]+)"', SPEEDUPS.split("COMPILED = (", 1)[1].split(")")[0])
+# the module list and the source hash, from the package itself (stdlib only)
+_spec = importlib.util.spec_from_file_location("_speedups", HERE / "mjpatrol" / "_speedups.py")
+SPEEDUPS = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(SPEEDUPS)
+MODULES = SPEEDUPS.COMPILED
 
 
 def source(name: str) -> str:
@@ -29,8 +31,7 @@ class OptionalBuildExt(build_ext):
         except Exception as e:  # noqa: BLE001 - any build failure means "pure Python"
             print(f"mjpatrol: compiled speedups not built ({e}); installing pure Python")
             return
-        manifest = {m: hashlib.sha256((HERE / source(m)).read_bytes()).hexdigest()
-                    for m in MODULES}
+        manifest = {m: SPEEDUPS.source_hash(HERE / source(m)) for m in MODULES}
         for root in {Path(self.build_lib), HERE} if self.inplace else {Path(self.build_lib)}:
             out = root / "mjpatrol" / "_compiled.json"
             out.parent.mkdir(parents=True, exist_ok=True)

@@ -45,7 +45,12 @@ def source_path(name: str) -> Path:
 
 
 def source_hash(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """SHA-256 of a module's ``.py`` and, where it has one, its ``.pxd`` (C types)."""
+    h = hashlib.sha256(path.read_bytes())
+    pxd = path.with_suffix(".pxd")
+    if pxd.exists():
+        h.update(pxd.read_bytes())
+    return h.hexdigest()
 
 
 def _built() -> dict[str, str]:
@@ -101,7 +106,7 @@ class StaleGuard:
                 return None
             if not StaleGuard._warned:
                 StaleGuard._warned = True
-                print(f"mjpatrol: the compiled {name} is older than its source; running "
+                print(f"mjpatrol: the compiled {name} does not match its source; running "
                       "the pure-Python code (rebuild with: pip install -e .)", file=sys.stderr)
         return importlib.util.spec_from_file_location(name, src)
 

@@ -13,7 +13,14 @@ stretch of the line at least ``clearance`` (body radius + margin) from it.
 from __future__ import annotations
 
 import math
-from math import atan2, cos, hypot, sin
+from math import hypot
+
+import cython
+
+if cython.compiled:  # libm itself, as math's own (the same numbers for finite input)
+    from cython.cimports.libc.math import atan2, cos, sin
+else:
+    from math import atan2, cos, sin
 
 from .course import Course
 from .geometry import TWO_PI, from_frame, wrap
@@ -113,6 +120,11 @@ class LeaderController:
         if len(self.points) > 400:
             del self.points[:100]
 
+    @cython.locals(x=cython.double, y=cython.double, th=cython.double, ox=cython.double,
+                   oy=cython.double, c=cython.double, s=cython.double, along=cython.double,
+                   a=cython.double, px=cython.double, py=cython.double, tx=cython.double,
+                   ty=cython.double, dx=cython.double, dy=cython.double, alpha=cython.double,
+                   v=cython.double, dist=cython.double)
     def _follow_line(self, obs: Observation) -> tuple[float, float]:
         x, y, th = obs.pose
         ox, oy, _ = self._line
@@ -137,6 +149,9 @@ class LeaderController:
         dist = hypot(dx, dy)
         return v * cos(alpha), 2.0 * v * sin(alpha) / (dist if dist >= 1e-3 else 1e-3)
 
+    @cython.locals(t=cython.double, v=cython.double, w=cython.double, err=cython.double,
+                   w_odo=cython.double, v_lo=cython.double, v_hi=cython.double,
+                   w_lo=cython.double, w_hi=cython.double, u=cython.double)
     def step(self, t: float, obs: Observation) -> Command:
         if not self.switches:
             self.switches.append((t, "leader"))

@@ -87,11 +87,12 @@ def error_decay_rate(k: float, dt: float, tau: float = 0.0) -> float:
 class _Track:
     """Least-squares velocity of a point over a sliding time window (running sums).
 
-    The sums (n, Σu, Σu², Σx, Σux, Σy, Σuy) over the window's samples (u = t − t0) live
-    in one tuple :attr:`s`: one unpack and one store a sample (the controller's hot path
-    reads them the same way)."""
+    The sums over the window's samples (u = t − t0) are fields: n, Σu (st), Σu² (stt),
+    Σx (sx), Σux (stx), Σy (sy), Σuy (sty); t0 is the first sample's time since the last
+    :meth:`clear` (meaningful while n > 0). Compiled (lpsi.pxd, mjpatrol/_speedups.py)
+    they are C numbers and :meth:`add` is a C call."""
 
-    __slots__ = ("window", "limit", "q", "s", "t0")
+    __slots__ = ("window", "limit", "q", "t0", "n", "st", "stt", "sx", "stx", "sy", "sty")
 
     def __init__(self, window: float) -> None:
         self.window = window
@@ -101,27 +102,18 @@ class _Track:
 
     def clear(self) -> None:
         self.q.clear()
-        self.s = (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self.t0 = None
+        self.n = 0
+        self.t0 = self.st = self.stt = self.sx = self.stx = self.sy = self.sty = 0.0
 
-    @property
-    def n(self) -> int:
-        return self.s[0]
-
-    @cython.locals(t=cython.double, x=cython.double, y=cython.double, u=cython.double,
-                   st=cython.double, stt=cython.double, sx=cython.double, stx=cython.double,
-                   sy=cython.double, sty=cython.double, v=cython.double, ox=cython.double,
-                   oy=cython.double, limit=cython.double)
     def add(self, t: float, x: float, y: float) -> None:
-        t0 = self.t0
-        if t0 is None:
-            t0 = self.t0 = t
-        u = t - t0
+        if not self.n:  # the first sample since clear(): every later one keeps n >= 1
+            self.t0 = t
+        u = t - self.t0
         q = self.q
         q.append((u, x, y))
-        n, st, stt, sx, stx, sy, sty = self.s
-        n, st, stt, sx, stx, sy, sty = (n + 1, st + u, stt + u * u, sx + x, stx + u * x,
-                                        sy + y, sty + u * y)
+        n, st, stt, sx, stx, sy, sty = (self.n + 1, self.st + u, self.stt + u * u,
+                                        self.sx + x, self.stx + u * x, self.sy + y,
+                                        self.sty + u * y)
         limit = self.limit
         while q and u - q[0][0] > limit:
             v, ox, oy = q.popleft()
@@ -132,22 +124,23 @@ class _Track:
             stx -= v * ox
             sy -= oy
             sty -= v * oy
-        self.s = (n, st, stt, sx, stx, sy, sty)
+        self.n, self.st, self.stt, self.sx, self.stx, self.sy, self.sty = (
+            n, st, stt, sx, stx, sy, sty)
 
     def velocity(self, min_span: float) -> tuple[float, float] | None:
-        n, st, stt, sx, stx, sy, sty = self.s
+        n, st = self.n, self.st
         if n < 2 or self.q[-1][0] - self.q[0][0] < min_span:
             return None
-        den = stt - st * st / n
+        den = self.stt - st * st / n
         if den <= 1e-12:
             return None
-        return (stx - st * sx / n) / den, (sty - st * sy / n) / den
+        return (self.stx - st * self.sx / n) / den, (self.sty - st * self.sy / n) / den
 
     def fitted(self, t: float, vel: tuple[float, float]) -> tuple[float, float]:
         """The least-squares line (velocity ``vel`` from :meth:`velocity`) at time t."""
-        n, st, _, sx, _, sy, _ = self.s
-        u = t - self.t0 - st / n
-        return sx / n + vel[0] * u, sy / n + vel[1] * u
+        n = self.n
+        u = t - self.t0 - self.st / n
+        return self.sx / n + vel[0] * u, self.sy / n + vel[1] * u
 
     @property
     def last(self) -> tuple[float, float, float]:
@@ -259,7 +252,8 @@ class VisualController:
         self.heads.add(t, u, 0.0)
         self.heading_updates += count
 
-    @cython.locals(t=cython.double, x=cython.double, y=cython.double, th=cython.double,
+    @cython.locals(tr=_Track, n=cython.Py_ssize_t, t=cython.double, x=cython.double,
+                   y=cython.double, th=cython.double,
                    cth=cython.double, sth=cython.double, b=cython.double, r=cython.double,
                    sx=cython.double, sy=cython.double, rng=cython.double, span=cython.double,
                    den=cython.double, vx=cython.double, vy=cython.double, u=cython.double,
@@ -287,7 +281,7 @@ class VisualController:
         if patch is not None:
             b, r = patch.bearing, patch.range
             sx, sy = r * cos(b), r * sin(b)  # patch.xy
-            if not patch.range_valid and tr.s[0]:
+            if not patch.range_valid and tr.n:
                 # bearing only: take the range the track predicts along that bearing
                 vel0 = tr.velocity(p.min_span)
                 px, py = to_frame(obs.pose, *(tr.fitted(t, vel0) if vel0 is not None
@@ -296,10 +290,10 @@ class VisualController:
                 sx, sy = rng * cos(b), rng * sin(b)
             tr.add(t, x + cth * sx - sth * sy, y + sth * sx + cth * sy)  # odometry frame
             self.frames += 1
-        elif not tr.s[0] or t - tr.last[0] > hold:
+        elif not tr.n or t - tr.last[0] > hold:
             return None
         q = tr.q
-        n, st, stt, tx, stx, ty, sty = tr.s
+        n, st, stt, tx, stx, ty, sty = tr.n, tr.st, tr.stt, tr.sx, tr.stx, tr.sy, tr.sty
         # filtered patch position (the track's line at t) and the leader's velocity
         span = q[-1][0] - q[0][0]
         has_vel = False

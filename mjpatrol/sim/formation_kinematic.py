@@ -209,7 +209,10 @@ class FormationLog:
     ir_hits: list = field(default_factory=list)
 
 
-@cython.locals(t=cython.double, t1=cython.double, x=cython.double, y=cython.double,
+@cython.locals(i=cython.Py_ssize_t, a=cython.Py_ssize_t, j=cython.Py_ssize_t,
+               k=cython.Py_ssize_t, jz=cython.Py_ssize_t, z0=cython.Py_ssize_t,
+               z1=cython.Py_ssize_t, N=cython.Py_ssize_t, steps=cython.Py_ssize_t,
+               t=cython.double, t1=cython.double, x=cython.double, y=cython.double,
                th=cython.double, ax=cython.double, ay=cython.double, ath=cython.double,
                ca=cython.double, sa=cython.double, px=cython.double, py=cython.double,
                c=cython.double, s=cython.double, cx=cython.double, cy=cython.double,
