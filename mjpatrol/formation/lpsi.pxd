@@ -14,3 +14,10 @@ cdef class _Track:
                    stt=cython.double, sx=cython.double, stx=cython.double, sy=cython.double,
                    sty=cython.double)
     cpdef add(self, double t, double x, double y)
+
+
+cdef class VisualController:
+    cdef public object slot, p, limits, theta_l, _t_heading, rel_pose, hint, _consts
+    cdef public _Track track, heads
+    cdef public double _unwrapped, w_l, v_l, error_estimate, l_d, psi_d
+    cdef public Py_ssize_t frames, heading_updates
