@@ -29,6 +29,7 @@ COMPILED = (
     "mjpatrol.formation.comm",
     "mjpatrol.formation.combine",
     "mjpatrol.formation.geometry",
+    "mjpatrol.formation.interface",
     "mjpatrol.formation.course",
     "mjpatrol.locomotion.noise",
     "mjpatrol.fence.bus",

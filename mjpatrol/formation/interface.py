@@ -46,6 +46,19 @@ class Observation:
     ir: tuple[float, ...] = ()
     pan: float = 0.0
 
+    # written out (dataclass keeps a class's own __init__) so that it is compiled with this
+    # module (mjpatrol/_speedups.py): engines build one per robot per step
+    def __init__(self, t: float, pose: Pose, twist: tuple[float, float] = (0.0, 0.0),
+                 patch: PatchEstimate | None = None, messages: tuple[Message, ...] = (),
+                 ir: tuple[float, ...] = (), pan: float = 0.0) -> None:
+        self.t = t
+        self.pose = pose
+        self.twist = twist
+        self.patch = patch
+        self.messages = messages
+        self.ir = ir
+        self.pan = pan
+
 
 @dataclass(slots=True)
 class Command:
@@ -63,6 +76,15 @@ class Command:
     head: str = "fixed"
     mode: str = "visual"
     parts: tuple | None = field(default=None)
+
+    def __init__(self, v: float, omega: float, pan: float = 0.0, head: str = "fixed",
+                 mode: str = "visual", parts: tuple | None = None) -> None:
+        self.v = v  # written out and compiled as Observation's
+        self.omega = omega
+        self.pan = pan
+        self.head = head
+        self.mode = mode
+        self.parts = parts
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,8 @@
 # its add as a C call from VisualController.step.
 cimport cython
 
+cdef double _PI, _TWO_PI  # module constants as C numbers
+
 
 cdef class _Track:
     cdef public double window, limit, t0, st, stt, sx, stx, sy, sty

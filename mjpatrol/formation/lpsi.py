@@ -252,7 +252,13 @@ class VisualController:
         self.heads.add(t, u, 0.0)
         self.heading_updates += count
 
-    @cython.locals(tr=_Track, n=cython.Py_ssize_t, t=cython.double, x=cython.double,
+    @cython.locals(tr=_Track, n=cython.Py_ssize_t, min_span=cython.double, hold=cython.double,
+                   heading_speed=cython.double, heading_span=cython.double,
+                   heading_tau=cython.double, hint_tau=cython.double, patch_x=cython.double,
+                   d=cython.double, k1=cython.double, k2=cython.double, v_lo=cython.double,
+                   v_hi=cython.double, w_hi=cython.double, slot_x=cython.double,
+                   slot_y=cython.double, l_d=cython.double, psi_d=cython.double,
+                   t=cython.double, x=cython.double,
                    y=cython.double, th=cython.double,
                    cth=cython.double, sth=cython.double, b=cython.double, r=cython.double,
                    sx=cython.double, sy=cython.double, rng=cython.double, span=cython.double,
