@@ -55,8 +55,10 @@ def extensions():
     from setuptools import Extension
     exts = [Extension(m, [source(m)]) for m in MODULES]
     # annotation_typing off: hints say what a value means, not its C type; C types come
-    # from explicit @cython.locals only. force: directives changes rebuild too
-    directives = {"language_level": 3, "annotation_typing": False}
+    # from explicit @cython.locals only. cpow: a C double ** a C double is libm's pow, as
+    # Python's float ** (else Cython goes through complex pow: other last bits). force:
+    # a change of directives rebuilds too
+    directives = {"language_level": 3, "annotation_typing": False, "cpow": True}
     return cythonize(exts, compiler_directives=directives, quiet=True, force=True,
                      nthreads=os.cpu_count() or 1)
 

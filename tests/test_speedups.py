@@ -60,15 +60,25 @@ import numpy as np
 from mjpatrol import _speedups
 from mjpatrol.formation.course import parse_course
 from mjpatrol.formation.shape import triangle
+from mjpatrol.formation.course import Circle, Course, Rect
 from mjpatrol.sim.formation_kinematic import run_formation_kinematic
 out = {"status": np.array(sorted(_speedups.status().items()))}
 f = triangle()
-for ctl, course, noise in (("visual", "turn:30", 20.0), ("fusing", "turn:90", 30.0),
-                           ("adaptive", "straight", 10.0), ("communication", "turn:60", 0.0)):
-    log = run_formation_kinematic(f, parse_course(course), ctl, 40.0, noise=noise, seed=3)
+# an obstacle course with waypoints: IR rays, contacts, the leader's avoidance
+odd = Course((("straight", 3.0), ("waypoints", ((1.2, 0.3), (1.6, 1.0))), ("turn", 0.6),
+              ("straight", 8.0)), obstacles=(Circle(1.2, 0.35, 0.12),
+                                             Rect(2.6, -0.5, 0.2, 0.1, 0.4)), name="odd")
+runs = (("visual", parse_course("turn:30"), 20.0, {}),
+        ("fusing", parse_course("turn:90"), 30.0, {"drop": 0.3}),
+        ("adaptive", parse_course("straight"), 10.0, {"start_offsets": {1: (0.1, 0, 0.2)}}),
+        ("communication", parse_course("turn:60"), 0.0, {}),
+        ("multiplexing", odd, 20.0, {}))
+for ctl, course, noise, extra in runs:
+    log = run_formation_kinematic(f, course, ctl, 40.0, noise=noise, seed=3, **extra)
     for k in ("true", "odom", "cmd", "seen"):
         out[f"{ctl}_{k}"] = getattr(log, k)
     out[f"{ctl}_modes"] = np.array([str(m) for ms in log.modes for m in ms])
+    out[f"{ctl}_ir"] = np.array([str(h) for h in log.ir_hits])
 np.savez(sys.argv[1], **out)
 """
 
@@ -86,6 +96,8 @@ def _dump(path: Path, pure: bool) -> dict:
 @pytest.mark.skipif(not _speedups.in_use(), reason="this install has no compiled speedups "
                     "(no C compiler or Cython at install time): nothing to compare")
 def test_compiled_engine_gives_exactly_the_numbers_of_its_source(tmp_path):
+    # found a real difference once: Cython's default ** of two C doubles is complex pow
+    # (other last bits than Python's float **), hence the cpow directive in setup.py
     compiled = _dump(tmp_path / "c.npz", pure=False)
     pure = _dump(tmp_path / "p.npz", pure=True)
     assert {v for _, v in compiled.pop("status")} == {"compiled"}
