@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import functools
 import math
+from array import array
 
 import cython
 
 if cython.compiled:  # libm itself, as math's own (the same numbers for finite input)
-    from cython.cimports.libc.math import atan, atan2, cos, sin
+    from cython.cimports.libc.math import atan, atan2, cos, sin, sqrt
 else:
-    from math import atan, atan2, cos, sin
+    from math import atan, atan2, cos, sin, sqrt
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -107,6 +108,10 @@ class CameraParams:
     rel_heading_std: float | None = None
 
 
+@cython.locals(p=cython.double, pv=cython.double, tp=cython.double, speed=cython.double,
+               accel=cython.double, h=cython.double, n=cython.Py_ssize_t, k=cython.Py_ssize_t,
+               e=cython.double, sign=cython.double, want=cython.double, acc=cython.double,
+               nxt=cython.double)
 def head_substeps(p: float, pv: float, tp: float, speed: float, accel: float, h: float,
                   n: int) -> tuple[float, float, int]:
     """The head's pan p and rate pv after ``n`` sub-steps of ``h`` toward the target tp
@@ -119,7 +124,7 @@ def head_substeps(p: float, pv: float, tp: float, speed: float, accel: float, h:
         if e == 0.0:
             return tp, 0.0, k + 1
         sign = 1.0 if e > 0.0 else -1.0
-        want = math.sqrt(2.0 * accel * (sign * e))
+        want = sqrt(2.0 * accel * (sign * e))
         acc = (sign * (speed if speed < want else want) - pv) / h
         acc = accel if acc > accel else (-accel if acc < -accel else acc)
         pv = pv + acc * h
@@ -181,6 +186,12 @@ def _mean_factors(nz: MotionNoise, t0: float, t1: float) -> tuple[float, float]:
         lo = hi
     span = t1 - t0
     return mv / span, mw / span
+
+
+def _floats(values: list) -> np.ndarray:
+    """A list of floats as a float64 array: through array('d'), a tight C loop, where
+    np.array inspects every element (the same numbers)."""
+    return np.frombuffer(array("d", values), dtype=float)
 
 
 @dataclass
@@ -500,11 +511,11 @@ def run_formation_kinematic(formation: Formation, course: Course, controller: st
             flat_true += pose
             flat_odo += odom
     T = np.arange(N) * dt
-    TRUE = np.array(flat_true, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
-    ODO = np.array(flat_odo, dtype=float).reshape(N, n, 3).transpose(1, 0, 2).copy()
+    TRUE = _floats(flat_true).reshape(N, n, 3).transpose(1, 0, 2).copy()
+    ODO = _floats(flat_odo).reshape(N, n, 3).transpose(1, 0, 2).copy()
     CMD = np.zeros((n, N, 2))
     if steps:
-        CMD[:, :steps] = np.array(flat_cmd, dtype=float).reshape(steps, n, 2).transpose(1, 0, 2)
+        CMD[:, :steps] = _floats(flat_cmd).reshape(steps, n, 2).transpose(1, 0, 2)
     SEEN = np.zeros((n, N), dtype=bool)
     SEEN[:, :steps] = np.array(flat_seen, dtype=bool).reshape(steps, n).T
     leader = team[formation.leader]
