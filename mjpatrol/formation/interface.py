@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cython
+
 from ..fence.bus import Message
 from ..vision.estimate import PatchEstimate
 from .geometry import Pose
@@ -26,7 +28,10 @@ from .geometry import Pose
 ODOM = "odom"  # message kind: payload (x, y, θ, v, ω) of the sender's odometry at ``sent``
 
 
-@dataclass(slots=True)
+# extension types where compiled (mjpatrol/_speedups.py: engines build one of each per robot
+# per step), plain dataclasses in Python; both have the dataclass fields, ==, repr, replace
+@cython.dataclasses.dataclass
+@cython.cclass
 class Observation:
     """One robot's knowledge at one control step.
 
@@ -46,21 +51,9 @@ class Observation:
     ir: tuple[float, ...] = ()
     pan: float = 0.0
 
-    # written out (dataclass keeps a class's own __init__) so that it is compiled with this
-    # module (mjpatrol/_speedups.py): engines build one per robot per step
-    def __init__(self, t: float, pose: Pose, twist: tuple[float, float] = (0.0, 0.0),
-                 patch: PatchEstimate | None = None, messages: tuple[Message, ...] = (),
-                 ir: tuple[float, ...] = (), pan: float = 0.0) -> None:
-        self.t = t
-        self.pose = pose
-        self.twist = twist
-        self.patch = patch
-        self.messages = messages
-        self.ir = ir
-        self.pan = pan
 
-
-@dataclass(slots=True)
+@cython.dataclasses.dataclass
+@cython.cclass
 class Command:
     """Body command (v m/s forward, ω rad/s CCW), head pan target (rad), and labels.
 
@@ -76,15 +69,6 @@ class Command:
     head: str = "fixed"
     mode: str = "visual"
     parts: tuple | None = field(default=None)
-
-    def __init__(self, v: float, omega: float, pan: float = 0.0, head: str = "fixed",
-                 mode: str = "visual", parts: tuple | None = None) -> None:
-        self.v = v  # written out and compiled as Observation's
-        self.omega = omega
-        self.pan = pan
-        self.head = head
-        self.mode = mode
-        self.parts = parts
 
 
 @dataclass(frozen=True)
