@@ -451,15 +451,33 @@ def test_walk_conflicts_predict_the_executor():
 
 
 def test_death_to_an_unsafe_count_is_reported():
-    """12 robots are safe on the dead-end room, 11 are not (a junction beside the 1-wide
-    dead end, where no exchange helps): a death is counted and its collisions recorded."""
+    """12 robots are safe on the unpadded dead-end room walk, 11 are not (a junction beside
+    the 1-wide dead end, where no exchange helps). The plan pads the walk for every team
+    size up to 12 (mjpatrol.area.dwell), so the death 12 -> 11 meets nobody; on the
+    unpadded walk the same death is counted and its collisions recorded."""
+    from dataclasses import replace
+
+    from mjpatrol.area.placement import initialization
     from mjpatrol.commands.simulate_area import simulate
     from mjpatrol.sim.area_scheduler import Kill
 
-    plan = plan_area(grid.AreaMap(grid.pad_even(dead_end_map())), k=12, seed=0,
-                     coverage="full")
-    assert 11 not in plan.info["safe_robot_counts"] and 12 in plan.info["safe_robot_counts"]
+    free = grid.pad_even(dead_end_map())
+    w = free.shape[1]
+    raw = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
+    assert raw.dwell is None
+    assert walk.walk_conflicts(raw, 11, w) and not walk.walk_conflicts(raw, 12, w)
+    plan = plan_area(grid.AreaMap(free), k=12, seed=0, coverage="full")
+    assert plan.info["padded_for"] == "1..k"
+    assert plan.info["safe_robot_counts"] == list(range(1, 13))
+    assert plan.cycle.move_cost == pytest.approx(raw.cost)
+    assert plan.info["padded_cost"] == pytest.approx(raw.cost + plan.info["dwell_total"])
     C = plan.cycle.cost
     res, rp, _ = simulate(plan, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
+    assert res["reorganizations"][0]["walk_conflicts"] == 0 and res["collisions"] == []
+    # the same team on the unpadded walk: predicted, and the executor sees it
+    init = initialization(free, plan.costs, raw, np.array([r.start for r in plan.robots]))
+    bare = replace(plan, cycle=raw, robots=init.placements)
+    C = raw.cost
+    res, rp, _ = simulate(bare, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
     assert res["reorganizations"][0]["walk_conflicts"] > 0
-    assert res["collisions"]  # predicted, and the executor sees them
+    assert res["collisions"]

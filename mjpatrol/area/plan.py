@@ -190,13 +190,7 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
     if k > len(walk):
         raise UserError(f"{k} robots for a walk of only {len(walk)} positions",
                         f"use at most {len(walk)} robots or a smaller --tool-size")
-    conflicts = wk.walk_conflicts(walk, k, amap.shape[1])
-    if conflicts:
-        raise UserError(f"{k} robots equidistant on the covering walk would meet in cell "
-                        f"{tuple(conflicts[0])} ({len(conflicts)} cells: robots crossing at a "
-                        "junction, which no role exchange resolves)",
-                        f"use at most {wk.max_safe_robots(walk, k, amap.shape[1])} robots "
-                        "or a smaller --tool-size")
+    walk, padding = pad_for_deaths(walk, k, amap.shape[1], seed)
     if starts is None:
         starts = random_starts(target, k, seed)
     init = initialization(amap.free, costs, walk, starts, bw=bw,
@@ -215,7 +209,13 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
         "reachable_cells": int(target.sum()),
         "walk_revisits": int(len(walk) - covered.sum()),
         "lower_bound": lb,
-        "cost_over_lower_bound": float(walk.cost / lb) if lb > 0 else float("nan"),
+        # the moves against the bound; the dwell (mjpatrol.area.dwell) is reported apart
+        "cost_over_lower_bound": float(walk.move_cost / lb) if lb > 0 else float("nan"),
+        "move_cost": walk.move_cost,
+        "dwell_total": walk.dwell_total,
+        "padded_cost": walk.cost,
+        "dwell_steps": 0 if walk.dwell is None else int(np.count_nonzero(walk.dwell)),
+        "padded_for": padding,
         "unreachable_cells": int(other.sum()),
         "unreachable_components": n_other,
         # robot counts <= k that the walk holds without two robots meeting (after deaths)
@@ -234,6 +234,26 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
     }
     return AreaPlan(area=amap, costs=costs, cycle=walk, robots=init.placements,
                     covered=covered, uncovered=amap.free & ~covered, info=info)
+
+
+def pad_for_deaths(walk, k: int, width: int, seed: int = 0):
+    """The walk padded (:func:`mjpatrol.area.dwell.pad_walk`) so that every team size
+    1..k holds it, so that deaths need no change of the walk's timing; where that search
+    fails, padded for k alone (deaths to an unsafe count are then predicted and warned).
+    Returns ``(walk, "1..k" | "k" | "none")`` ("none": nothing was needed). UserError when
+    not even k can be made safe."""
+    from . import dwell
+
+    pad = dwell.pad_walk(walk, range(1, k + 1), width, seed)
+    if not pad.unsafe:
+        return pad.cycle, "none" if pad.cycle.dwell is None else "1..k"
+    alone = dwell.pad_walk(walk, [k], width, seed)
+    if alone.unsafe:
+        raise UserError(f"{k} robots equidistant on the covering walk would meet at a "
+                        "junction, and no dwell padding up to "
+                        f"{dwell.MAX_OVERHEAD:g} x the walk's cost avoids it",
+                        "use fewer robots or a smaller --tool-size")
+    return alone.cycle, "k"
 
 
 def _cells(a: np.ndarray) -> list[list[int]]:
@@ -272,6 +292,8 @@ def to_json(plan: AreaPlan, include_masks: bool = False) -> dict:
         "tree": [] if cyc.tree is None else np.asarray(cyc.tree).tolist(),
         "info": plan.info,
     }
+    if cyc.dwell is not None:   # a padded walk (mjpatrol.area.dwell): stands per step
+        out["cycle_dwell"] = cyc.dwell.tolist()
     if include_masks:
         out["uncovered_mask"] = _cells(np.argwhere(plan.uncovered))
     return out

@@ -54,21 +54,37 @@ class Cycle:
 
     Attributes:
         cells: ``(L, 2)`` int fine [row, col] in traversal order.
-        edge_cost: ``(L,)`` float, time to move from ``cells[i]`` to ``cells[(i+1) % L]``.
-        direction: "cw" or "ccw" (the world of Generate_Cycle it was traced in).
+        edge_cost: ``(L,)`` float, time from entering ``cells[i]`` to entering
+            ``cells[(i+1) % L]``: the move's directional cost plus ``dwell[i]``.
+        direction: "cw" or "ccw" (the world of Generate_Cycle it was traced in), "walk"
+            (a covering walk, cells may repeat).
         tree: ``(M, 4)`` int coarse spanning-tree edges [R1, C1, R2, C2] the cycle goes
             around (None when unknown).
+        dwell: ``(L,)`` float >= 0, seconds a robot stands in ``cells[i]`` after entering it
+            before it moves on (:mod:`mjpatrol.area.dwell`: padding that keeps robots on a
+            covering walk from meeting); None: no dwell anywhere.
     """
 
     cells: np.ndarray
     edge_cost: np.ndarray
     direction: str
     tree: np.ndarray | None = None
+    dwell: np.ndarray | None = None
 
     @property
     def cost(self) -> float:
         """len(HC): the time for one robot to travel the whole cycle."""
         return float(np.sum(self.edge_cost))
+
+    @property
+    def move_cost(self) -> float:
+        """The moves alone: ``cost`` less the dwell (what a robot spends driving)."""
+        return self.cost - self.dwell_total
+
+    @property
+    def dwell_total(self) -> float:
+        """Seconds per lap spent standing for the dwell (0 without)."""
+        return 0.0 if self.dwell is None else float(np.sum(self.dwell))
 
     @property
     def offsets(self) -> np.ndarray:

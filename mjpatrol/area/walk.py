@@ -391,29 +391,37 @@ def equidistant_roles(cycle: Cycle, k: int, width: int, t_end: float) -> list:
     return out
 
 
-def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
-    """Cells where k robots equidistant in time along the walk would still meet after the
-    role exchange of :mod:`mjpatrol.sim.roles`: share a cell, or pass each other across an
-    edge (empty: the walk is safe for k robots).
+def walk_meetings(cycle: Cycle, k: int, width: int) -> tuple[list, list]:
+    """What k robots equidistant in time along the walk still meet after the role
+    exchange of :mod:`mjpatrol.sim.roles`, during one lap: ``(collisions, swaps)``
+    (:func:`mjpatrol.sim.schedule.find_collisions`, :func:`~mjpatrol.sim.schedule.find_swaps`).
 
     Where :func:`role_conflicts` finds nothing, nothing is to resolve. Otherwise the
-    exchange is run on k equidistant roles for three laps and the robots' collisions and
-    swaps during the middle lap are returned: the team's state is L/k-periodic (robot
-    j + 1 is where robot j was L/k earlier, up to relabelling), so one lap holds every
-    configuration, and after the first lap every pair of stays is in the timelines.
+    exchange is run on k equidistant roles for three laps and what the robots meet during
+    the middle lap is returned: the team's state is L/k-periodic (robot j + 1 is where
+    robot j was L/k earlier, up to relabelling), so one lap holds every configuration,
+    and after the first lap every pair of stays is in the timelines.
     """
     if k <= 1 or not role_conflicts(cycle, k, width):
-        return []
+        return [], []
     from ..sim.roles import exchange_roles
     from ..sim.schedule import find_collisions, find_swaps
 
     L = cycle.cost
     ex = exchange_roles(equidistant_roles(cycle, k, width, 3 * L))
-    bad = {c.cell for c in find_collisions(ex.timelines, width, 3 * L, limit=10**9)
-           if L <= c.time < 2 * L}
-    bad |= {cell for s in find_swaps(ex.timelines, width, 3 * L, limit=10**9)
-            if L <= s.time < 2 * L for cell in s.cells}
-    return sorted(bad)
+    col = [c for c in find_collisions(ex.timelines, width, 3 * L, limit=10**9)
+           if L <= c.time < 2 * L]
+    sw = [s for s in find_swaps(ex.timelines, width, 3 * L, limit=10**9)
+          if L <= s.time < 2 * L]
+    return col, sw
+
+
+def walk_conflicts(cycle: Cycle, k: int, width: int) -> list[tuple[int, int]]:
+    """Cells where k robots equidistant in time along the walk would still meet after the
+    role exchange of :mod:`mjpatrol.sim.roles`: share a cell, or pass each other across an
+    edge (empty: the walk is safe for k robots; :func:`walk_meetings`)."""
+    col, sw = walk_meetings(cycle, k, width)
+    return sorted({c.cell for c in col} | {cell for s in sw for cell in s.cells})
 
 
 def max_safe_robots(cycle: Cycle, k: int, width: int) -> int:

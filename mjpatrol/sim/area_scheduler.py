@@ -49,6 +49,10 @@ from .roles import exchange_roles
 from .schedule import Timeline, along_cycle, along_path, path_costs, unrolled_offset
 
 STRATEGIES = ("a", "b")
+#: On a covering walk, the recovery respacing's waits are placed in turn as (at the
+#: first cell entered once from the robot's cell?, in how many equal parts over
+#: consecutive laps); the first placement that meets nobody is taken.
+RESPACE_VARIANTS = ((True, 1), (False, 1), (True, 2), (True, 4), (False, 2), (True, 8))
 RECOVERIES = ("optimal", "printed")
 HOLD_REASON = "; a relay would finish late, so one robot handles the rest and its " \
     "followers wait behind it"
@@ -259,6 +263,14 @@ class AreaScheduler:
                          tl.step[:nxt + 1])
         r.past = c
         r.waits = {}
+        m = int(c.step[-1])
+        if self.cycle.dwell is not None and m >= 0 and c.depart[-1] > c.arrive[-1]:
+            # stopped during a stand at a walk step: the dwell stood so far counts (a
+            # negative wait), so the walk's timing is kept (along_cycle adds the whole
+            # dwell again from the free time)
+            stood = min(float(c.depart[-1] - c.arrive[-1]), float(self.cycle.dwell[m % self.L]))
+            if stood > 0:
+                r.waits[m] = -stood
 
     def state(self, i: int) -> tuple[int, float, int]:
         """(unrolled step, free time, flat cell) of committed robot i."""
@@ -268,6 +280,7 @@ class AreaScheduler:
     def virtual(self, i: int, t: float) -> float:
         """Where on the unrolled cycle robot i would be at t had it never stopped."""
         m, a, _ = self.state(i)
+        a += min(0.0, self.robots[i].waits.get(m, 0.0))   # dwell already stood (commit)
         return float(unrolled_offset(self.cycle, m)) - (a - t)
 
     def next_visit(self, i: int, l_idx: int, after: float) -> tuple[int, float]:
@@ -306,19 +319,30 @@ class AreaScheduler:
             waits, d_star = respace_waits(x, self.C)
         tol = 1e-9 * max(self.C, 1.0)
         saved = self._save()
-        for shift in ((True, False) if self._single is not None else (False,)):
+        variants = RESPACE_VARIANTS if self._single is not None else ((False, 1),)
+        first = None
+        for shift, parts in variants:
             self._restore(saved)
             end = t
             for i, wj in zip(ids, waits):
                 if wj > tol:
                     m, a, _ = self.state(i)
+                    a += min(0.0, self.robots[i].waits.get(m, 0.0))
                     m2 = self.wait_step(m) if shift else m
-                    self.robots[i].waits[m2] = self.robots[i].waits.get(m2, 0.0) + float(wj)
-                    end = max(end, a + float(wj) + float(unrolled_offset(self.cycle, m2)
-                                                         - unrolled_offset(self.cycle, m)))
-            if not shift or not self._meets_anyone(t, end):
-                break
-        return end, d_star
+                    for r in range(parts):   # the wait in equal parts over `parts` laps
+                        st = m2 + r * self.L
+                        self.robots[i].waits[st] = self.robots[i].waits.get(st, 0.0) \
+                            + float(wj) / parts
+                    end = max(end, a + float(wj) + float(
+                        unrolled_offset(self.cycle, m2 + (parts - 1) * self.L)
+                        - unrolled_offset(self.cycle, m)))
+            if len(variants) == 1 or not self._meets_anyone(t, end):
+                return end, d_star
+            if first is None or not shift:
+                first = self._save(), end
+        # every variant meets someone: keep the waits at the committed cells (reported)
+        self._restore(first[0])
+        return first[1], d_star
 
     def wait_step(self, m: int, before: int | None = None) -> int:
         """The first unrolled step >= m (and < ``before``) whose cell the walk enters once
@@ -474,6 +498,8 @@ class AreaScheduler:
             return
         self.materialize(t)
         uncommitted = self._save()     # restored if nothing is handled: no plan changes
+        reservation = {k: (list(v) if isinstance(v, list) else v)
+                       for k, v in self.reservation.items()}
         for i in ids:
             self.commit(i, t)
         l_flat = ev.cell[0] * self.w + ev.cell[1]
@@ -567,6 +593,16 @@ class AreaScheduler:
                 if held:
                     rep.outcome = d.outcome + "_hold"
                     rep.reason += HOLD_REASON
+        if not self._clean(t, handlers, rep.outcome.startswith("isolated")):
+            # on a walk every option (relay, hold, detour, freeze) would meet another
+            # robot: refused like an event past its deadline, never executed colliding
+            self._restore(uncommitted)
+            self.reservation = reservation
+            rep.outcome = "cannot_handle"
+            rep.reason = "every way to handle it (relay, hold, detour, freeze) would make " \
+                "two robots meet on the walk"
+            self._froze = self._isolated_now = False
+            return
         if self._froze and rep.outcome.endswith("_hold"):
             rep.reason += "; the whole team stands still meanwhile (robots queueing behind " \
                 "l would meet on the walk)"

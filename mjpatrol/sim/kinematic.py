@@ -198,8 +198,13 @@ def check_spacing(plan: AreaPlan) -> None:
     """Raise if robots spaced cycle_cost / k apart would share a cell.
 
     The follower enters cell m while the leader, cycle_cost / k ahead in time, must already
-    have entered the next cell: cycle_cost / k >= the largest edge cost.
+    have entered the next cell: cycle_cost / k >= the largest edge cost. Cycles only: on
+    a covering walk two robots in one cell can exchange roles (a robot standing at a
+    dead-end tip longer than the spacing is such a case), and the planner's exact test is
+    :func:`mjpatrol.area.walk.walk_conflicts`.
     """
+    if plan.cycle.direction == "walk":
+        return
     if plan.k and plan.period < float(np.max(plan.cycle.edge_cost)) - 1e-12:
         from ..errors import UserError
         raise UserError(

@@ -115,15 +115,19 @@ def along_cycle(cycle: Cycle, flat_of_cycle: np.ndarray, robot: int, step0: int,
     """A robot that enters unrolled cycle step ``step0`` at ``t0`` and follows the cycle.
 
     ``waits[m]`` seconds are spent standing in unrolled step m (m >= step0) before moving
-    on. The leg goes on until the first entry after ``t_end`` (or for ``n_steps`` steps).
-    Vectorized: one cumulative sum over the steps.
+    on, on top of the cycle's ``dwell`` (``edge_cost`` includes it; ``depart`` is when the
+    robot sets off, so ``arrive[i+1] - depart[i]`` is the move's cost). A negative
+    ``waits[step0]`` is dwell already stood before ``t0`` (the scheduler's commit). The leg
+    goes on until the first entry after ``t_end`` (or for ``n_steps`` steps). Vectorized:
+    one cumulative sum over the steps.
     """
     L = len(cycle)
     waits = waits or {}
     if n_steps is None:
         # waits only delay, so the wait-free count is an upper bound on what fits:
         # whole laps, then the steps of the last partial lap (from the offsets)
-        span = max(t_end - t0, 0.0)
+        # (a negative wait, dwell stood before t0, lets one more step fit)
+        span = max(t_end - t0 - sum(min(0.0, v) for v in waits.values()), 0.0)
         laps = int(span // cycle.cost) if cycle.cost > 0 else 0
         rest = span - laps * cycle.cost
         off = cycle.offsets
@@ -142,6 +146,8 @@ def along_cycle(cycle: Cycle, flat_of_cycle: np.ndarray, robot: int, step0: int,
     np.cumsum(w[:-1] + cycle.edge_cost[idx[:-1]], out=arrive[1:])
     arrive[1:] += t0
     depart = arrive + w
+    if cycle.dwell is not None:     # the walk's own stands (mjpatrol.area.dwell)
+        depart += cycle.dwell[idx]
     if t_end < np.inf:
         last = int(np.searchsorted(arrive, t_end, side="right"))
         keep = min(last + 1, arrive.size)

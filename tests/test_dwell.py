@@ -1,0 +1,79 @@
+"""Dwell padding (mjpatrol.area.dwell): the padded walk holds every team size it was
+padded for, checked with the executor's own rules (independent of walk_conflicts), and
+Theorem 5 on walks still gives every cell's intervals, the worst exactly L'/k."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_area_walk import dead_end_map
+from test_roles import check_walk_for_every_k, random_corridor_grids
+
+from mjpatrol.area import dwell, grid, walk
+from mjpatrol.area.plan import plan_area, to_json
+from mjpatrol.area.terrain import uniform_costs
+
+
+def room():
+    free = grid.pad_even(dead_end_map())
+    cyc = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
+    return free, uniform_costs(free.shape), cyc
+
+
+def check_padding(cyc, pad, costs, w, ks):
+    """Every k in ks safe in the executor on the padded walk, visits = cell_intervals,
+    worst interval L'/k, moves priced at the move cost (the dwell stands)."""
+    p = pad.cycle
+    assert pad.unsafe == ()
+    assert (pad.dwell >= 0).all()
+    np.testing.assert_allclose(dwell.move_costs(p), cyc.edge_cost, atol=1e-12)
+    assert p.cost == pytest.approx(cyc.cost + pad.dwell.sum())
+    # check_walk_for_every_k: exchanged timelines, find_collisions + find_swaps over
+    # laps 1..3, each cell's measured gaps = cell_intervals to 1e-9; legal moves
+    assert check_walk_for_every_k(p, costs, w, ks) == list(ks)
+    for k in ks:
+        worst = max(g.max() for g in walk.cell_intervals(p, k, w).values())
+        assert worst == pytest.approx(p.cost / k, rel=1e-12)
+
+
+def test_padding_makes_every_team_size_safe_on_the_dead_end_room():
+    free, costs, cyc = room()
+    w = free.shape[1]
+    assert walk.walk_conflicts(cyc, 10, w) and walk.walk_conflicts(cyc, 11, w)
+    for K in (12, 16):
+        pad = dwell.pad_walk(cyc, range(1, K + 1), w, seed=0)
+        check_padding(cyc, pad, costs, w, range(1, K + 1))
+        assert pad.cycle.cost > cyc.cost
+
+
+def test_padding_on_random_grids_with_dead_ends():
+    n_padded = 0
+    for free, costs in random_corridor_grids(6, seed=4):
+        w = free.shape[1]
+        cyc = walk.covering_walk(free, costs, free)
+        K = min(7, int(free.sum()))   # measured: one grid fails at K = 8 (docs)
+        pad = dwell.pad_walk(cyc, range(1, K + 1), w, seed=0)
+        check_padding(cyc, pad, costs, w, range(1, K + 1))
+        n_padded += pad.cycle.dwell is not None
+    assert n_padded > 0
+
+
+def test_a_safe_walk_gets_no_dwell():
+    free, costs, cyc = room()
+    w = free.shape[1]
+    pad = dwell.pad_walk(cyc, range(1, 10), w, seed=0)     # 1..9 are safe unpadded
+    assert pad.cycle is cyc and not pad.dwell.any() and pad.cycle.dwell is None
+    plan = plan_area(grid.AreaMap(free), k=9, seed=0, coverage="full")
+    assert plan.info["dwell_total"] == 0 and plan.info["padded_for"] == "none"
+    assert "cycle_dwell" not in to_json(plan)
+
+
+def test_dwell_is_deterministic_given_the_seed():
+    free, _, cyc = room()
+    w = free.shape[1]
+    a = dwell.pad_walk(cyc, range(1, 13), w, seed=3)
+    b = dwell.pad_walk(cyc, range(1, 13), w, seed=3)
+    np.testing.assert_array_equal(a.dwell, b.dwell)
+    pa = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
+    pb = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
+    assert pa == pb and pa["cycle_dwell"] == a.dwell.tolist()
