@@ -382,6 +382,12 @@ class AreaScheduler:
         self._rename_handlers(ex)
         self._renamed = t
         for r, tl in zip(self.robots, ex.timelines):
+            m = int(tl.step[-1])
+            if self.cycle.dwell is not None and m >= 0:
+                # the future from the past's end adds the step's dwell itself
+                depart = tl.depart.copy()
+                depart[-1] = max(tl.arrive[-1], depart[-1] - self.cycle.dwell[m % self.L])
+                tl = Timeline(tl.robot, tl.flat, tl.arrive, depart, tl.step, tl.death)
             r.past, r.waits = tl, {}
 
     def _rename_handlers(self, ex) -> None:
