@@ -14,13 +14,14 @@ and the worst interval is exactly L'/k: the price of padding is L'/L.
 
 :func:`pad_walk` searches dwells for which ``walk_conflicts(padded, k')`` is empty for
 every required team size k' (all of 1..k at plan time, so that every death is safe too).
-What is exact: the test of a padding (the exchange is run, :func:`walk_meetings`). What is
-heuristic: the search, a seeded first-improvement local search over (step, amount)
-candidates at and next to the steps entering the cells where robots still meet,
-smallest amounts first; a move is taken when it lowers the number of meetings over the
-team sizes that still meet and makes no safe team size unsafe. Then every dwell is
-lowered (to 0, else halved) while all team sizes stay safe. A walk that is already safe
-gets no dwell (``pad_walk`` returns it unchanged).
+What is exact: the test of a padding (the exchange is run, :func:`walk_meetings`), so a
+padding returned as safe is safe. What is heuristic: the search. It pads only the steps
+of cells the walk enters once, each by a share of a total dwell (its move cost's share,
+times a seeded jitter: JITTERS patterns, the first unjittered), and scans the total up
+from a quarter of the median step by factors of COARSE, then from the last total that
+failed up by FINE; the first safe pattern is taken. Single dwells do not work: on the
+dead-end room every dwell at one step makes some safe team size unsafe (measured, docs).
+A walk that is already safe gets no dwell (``pad_walk`` returns it unchanged).
 """
 
 from __future__ import annotations
@@ -30,12 +31,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from .types import Cycle
-from .walk import role_conflicts, walk_conflicts
+from .walk import role_conflicts, walk_conflicts, walk_meetings  # noqa: F401
 
-#: The dwell scan's totals: the walk's median move cost times 0.25 * GROWTH**j.
-GROWTH = 1.1
-#: Dwell patterns tried per total (the first unjittered).
-JITTERS = 4
+#: The dwell scan's totals: the walk's median move cost times 0.25 * COARSE**j, then
+#: from the last total that failed up by FINE steps.
+COARSE = 1.1
+FINE = 1.03
+#: Dwell patterns tried per total (the first unjittered, then the jitters in turn).
+JITTERS = 8
+#: Seeded jitters of the pattern: no kind was best on every walk measured (docs).
+_JITTER = (lambda rng, n: rng.uniform(0.5, 1.5, n),
+           lambda rng, n: rng.exponential(1.0, n),
+           lambda rng, n: (rng.random(n) < 0.5).astype(float))
 #: The scan gives up beyond this padded cost over the unpadded one (L'/L).
 MAX_OVERHEAD = 6.0
 
@@ -47,7 +54,7 @@ class Padding:
     cycle: Cycle             # the padded walk (the input itself when nothing was needed)
     dwell: np.ndarray        # (L,) seconds per step
     unsafe: tuple[int, ...]  # team sizes of ``ks`` the result does not hold (empty: done)
-    evaluations: int         # walk_meetings calls made
+    evaluations: int         # walk_conflicts calls made
 
 
 def padded(cycle: Cycle, move: np.ndarray, dwell: np.ndarray) -> Cycle:
@@ -100,34 +107,36 @@ def pad_walk(cycle: Cycle, ks, width: int, seed: int = 0,
     # JITTERS patterns per total)
     base = np.where(once if once.any() else np.ones(n, dtype=bool), move, 0.0)
     weights = [base / base.sum()]
-    for _ in range(JITTERS - 1):
-        wj = base * rng.uniform(0.5, 1.5, n)
-        weights.append(wj / wj.sum())
+    for j in range(JITTERS - 1):
+        wj = base * _JITTER[j % len(_JITTER)](rng, n)
+        weights.append(wj / wj.sum() if wj.sum() > 0 else weights[0])
     unit = float(np.median(move[move > 0])) if np.any(move > 0) else 1.0
-    L = float(move.sum())
-    total, found = 0.25 * unit, None
-    while found is None and total <= (max_overhead - 1.0) * L:
+    cap = (max_overhead - 1.0) * float(move.sum())
+
+    def first_safe(total: float) -> np.ndarray | None:
+        """The first pattern that is safe for every team size at this total dwell."""
+        nonlocal bad
         for wj in weights:
-            d = total * wj
-            got = unsafe(d, bad)
+            got = unsafe(total * wj, bad)
             if not got:
-                found = d
-                break
+                return total * wj
             bad = got
-        total *= GROWTH
+        return None
+
+    # coarse scan up from a quarter step, then finer between the last miss and the hit
+    low, total, found = 0.0, 0.25 * unit, None
+    while found is None and total <= cap:
+        found = first_safe(total)
+        if found is None:
+            low, total = total, total * COARSE
     if found is None:
         return Padding(cycle, zero, tuple(sorted(unsafe(zero, stop=False))), evals)
-    d = found
-    # lower every dwell (largest first) while every team size stays safe
-    for i in np.argsort(-d, kind="stable").tolist():
-        if d[i] <= 0:
+    t = low * FINE
+    while low > 0 and t < total * (1 - 1e-9):
+        hit = first_safe(t)
+        if hit is not None:
+            found = hit
             break
-        for new in (0.0, d[i] / 2):
-            trial = d.copy()
-            trial[i] = new
-            got = unsafe(trial, bad)
-            if not got:
-                d = trial
-                break
-            bad = got
+        t *= FINE
+    d = found
     return Padding(padded(cycle, move, d), d, (), evals)
