@@ -131,10 +131,22 @@ def full_summary(plan) -> list[str]:
         f"{info['reachable_cells']} reachable free cells patrolled (stc: {info['stc_cells']}); "
         f"{info['unreachable_cells']} free cells in {info['unreachable_components']} "
         "components no robot can reach",
-        f"walk: {len(plan.cycle)} steps ({info['walk_revisits']} revisits), cost "
-        f"{plan.cycle.cost:.6g} s = {info['cost_over_lower_bound']:.4g} x lower bound "
+        f"walk: {len(plan.cycle)} steps ({info['walk_revisits']} revisits), move cost "
+        f"{plan.cycle.move_cost:.6g} s = {info['cost_over_lower_bound']:.4g} x lower bound "
         f"{info['lower_bound']:.6g} s ({info['walk_method']}; stc cycle {info['stc_cost']:.6g} s)",
-    ]
+    ] + _dwell_line(plan)
+
+
+def _dwell_line(plan) -> list[str]:
+    """The dwell padding (mjpatrol.area.dwell), when the walk has any."""
+    info = plan.info
+    if not info.get("dwell_total"):
+        return []
+    held = "every count 1.." + str(plan.k) if info["padded_for"] == "1..k" else \
+        f"{plan.k} robots only"
+    return [f"dwell: {info['dwell_total']:.6g} s of stands at {info['dwell_steps']} steps "
+            f"so that {held} meet nobody; padded cost {info['padded_cost']:.6g} s = "
+            f"{info['padded_cost'] / info['move_cost']:.4g} x the move cost"]
 
 
 def _unsafe_counts(plan) -> list[str]:

@@ -151,6 +151,7 @@ def simulate(plan, duration: float, kills=(), events=(), strategy: str = "b",
         "schema": "mjpatrol.simulate-area", "version": SCHEMA_VERSION, "engine": engine,
         "map": plan.area.name, "shape": list(plan.area.shape), "k": plan.k,
         "cycle_cost": plan.cycle.cost, "period": plan.period,
+        "move_cost": plan.cycle.move_cost, "dwell_total": plan.cycle.dwell_total,
         "patrol_start": rp.t_start_patrol, "duration": duration, "warmup": warm,
         "strategy": strategy, "seed": seed,
         "metrics": metrics.summary(log, warmup=warm),
@@ -211,7 +212,9 @@ def _text(res: dict) -> str:
     lines = [
         f"{res['engine']}: {res['k']} robots, cycle {res['cycle_cost']:.6g} s, period "
         f"{res['period']:.6g} s, patrol starts {res['patrol_start']:.6g} s, run "
-        f"{res['duration']:g} s (metrics after {res['warmup']:.6g} s)",
+        f"{res['duration']:g} s (metrics after {res['warmup']:.6g} s)"
+        + (f"; the cycle holds {res['dwell_total']:.6g} s of dwell (moves "
+           f"{res['move_cost']:.6g} s)" if res.get("dwell_total") else ""),
         f"  intervals: mean {_q(m['interval_mean'])}, max {_q(m['interval_max'])}, std "
         f"{_q(m['interval_std'])}; frequency avg {_q(m['frequency_avg'], '1/s')}, min "
         f"{_q(m['frequency_min'], '1/s')}",
