@@ -77,3 +77,26 @@ def test_dwell_is_deterministic_given_the_seed():
     pa = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
     pb = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
     assert pa == pb and pa["cycle_dwell"] == a.dwell.tolist()
+
+
+def test_placement_on_a_padded_walk_starts_the_roles_exactly():
+    """Goals may lie in a dwell (negative start wait): from T0 on, every robot enters each
+    walk step exactly when its equidistant role does (T0 + offset - phase time), and the
+    robots' stands for the start meet nobody."""
+    from mjpatrol.sim.area_scheduler import plan_run
+    from mjpatrol.sim.schedule import find_collisions, find_swaps, unrolled_offset
+
+    free, _, _ = room()
+    w = free.shape[1]
+    plan = plan_area(grid.AreaMap(free), k=12, seed=0, coverage="full")
+    assert plan.cycle.dwell is not None
+    assert min(r.start_wait for r in plan.robots) < 0      # a goal inside a dwell
+    C = plan.cycle.cost
+    rp = plan_run(plan, 4 * C)
+    t0 = rp.t_start_patrol
+    for r, tl in zip(plan.robots, rp.roles):
+        on = tl.step >= 0
+        want = t0 + unrolled_offset(plan.cycle, tl.step[on]) - r.phase_time
+        # the goal's own entry is the placement arrival; every later entry is the role's
+        np.testing.assert_allclose(tl.arrive[on][1:], want[1:], rtol=0, atol=1e-9)
+    assert find_collisions(rp.timelines, w, 4 * C) == [] == find_swaps(rp.timelines, w, 4 * C)

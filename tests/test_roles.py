@@ -243,14 +243,15 @@ def test_deaths_on_random_grids_with_dead_ends():
     """Every k -> k - 1, k = 2..7, on random grids with dead ends and 1-wide corridors
     (random directional costs on half of them), both strategies: the plan pads the walk
     for every count up to k, so the reorganization predicts no conflict and nothing meets
-    from the death on. (On 2 of these dense plans the placement phase, before the death,
-    still records collisions: a start wait and a reservation fallback; docs.) Measured
-    before padding: only deaths to a count the walk held were collision-free."""
+    from the death on; nothing meets at all unless a placement walk found no
+    collision-free plan (a reservation fallback, reported: 3 of these 35 dense plans).
+    Measured before padding: only deaths to a count the walk held were collision-free,
+    and before goals in a dwell, robots standing at their goals for the start met (4)."""
     from mjpatrol.commands.simulate_area import simulate
     from mjpatrol.errors import UserError
     from mjpatrol.sim.area_scheduler import Kill
 
-    checked = 0
+    checked = clean = 0
     for gi, (free, costs) in enumerate(random_corridor_grids(12, seed=7)):
         for k in range(2, 8):
             try:
@@ -264,17 +265,14 @@ def test_deaths_on_random_grids_with_dead_ends():
             for strategy in "ab":
                 res, rp, _ = simulate(plan, 8 * C, kills=[Kill(k // 2, death)],
                                       strategy=strategy)
-                ro = res["reorganizations"][0]
-                after = [c for c in res["collisions"] if c["time"] >= death]
-                # (b) meets nobody; (a) runs a placement again (walks, then start waits
-                # at the goal cells, < one spacing after T0), where a few of these dense
-                # plans meet (docs), but nothing meets once the survivors patrol again
-                if strategy == "a":
-                    after = [c for c in after if c["time"] >= ro["end"] + C / (k - 1)]
-                assert after == [], (gi, k, strategy)
-                assert ro["walk_conflicts"] == 0
+                assert res["reorganizations"][0]["walk_conflicts"] == 0
+                assert [c for c in res["collisions"] if c["time"] >= death] == [], \
+                    (gi, k, strategy)
+                if res["reservation"]["fallback"] == 0:
+                    assert res["collisions"] == [], (gi, k, strategy)
+                    clean += 1
                 checked += 1
-    assert checked >= 60
+    assert checked >= 60 and clean >= checked - 6
 
 
 def test_exchange_is_the_identity_on_stc_cycles():

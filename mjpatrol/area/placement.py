@@ -248,11 +248,18 @@ def phase_candidates(offsets: np.ndarray, length: float, k: int, bw: float | str
     return phase[keep]
 
 
-def goal_cells(offsets: np.ndarray, length: float, k: int, phases: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def goal_cells(offsets: np.ndarray, length: float, k: int, phases: np.ndarray,
+               dwell: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each phase and slot j: position tau = phase + j P, its goal cell (first cycle
     index with offset >= tau, wrapping to 0) and the wait ``offset(goal) - tau`` (mod length).
-    Returns ``(tau, goal, wait)``, each ``(n_phases, k)``."""
+    Returns ``(tau, goal, wait)``, each ``(n_phases, k)``.
+
+    ``dwell`` (a padded walk, :mod:`mjpatrol.area.dwell`): where tau falls in a step's
+    dwell (its role stands there at the start), the goal is that step and the wait
+    ``offset(goal) - tau`` is negative (the robot leaves once the rest of the dwell is
+    stood), so that no robot holds a cell its role only enters later (where another robot
+    may pass first: a long dwell at a dead-end tip, with the robot at the tip's
+    junction). Without dwell every goal and wait is as before."""
     offsets = np.asarray(offsets, dtype=float)
     n = offsets.size
     tol = 1e-9 * max(length, 1.0)
@@ -260,8 +267,14 @@ def goal_cells(offsets: np.ndarray, length: float, k: int, phases: np.ndarray
     goal = np.searchsorted(offsets, tau - tol, side="left")
     wrap = goal >= n
     goal[wrap] = 0
-    wait = offsets[goal] - tau + np.where(wrap, length, 0.0)
-    return tau, goal, np.maximum(wait, 0.0)
+    wait = np.maximum(offsets[goal] - tau + np.where(wrap, length, 0.0), 0.0)
+    if dwell is not None:
+        cur = np.clip(np.searchsorted(offsets, tau + tol, side="right") - 1, 0, n - 1)
+        into = tau - offsets[cur]
+        standing = (dwell[cur] > 0) & (into > tol) & (into <= dwell[cur] + tol)
+        goal = np.where(standing, cur, goal)
+        wait = np.where(standing, -into, wait)
+    return tau, goal, wait
 
 
 @dataclass(frozen=True)
@@ -278,7 +291,8 @@ class Initialization:
 
 
 def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
-                   bw: float | str, progress=None, cells: np.ndarray | None = None
+                   bw: float | str, progress=None, cells: np.ndarray | None = None,
+                   exclude: set[int] | None = None, dwell: np.ndarray | None = None
                    ) -> tuple[int, np.ndarray, Assignment, np.ndarray, np.ndarray, int, int]:
     """Solve Min_Path_Match on a robot x cycle-cell distance matrix ``dist`` (k, L).
 
@@ -288,9 +302,11 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
     ``cells`` (the cell of each cycle index; a covering walk repeats cells): phases that
     would give two robots one goal *cell* (two entries of a revisited cell) are skipped
     while any phase keeps them apart — two robots cannot wait in one cell for the start.
+    ``exclude``: phase indices skipped likewise (:func:`initialization`: starts that meet).
+    ``dwell``: a padded walk's stands (:func:`goal_cells`).
     """
     phases = phase_candidates(offsets, length, k, bw)
-    tau, goals, wait = goal_cells(offsets, length, k, phases)
+    tau, goals, wait = goal_cells(offsets, length, k, phases, dwell)
     nearest = dist.min(axis=0)  # per cycle cell: the closest robot's distance
     lower = nearest[goals].max(axis=1)  # no rotation beats its farthest-from-everyone slot
     if cells is not None and k > 1:
@@ -298,6 +314,11 @@ def min_path_match(dist: np.ndarray, offsets: np.ndarray, length: float, k: int,
         shared = (g[:, 1:] == g[:, :-1]).any(axis=1)
         if not shared.all():
             lower = np.where(shared, np.inf, lower)
+    if exclude:
+        out = np.zeros(lower.size, dtype=bool)
+        out[list(exclude)] = True
+        if not (out | ~np.isfinite(lower)).all():
+            lower = np.where(out, np.inf, lower)
     best: tuple[float, float, int] = (np.inf, np.inf, -1)
     best_assign: Assignment | None = None
     evaluated = 0
@@ -384,9 +405,22 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
                         f"give --bw >= {length / k / 1e7:.3g} or --bw exact")
     if progress is not None:
         progress("placement: phases", 0.0)
-    p, phases, a, goals, tw, n_ph, n_ev = min_path_match(
-        dist, offsets, length, k, bw, progress,
-        cells=cyc_ids if cycle.direction == "walk" else None)
+    walk = cycle.direction == "walk"
+    exclude: set[int] = set()
+    first = None
+    for _ in range(START_TRIES if walk and k > 1 else 1):
+        got = min_path_match(dist, offsets, length, k, bw, progress,
+                             cells=cyc_ids if walk else None, exclude=exclude,
+                             dwell=cycle.dwell)
+        p, a, goals, tw = got[0], got[2], got[3], got[4]
+        first = first or got
+        if not walk or k == 1 or p in exclude or \
+                not start_meets(cycle, cyc_ids, goals[p][a.cols], tw[1][p][a.cols]):
+            break
+        exclude.add(p)
+    else:
+        got = first        # every phase tried meets at the start: the optimum (reported)
+    p, phases, a, goals, tw, n_ph, n_ev = got
     tau, wait = tw
     placements = []
     for robot in range(k):
@@ -400,6 +434,35 @@ def initialization(free: np.ndarray, costs: np.ndarray, cycle: Cycle,
     return Initialization(placements=tuple(placements), phase=float(phases[p]),
                           bottleneck=a.bottleneck, total=a.total, n_phases=n_ph,
                           n_evaluated=n_ev, bw=bw)
+
+
+#: On a covering walk, phases whose start meets someone are skipped for the next best, at
+#: most this many times (:func:`start_meets`).
+START_TRIES = 16
+
+
+def start_meets(cycle: Cycle, flat: np.ndarray, goals: np.ndarray, waits: np.ndarray
+                ) -> bool:
+    """Would robots standing at walk steps ``goals`` from before the common start T0 = 0,
+    robot j until ``waits[j]``, then following the walk, share a cell or pass each other
+    (after role exchanges) before every one of them follows the walk? A robot standing
+    at its goal holds a cell its role only enters at T0 + wait, where on a walk another
+    robot may pass (a revisited cell): the equidistant steady state after that is the
+    walk's (safe for k robots by the dwell padding, :mod:`mjpatrol.area.dwell`)."""
+    from ..sim.roles import exchange_roles
+    from ..sim.schedule import Timeline, along_cycle, find_collisions, find_swaps
+
+    t_end = float(np.max(waits)) + 2.0 * float(np.max(cycle.edge_cost))
+    tls = []
+    for j, (g, wj) in enumerate(zip(goals.tolist(), waits.tolist())):
+        tl = along_cycle(cycle, flat, j, int(g), 0.0, t_end, waits={int(g): float(wj)})
+        arrive = tl.arrive.copy()
+        arrive[0] = -1.0             # already standing there before T0
+        tls.append(Timeline(j, tl.flat, arrive, tl.depart, tl.step))
+    width = int(flat.max()) + 1
+    phys = exchange_roles(tls).timelines
+    return bool(find_collisions(phys, width, t_end, limit=1)
+                or find_swaps(phys, width, t_end, limit=1))
 
 
 def random_starts(free: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
