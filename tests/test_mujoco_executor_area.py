@@ -250,3 +250,46 @@ def test_physics_drives_robots_that_exchange_roles():
     visited = np.zeros_like(free)
     visited[tuple(log.positions[log.counts() >= 1].T)] = True
     assert (visited == reach).all()
+
+
+def test_physics_stands_still_for_a_dwell():
+    """A walk padded with dwells (mjpatrol.area.dwell: stands in the timelines' depart): the
+    physics robot stops at each dwell cell for the dwell (a hold of that length there),
+    the kinematic executor sees no collision, and every reachable cell is visited."""
+    from dataclasses import replace
+
+    from scipy import ndimage
+
+    from mjpatrol.area import dwell, walk
+    from mjpatrol.area.grid import load_map
+    from mjpatrol.area.placement import initialization
+    from mjpatrol.sim.area_scheduler import plan_run
+    from mjpatrol.sim.kinematic import execute, patrol_start
+
+    free = load_map("DIAG_labs", D).free[12:24, 20:36]
+    crop = AreaMap(free, D, (0.0, 0.0), "DIAG_labs-crop")
+    costs = np.full((4, *free.shape), 2.007)
+    plan = plan_area(crop, k=2, costs=costs, seed=0, coverage="full")
+    stands = np.zeros(len(plan.cycle))
+    at = [7, 23, 41]
+    stands[at] = 3.0
+    cyc = dwell.padded(plan.cycle, plan.cycle.edge_cost, stands)
+    assert not walk.walk_conflicts(cyc, 2, free.shape[1])
+    init = initialization(free, costs, cyc, np.array([r.start for r in plan.robots]))
+    plan = replace(plan, cycle=cyc, robots=init.placements)
+    t0 = patrol_start(plan) + max(r.start_wait for r in plan.robots)
+    T = t0 + 1.1 * plan.period
+    rp = plan_run(plan, T)
+    execute(rp.timelines, plan.cycle, free.shape, T, on_collision="raise")
+    run = run_area_plan(plan, T, timelines=rp.timelines)
+    xy = crop.cell_center(cyc.cells)
+    for i in at:
+        long = [h for h in run.holds if np.linalg.norm(np.asarray(h[1]) - xy[i]) < 1e-6
+                and h[3] - h[2] >= 3.0 - 0.05]
+        assert long, i
+    log = run.log.window(t0)
+    labels, _ = ndimage.label(free)
+    reach = labels == labels[plan.robots[0].start]
+    visited = np.zeros_like(free)
+    visited[tuple(log.positions[log.counts() >= 1].T)] = True
+    assert (visited == reach).all()
