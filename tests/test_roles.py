@@ -275,6 +275,40 @@ def test_deaths_on_random_grids_with_dead_ends():
     assert checked >= 60 and clean >= checked - 6
 
 
+def test_events_at_dead_end_tips_of_random_grids_never_collide():
+    """Events at every dead-end tip of dense random grids (k = 5, 6 on two of the grids
+    where the whole sweep refused events, docs): a relay, hold, detour or freeze is
+    executed only if it meets nobody, else the event is refused with that reason; nothing
+    meets from the event on. Before: 16 of 90 runs of the sweep collided (124 times)."""
+    from mjpatrol.area.events import Event
+    from mjpatrol.commands.simulate_area import simulate
+
+    grids = random_corridor_grids(12, seed=7)
+    refused = handled = 0
+    for gi in (1, 8):
+        free, costs = grids[gi]
+        nb = sum(np.roll(free, s, a) for s in (1, -1) for a in (0, 1))
+        tips = [tuple(int(v) for v in rc) for rc in np.argwhere(free & (nb == 1))]
+        for k in (5, 6):
+            plan = plan_area(grid.AreaMap(free), k=k, costs=costs, seed=gi, coverage="full")
+            C = plan.cycle.cost
+            for tip in tips:
+                for dur, deadline in ((C / 4, 2 * C), (C, 3 * C)):
+                    res, rp, _ = simulate(plan, 8 * C,
+                                          events=[Event(tip, dur, deadline, 2 * C + 0.5)])
+                    (e,) = res["events"]
+                    assert [c for c in res["collisions"] if c["time"] >= 2 * C] == [], \
+                        (gi, k, tip, e["outcome"])
+                    if e["outcome"] == "cannot_handle":
+                        assert "meet" in e["reason"] or "deadline" in e["reason"]
+                        assert e["handled"] == 0
+                        refused += 1
+                    else:
+                        assert e["handled"] == pytest.approx(dur)
+                        handled += 1
+    assert refused > 0 and handled > refused
+
+
 def test_exchange_is_the_identity_on_stc_cycles():
     """All robots move the same way around a cycle: nothing to exchange, deaths and events
     included, so --coverage stc runs are what they were."""
