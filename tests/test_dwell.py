@@ -100,3 +100,20 @@ def test_placement_on_a_padded_walk_starts_the_roles_exactly():
         # the goal's own entry is the placement arrival; every later entry is the role's
         np.testing.assert_allclose(tl.arrive[on][1:], want[1:], rtol=0, atol=1e-9)
     assert find_collisions(rp.timelines, w, 4 * C) == [] == find_swaps(rp.timelines, w, 4 * C)
+
+
+def test_a_failed_search_says_so():
+    """A search capped below what the room needs reports the counts it left unsafe and
+    returns the walk unchanged; where not even k can be padded (a 26-cell random grid at
+    k = 7, measured) the plan is refused with one line."""
+    from mjpatrol.errors import UserError
+
+    free, _, cyc = room()
+    pad = dwell.pad_walk(cyc, range(1, 13), free.shape[1], seed=0, max_overhead=1.05)
+    assert pad.unsafe and set(pad.unsafe) <= {10, 11, 12} and pad.cycle is cyc
+    assert set(pad.unsafe) == {k for k in range(1, 13) if walk.walk_conflicts(cyc, k,
+                                                                             free.shape[1])}
+    grids = random_corridor_grids(12, seed=7)
+    free, costs = grids[8]
+    with pytest.raises(UserError, match="no dwell padding"):
+        plan_area(grid.AreaMap(free), k=7, costs=costs, seed=8, coverage="full")
