@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .types import Cycle
-from .walk import role_conflicts, walk_conflicts, walk_meetings  # noqa: F401
+from .walk import role_conflicts, walk_conflicts
 
 #: The dwell scan's totals: the walk's median move cost times 0.25 * COARSE**j, then
 #: from the last total that failed up by FINE steps.

@@ -112,6 +112,8 @@ class RobotPlacement:
         start_wait: ``cycle_time - phase_time`` (mod cycle cost), >= 0: at the common patrol
             start T0 the robot stands at its goal cell and waits ``start_wait`` seconds
             before following the cycle; then all robots are exactly cycle_cost / k apart.
+            Negative on a walk with dwell where ``phase_time`` falls in the goal's dwell
+            (the robot leaves ``dwell[goal] + start_wait`` after T0).
     """
 
     robot: int
