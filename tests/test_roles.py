@@ -244,7 +244,7 @@ def test_deaths_on_random_grids_with_dead_ends():
     (random directional costs on half of them), both strategies: the plan pads the walk
     for every count up to k, so the reorganization predicts no conflict and nothing meets
     from the death on; nothing meets at all unless a placement walk found no
-    collision-free plan (a reservation fallback, reported: 3 of these 35 dense plans).
+    collision-free plan (a reservation fallback, reported: 2 of these 35 dense plans).
     Measured before padding: only deaths to a count the walk held were collision-free,
     and before goals in a dwell, robots standing at their goals for the start met (4)."""
     from mjpatrol.commands.simulate_area import simulate

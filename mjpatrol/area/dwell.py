@@ -19,8 +19,10 @@ padding returned as safe is safe. What is heuristic: the search. It pads only th
 of cells the walk enters once, each by a share of a total dwell (its move cost's share,
 times a seeded jitter: JITTERS patterns, the first unjittered), and scans the total up
 from a quarter of the median step by factors of COARSE, then from the last total that
-failed up by FINE; the first safe pattern is taken. Single dwells do not work: on the
-dead-end room every dwell at one step makes some safe team size unsafe (measured, docs).
+failed up by FINE; the first safe pattern is taken, then POLISH seeded random patterns
+at random totals between half and all of the best so far replace it where safe. Single
+dwells do not work: on the dead-end room every dwell at one step makes some safe team
+size unsafe (measured, docs).
 A walk that is already safe gets no dwell (``pad_walk`` returns it unchanged).
 """
 
@@ -39,6 +41,8 @@ COARSE = 1.1
 FINE = 1.03
 #: Dwell patterns tried per total (the first unjittered, then the jitters in turn).
 JITTERS = 8
+#: Random tries below the scan's total (module docstring).
+POLISH = 100
 #: Seeded jitters of the pattern: no kind was best on every walk measured (docs).
 _JITTER = (lambda rng, n: rng.uniform(0.5, 1.5, n),
            lambda rng, n: rng.exponential(1.0, n),
@@ -139,4 +143,15 @@ def pad_walk(cycle: Cycle, ks, width: int, seed: int = 0,
             break
         t *= FINE
     d = found
+    # polish: random patterns at random totals below the best found (seeded, a fixed
+    # number of tries): a lower total that is safe replaces it
+    best = float(d.sum())
+    for j in range(POLISH):
+        t = best * rng.uniform(0.5, 1.0)
+        wj = base * _JITTER[j % len(_JITTER)](rng, n)
+        if wj.sum() <= 0:
+            continue
+        trial = t * wj / wj.sum()
+        if not unsafe(trial, bad):
+            d, best = trial, t
     return Padding(padded(cycle, move, d), d, (), evals)

@@ -223,7 +223,8 @@ def _text(res: dict) -> str:
         f"{_q(m['idleness_time_max'])}",
     ]
     for r in res["reorganizations"]:
-        lines.append(f"  death of robot {r['robot']} at {r['time']:.6g} s ({r['strategy']}): "
+        how = r["strategy"] + (", its waits would meet: a" if r.get("fallback_a") else "")
+        lines.append(f"  death of robot {r['robot']} at {r['time']:.6g} s ({how}): "
                      f"{r['survivors']} left, equidistant after {r['duration']:.6g} s "
                      f"(Lemma 6 bound {r['bound']:.6g} s)")
     for e in res["events"]:

@@ -86,11 +86,15 @@ class Reorganization:
     interrupted: bool = False
     spacing_error_before: float = 0.0
     walk_conflicts: int = 0
+    #: strategy (b) on a walk whose every wait placement would meet someone on the way:
+    #: Initialization was run again instead (strategy a), which meets nobody
+    fallback_a: bool = False
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in (
             "robot", "time", "strategy", "survivors", "duration", "end", "bound",
-            "optimal_wait", "interrupted", "spacing_error_before", "walk_conflicts")}
+            "optimal_wait", "interrupted", "spacing_error_before", "walk_conflicts",
+            "fallback_a")}
 
 
 @dataclass
@@ -209,6 +213,7 @@ class AreaScheduler:
         self._renamed = -math.inf          # handlers before this are physical already
         self._keep: set = set()            # stands the commits at _keep_t keep
         self._keep_t = -math.inf
+        self._respace_met = None           # respace(): the committed state, if it met
 
     def _count(self, n_walks: int, got) -> None:
         r = self.reservation
@@ -319,6 +324,7 @@ class AreaScheduler:
             waits, d_star = respace_waits(x, self.C)
         tol = 1e-9 * max(self.C, 1.0)
         saved = self._save()
+        self._respace_met = None
         variants = RESPACE_VARIANTS if self._single is not None else ((False, 1),)
         first = None
         for shift, parts in variants:
@@ -342,6 +348,7 @@ class AreaScheduler:
                 first = self._save(), end
         # every variant meets someone: keep the waits at the committed cells (reported)
         self._restore(first[0])
+        self._respace_met = saved
         return first[1], d_star
 
     def wait_step(self, m: int, before: int | None = None) -> int:
@@ -424,6 +431,19 @@ class AreaScheduler:
         if self.strategy == "b" or len(ids) <= 1:
             end, d_star = self.respace(t)
             reorg.optimal_wait = d_star
+            if self._respace_met is not None:
+                # on a walk every placement of the waits meets someone on the way: run
+                # Initialization again (strategy a) instead if that meets nobody
+                waited = self._save()
+                reservation = {k: (list(v) if isinstance(v, list) else v)
+                               for k, v in self.reservation.items()}
+                self._restore(self._respace_met)
+                end_a = self._reinitialize(ids, t)
+                if self._meets_anyone(t, end_a + self.C / len(ids)):
+                    self._restore(waited)
+                    self.reservation = reservation
+                else:
+                    end, reorg.fallback_a = end_a, True
         else:
             end = self._reinitialize(ids, t)
         reorg.end = end
