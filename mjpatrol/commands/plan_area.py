@@ -142,10 +142,10 @@ def _dwell_line(plan) -> list[str]:
     info = plan.info
     if not info.get("dwell_total"):
         return []
-    held = "every count 1.." + str(plan.k) if info["padded_for"] == "1..k" else \
-        f"{plan.k} robots only"
+    held = f"no team of 1..{plan.k} robots meets (deaths included)" \
+        if info["padded_for"] == "1..k" else f"{plan.k} robots never meet (fewer may)"
     return [f"dwell: {info['dwell_total']:.6g} s of stands at {info['dwell_steps']} steps "
-            f"so that {held} meet nobody; padded cost {info['padded_cost']:.6g} s = "
+            f"so that {held}; padded cost {info['padded_cost']:.6g} s = "
             f"{info['padded_cost'] / info['move_cost']:.4g} x the move cost"]
 
 
