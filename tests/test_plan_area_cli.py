@@ -132,3 +132,31 @@ def test_same_seed_same_plan():
     c = to_json(plan_area(amap, k=3, seed=8))
     assert a == b
     assert [r["start"] for r in a["robots"]] != [r["start"] for r in c["robots"]]
+
+
+def test_a_padded_walk_reports_its_dwell(tmp_path):
+    """DIAG_labs at D = 1 m: 6 robots would cross at a junction on the unpadded walk, so
+    the plan pads it (docs/area-planner.md, dwell padding): the JSON carries the dwell per
+    step, the edge costs are move + dwell, the move cost is what is compared with the
+    bound, the period is the padded cost / k; the summary prints the dwell line."""
+    from mjpatrol.area import walk
+
+    out = cli("DIAG_labs", "-D", "1.0", "-k", "6", "--json", str(tmp_path / "p.json"))
+    assert out.returncode == 0, out.stderr
+    plan = json.loads((tmp_path / "p.json").read_text())
+    info = plan["info"]
+    dwell = np.array(plan["cycle_dwell"])
+    edge = np.array(plan["cycle_edge_cost"])
+    assert info["padded_for"] == "1..k" and info["safe_robot_counts"] == [1, 2, 3, 4, 5, 6]
+    assert dwell.shape == edge.shape and (dwell >= 0).all() and dwell.sum() > 0
+    raw = plan_area(load_map("DIAG_labs", 1.0), k=1, seed=0, coverage="full").cycle
+    assert walk.walk_conflicts(raw, 6, load_map("DIAG_labs", 1.0).shape[1])
+    np.testing.assert_allclose(edge - dwell, raw.edge_cost, atol=1e-12)   # uniform 1 s
+    assert info["move_cost"] == pytest.approx(raw.cost)
+    assert info["dwell_total"] == pytest.approx(dwell.sum())
+    assert plan["cycle_cost"] == pytest.approx(info["padded_cost"]) == \
+        pytest.approx(raw.cost + dwell.sum())
+    assert plan["period"] == pytest.approx(plan["cycle_cost"] / 6)
+    assert info["cost_over_lower_bound"] == pytest.approx(raw.cost / info["lower_bound"])
+    text = cli("DIAG_labs", "-D", "1.0", "-k", "6")
+    assert text.returncode == 0 and "dwell:" in text.stdout and "1..6" in text.stdout
