@@ -72,11 +72,13 @@ def test_dwell_is_deterministic_given_the_seed():
     free, _, cyc = room()
     w = free.shape[1]
     a = dwell.pad_walk(cyc, range(1, 13), w, seed=3)
-    b = dwell.pad_walk(cyc, range(1, 13), w, seed=3)
-    np.testing.assert_array_equal(a.dwell, b.dwell)
     pa = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
     pb = to_json(plan_area(grid.AreaMap(free), k=12, seed=3, coverage="full"))
     assert pa == pb and pa["cycle_dwell"] == a.dwell.tolist()
+    # another seed, another (safe) padding
+    c = dwell.pad_walk(cyc, range(1, 13), w, seed=4)
+    assert c.unsafe == () and not np.array_equal(a.dwell, c.dwell)
+    assert not any(walk.walk_conflicts(c.cycle, k, w) for k in range(1, 13))
 
 
 def test_placement_on_a_padded_walk_starts_the_roles_exactly():

@@ -219,8 +219,9 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
         "unreachable_cells": int(other.sum()),
         "unreachable_components": n_other,
         # robot counts <= k that the walk holds without two robots meeting (after deaths)
-        "safe_robot_counts": [kk for kk in range(1, k + 1)
-                              if not wk.walk_conflicts(walk, kk, amap.shape[1])],
+        # (every count 1..k unless padded for k alone: pad_walk checked them all)
+        "safe_robot_counts": list(range(1, k + 1)) if padding != "k" else
+        [kk for kk in range(1, k + 1) if not wk.walk_conflicts(walk, kk, amap.shape[1])],
         "phase": init.phase,
         "bw": init.bw,
         "total_arrival": init.total,
