@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .types import Cycle
-from .walk import role_conflicts, walk_conflicts
+from .walk import walk_conflicts
 
 #: The dwell scan's totals: the walk's median move cost times 0.25 * COARSE**j, then
 #: from the last total that failed up by FINE steps.
@@ -58,7 +58,7 @@ class Padding:
     cycle: Cycle             # the padded walk (the input itself when nothing was needed)
     dwell: np.ndarray        # (L,) seconds per step
     unsafe: tuple[int, ...]  # team sizes of ``ks`` the result does not hold (empty: done)
-    evaluations: int         # walk_conflicts calls made
+    evaluations: int         # walk_conflicts calls made (each runs role_conflicts first)
 
 
 def padded(cycle: Cycle, move: np.ndarray, dwell: np.ndarray) -> Cycle:
@@ -91,12 +91,11 @@ def pad_walk(cycle: Cycle, ks, width: int, seed: int = 0,
         cyc = padded(cycle, move, d)
         out = []
         for k in (first or []) + [k for k in ks if k not in (first or [])]:
-            if role_conflicts(cyc, k, width):
-                evals += 1
-                if walk_conflicts(cyc, k, width):
-                    out.append(k)
-                    if stop:
-                        break
+            evals += 1
+            if walk_conflicts(cyc, k, width):   # (role_conflicts first: cheap when none)
+                out.append(k)
+                if stop:
+                    break
         return out
 
     zero = np.zeros(n)
