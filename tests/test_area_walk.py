@@ -39,8 +39,9 @@ def flood(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
 
 
 def check_walk(cells: np.ndarray, free: np.ndarray, costs: np.ndarray,
-               edge_cost: np.ndarray) -> None:
-    """Closed, 4-connected, on free cells, each step priced at its directional cost."""
+               edge_cost: np.ndarray, dwell: np.ndarray | None = None) -> None:
+    """Closed, 4-connected, on free cells, each step priced at its directional cost plus
+    its declared dwell (mjpatrol.area.dwell; none: exactly the cost)."""
     n = len(cells)
     for i in range(n):
         (r, c), (r2, c2) = cells[i], cells[(i + 1) % n]
@@ -48,7 +49,11 @@ def check_walk(cells: np.ndarray, free: np.ndarray, costs: np.ndarray,
         if n == 1:
             continue
         d = {(-1, 0): 0, (0, 1): 1, (1, 0): 2, (0, -1): 3}[(r2 - r, c2 - c)]
-        assert edge_cost[i] == costs[d, r, c]
+        if dwell is None:
+            assert edge_cost[i] == costs[d, r, c]
+        else:
+            assert dwell[i] >= 0 and edge_cost[i] == pytest.approx(costs[d, r, c] + dwell[i],
+                                                                   rel=1e-12)
 
 
 def hills(shape: tuple[int, int], D: float) -> np.ndarray:
@@ -96,7 +101,7 @@ def test_full_on_random_grids_covers_the_component():
             continue
         reach = flood(free, plan.robots[0].start)
         assert (plan.covered == reach).all()
-        check_walk(plan.cycle.cells, free, costs, plan.cycle.edge_cost)
+        check_walk(plan.cycle.cells, free, costs, plan.cycle.edge_cost, plan.cycle.dwell)
 
 
 def _has_block(free: np.ndarray) -> bool:

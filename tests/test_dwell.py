@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_area_walk import dead_end_map
+from test_area_walk import check_walk, dead_end_map
 from test_roles import check_walk_for_every_k, random_corridor_grids
 
 from mjpatrol.area import dwell, grid, walk
@@ -20,6 +20,14 @@ def room():
     return free, uniform_costs(free.shape), cyc
 
 
+def free_of(cyc, w):
+    """The cells of the walk as a free mask (enough for check_walk)."""
+    h = int(cyc.cells[:, 0].max()) + 1
+    free = np.zeros((h, w), dtype=bool)
+    free[cyc.cells[:, 0], cyc.cells[:, 1]] = True
+    return free
+
+
 def check_padding(cyc, pad, costs, w, ks):
     """Every k in ks safe in the executor on the padded walk, visits = cell_intervals,
     worst interval L'/k, moves priced at the move cost (the dwell stands)."""
@@ -27,6 +35,8 @@ def check_padding(cyc, pad, costs, w, ks):
     assert pad.unsafe == ()
     assert (pad.dwell >= 0).all()
     np.testing.assert_allclose(dwell.move_costs(p), cyc.edge_cost, atol=1e-12)
+    if p.dwell is not None:    # legal under the costs: each step its move plus its dwell
+        check_walk(p.cells, free_of(p, w), costs, p.edge_cost, p.dwell)
     assert p.cost == pytest.approx(cyc.cost + pad.dwell.sum())
     # check_walk_for_every_k: exchanged timelines, find_collisions + find_swaps over
     # laps 1..3, each cell's measured gaps = cell_intervals to 1e-9; legal moves
