@@ -313,6 +313,7 @@ class AreaScheduler:
         committed cells.
         """
         ids = self.alive()
+        self._respace_met = None
         for i in ids:
             self.commit(i, t)
         if len(ids) <= 1:
@@ -324,7 +325,6 @@ class AreaScheduler:
             waits, d_star = respace_waits(x, self.C)
         tol = 1e-9 * max(self.C, 1.0)
         saved = self._save()
-        self._respace_met = None
         variants = RESPACE_VARIANTS if self._single is not None else ((False, 1),)
         first = None
         for shift, parts in variants:
