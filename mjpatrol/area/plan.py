@@ -155,7 +155,9 @@ def plan_full(decomp: Decomposition, costs: np.ndarray, k: int | None = None,
               starts: np.ndarray | None = None, seed: int = 0, bw=None) -> AreaPlan:
     """Full coverage (issue 13): a closed covering walk of the free component the robots
     stand in (default starts: the largest free component), grown from the STC cycle
-    (:func:`mjpatrol.area.walk.plan_walk`), then Initialization on the walk's positions.
+    (:func:`mjpatrol.area.walk.plan_walk`), padded with dwells where k equidistant robots
+    (or fewer, after deaths) would meet (:func:`pad_for_deaths`), then Initialization on
+    the walk's positions.
 
     Every other free component is reported (``info["unreachable_cells"]``), never dropped.
     Robots in several components are refused here (one walk per plan); see
