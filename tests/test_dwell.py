@@ -116,8 +116,8 @@ def test_placement_on_a_padded_walk_starts_the_roles_exactly():
 
 def test_a_failed_search_says_so():
     """A search capped below what the room needs reports the counts it left unsafe and
-    returns the walk unchanged; where not even k can be padded (a 26-cell random grid at
-    k = 7, measured) the plan is refused with one line."""
+    returns the walk unchanged; where not even k can be padded (7 robots on a 7-cell
+    random grid, measured) the plan is refused with one line."""
     from mjpatrol.errors import UserError
 
     free, _, cyc = room()
