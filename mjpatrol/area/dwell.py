@@ -99,9 +99,10 @@ def pad_walk(cycle: Cycle, ks, width: int, seed: int = 0,
         return out
 
     zero = np.zeros(n)
-    bad = unsafe(zero, stop=False)
+    kept = zero if cycle.dwell is None else cycle.dwell.astype(float)  # returned unchanged
+    bad = unsafe(kept, stop=False)
     if not bad:
-        return Padding(cycle, zero, (), evals)
+        return Padding(cycle, kept, (), evals)
     flat = cycle.cells[:, 0].astype(np.int64) * width + cycle.cells[:, 1]
     once = np.bincount(flat)[flat] == 1
     rng = np.random.default_rng(seed)
@@ -133,7 +134,7 @@ def pad_walk(cycle: Cycle, ks, width: int, seed: int = 0,
         if found is None:
             low, total = total, total * COARSE
     if found is None:
-        return Padding(cycle, zero, tuple(sorted(unsafe(zero, stop=False))), evals)
+        return Padding(cycle, kept, tuple(sorted(unsafe(kept, stop=False))), evals)
     t = low * FINE
     while low > 0 and t < total * (1 - 1e-9):
         hit = first_safe(t)
