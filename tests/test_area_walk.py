@@ -39,8 +39,9 @@ def flood(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
 
 
 def check_walk(cells: np.ndarray, free: np.ndarray, costs: np.ndarray,
-               edge_cost: np.ndarray) -> None:
-    """Closed, 4-connected, on free cells, each step priced at its directional cost."""
+               edge_cost: np.ndarray, dwell: np.ndarray | None = None) -> None:
+    """Closed, 4-connected, on free cells, each step priced at its directional cost plus
+    its declared dwell (mjpatrol.area.dwell; none: exactly the cost)."""
     n = len(cells)
     for i in range(n):
         (r, c), (r2, c2) = cells[i], cells[(i + 1) % n]
@@ -48,7 +49,11 @@ def check_walk(cells: np.ndarray, free: np.ndarray, costs: np.ndarray,
         if n == 1:
             continue
         d = {(-1, 0): 0, (0, 1): 1, (1, 0): 2, (0, -1): 3}[(r2 - r, c2 - c)]
-        assert edge_cost[i] == costs[d, r, c]
+        if dwell is None:
+            assert edge_cost[i] == costs[d, r, c]
+        else:
+            assert dwell[i] >= 0 and edge_cost[i] == pytest.approx(costs[d, r, c] + dwell[i],
+                                                                   rel=1e-12)
 
 
 def hills(shape: tuple[int, int], D: float) -> np.ndarray:
@@ -96,7 +101,7 @@ def test_full_on_random_grids_covers_the_component():
             continue
         reach = flood(free, plan.robots[0].start)
         assert (plan.covered == reach).all()
-        check_walk(plan.cycle.cells, free, costs, plan.cycle.edge_cost)
+        check_walk(plan.cycle.cells, free, costs, plan.cycle.edge_cost, plan.cycle.dwell)
 
 
 def _has_block(free: np.ndarray) -> bool:
@@ -451,15 +456,33 @@ def test_walk_conflicts_predict_the_executor():
 
 
 def test_death_to_an_unsafe_count_is_reported():
-    """12 robots are safe on the dead-end room, 11 are not (a junction beside the 1-wide
-    dead end, where no exchange helps): a death is counted and its collisions recorded."""
+    """12 robots are safe on the unpadded dead-end room walk, 11 are not (a junction beside
+    the 1-wide dead end, where no exchange helps). The plan pads the walk for every team
+    size up to 12 (mjpatrol.area.dwell), so the death 12 -> 11 meets nobody; on the
+    unpadded walk the same death is counted and its collisions recorded."""
+    from dataclasses import replace
+
+    from mjpatrol.area.placement import initialization
     from mjpatrol.commands.simulate_area import simulate
     from mjpatrol.sim.area_scheduler import Kill
 
-    plan = plan_area(grid.AreaMap(grid.pad_even(dead_end_map())), k=12, seed=0,
-                     coverage="full")
-    assert 11 not in plan.info["safe_robot_counts"] and 12 in plan.info["safe_robot_counts"]
+    free = grid.pad_even(dead_end_map())
+    w = free.shape[1]
+    raw = plan_area(grid.AreaMap(free), k=1, seed=0, coverage="full").cycle
+    assert raw.dwell is None
+    assert walk.walk_conflicts(raw, 11, w) and not walk.walk_conflicts(raw, 12, w)
+    plan = plan_area(grid.AreaMap(free), k=12, seed=0, coverage="full")
+    assert plan.info["padded_for"] == "1..k"
+    assert plan.info["safe_robot_counts"] == list(range(1, 13))
+    assert plan.cycle.move_cost == pytest.approx(raw.cost)
+    assert plan.info["padded_cost"] == pytest.approx(raw.cost + plan.info["dwell_total"])
     C = plan.cycle.cost
     res, rp, _ = simulate(plan, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
+    assert res["reorganizations"][0]["walk_conflicts"] == 0 and res["collisions"] == []
+    # the same team on the unpadded walk: predicted, and the executor sees it
+    init = initialization(free, plan.costs, raw, np.array([r.start for r in plan.robots]))
+    bare = replace(plan, cycle=raw, robots=init.placements)
+    C = raw.cost
+    res, rp, _ = simulate(bare, 8 * C, kills=[Kill(0, 3 * C + 0.3)])
     assert res["reorganizations"][0]["walk_conflicts"] > 0
-    assert res["collisions"]  # predicted, and the executor sees them
+    assert res["collisions"]
