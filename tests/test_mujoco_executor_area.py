@@ -226,7 +226,6 @@ def test_physics_drives_robots_that_exchange_roles():
     """4 robots on the full walk of the DIAG_labs crop (its 1-wide dead end needs role
     exchanges at this count; the one-cell rule refused it): the plan is collision-free,
     robots exchange roles, and the physics patrol visits every reachable cell."""
-    from scipy import ndimage
 
     from mjpatrol.area import walk
     from mjpatrol.area.grid import load_map
@@ -245,11 +244,7 @@ def test_physics_drives_robots_that_exchange_roles():
     assert rp.exchanges > 0 and not ex.swaps
     run = run_area_plan(plan, T, timelines=rp.timelines)
     log = run.log.window(t0)
-    labels, _ = ndimage.label(free)
-    reach = labels == labels[plan.robots[0].start]
-    visited = np.zeros_like(free)
-    visited[tuple(log.positions[log.counts() >= 1].T)] = True
-    assert (visited == reach).all()
+    _assert_visits_its_component(free, plan, log)
 
 
 def test_physics_stands_still_for_a_dwell():
@@ -257,8 +252,6 @@ def test_physics_stands_still_for_a_dwell():
     physics robot stops at each dwell cell for the dwell (a hold of that length there),
     the kinematic executor sees no collision, and every reachable cell is visited."""
     from dataclasses import replace
-
-    from scipy import ndimage
 
     from mjpatrol.area import dwell, walk
     from mjpatrol.area.grid import load_map
@@ -288,6 +281,13 @@ def test_physics_stands_still_for_a_dwell():
                 and h[3] - h[2] >= 3.0 - 0.05]
         assert long, i
     log = run.log.window(t0)
+    _assert_visits_its_component(free, plan, log)
+
+
+def _assert_visits_its_component(free, plan, log) -> None:
+    """Every free cell of the robots' component (an independent flood fill) was visited."""
+    from scipy import ndimage
+
     labels, _ = ndimage.label(free)
     reach = labels == labels[plan.robots[0].start]
     visited = np.zeros_like(free)
