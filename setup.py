@@ -18,10 +18,6 @@ _spec.loader.exec_module(SPEEDUPS)
 MODULES = SPEEDUPS.COMPILED
 
 
-def source(name: str) -> str:
-    return str(Path(*name.split("."))) + ".py"
-
-
 class OptionalBuildExt(build_ext):
     """build_ext that falls back to pure Python when compiling fails."""
 
@@ -31,7 +27,7 @@ class OptionalBuildExt(build_ext):
         except Exception as e:  # noqa: BLE001 - any build failure means "pure Python"
             print(f"mjpatrol: compiled speedups not built ({e}); installing pure Python")
             return
-        manifest = {m: SPEEDUPS.source_hash(HERE / source(m)) for m in MODULES}
+        manifest = {m: SPEEDUPS.source_hash(SPEEDUPS.source_path(m)) for m in MODULES}
         for root in {Path(self.build_lib), HERE} if self.inplace else {Path(self.build_lib)}:
             out = root / "mjpatrol" / "_compiled.json"
             out.parent.mkdir(parents=True, exist_ok=True)
@@ -53,7 +49,7 @@ def extensions():
         print("mjpatrol: Cython not available; installing pure Python")
         return []
     from setuptools import Extension
-    exts = [Extension(m, [source(m)]) for m in MODULES]
+    exts = [Extension(m, [str(SPEEDUPS.source_path(m).relative_to(HERE))]) for m in MODULES]
     # annotation_typing off: hints say what a value means, not its C type; C types come
     # from explicit @cython.locals only. cpow: a C double ** a C double is libm's pow, as
     # Python's float ** (else Cython goes through complex pow: other last bits). force:

@@ -70,20 +70,18 @@ def _extension(name: str) -> Path | None:
     return None
 
 
+def state(name: str) -> str:
+    """What runs for module ``name`` of :data:`COMPILED`: "compiled" (its extension),
+    "stale" (an extension whose source changed since the build: the .py runs), "pure" (no
+    extension, or ``MJPATROL_PURE=1``)."""
+    if _extension(name) is None or os.environ.get(PURE_ENV) == "1":
+        return "pure"
+    return "compiled" if _built().get(name) == source_hash(source_path(name)) else "stale"
+
+
 def status() -> dict[str, str]:
-    """Per module of :data:`COMPILED`: "compiled" (the extension runs), "stale" (an
-    extension exists but its source changed since: the .py runs), "pure" (no extension,
-    or ``MJPATROL_PURE=1``)."""
-    built, pure = _built(), os.environ.get(PURE_ENV) == "1"
-    out = {}
-    for name in COMPILED:
-        if _extension(name) is None or pure:
-            out[name] = "pure"
-        elif built.get(name) != source_hash(source_path(name)):
-            out[name] = "stale"
-        else:
-            out[name] = "compiled"
-    return out
+    """:func:`state` of every module of :data:`COMPILED`."""
+    return {name: state(name) for name in COMPILED}
 
 
 def in_use() -> bool:
@@ -94,22 +92,21 @@ def in_use() -> bool:
 class StaleGuard:
     """A meta-path finder that sends a compiled module's import to its ``.py`` source
     when the extension is stale or ``MJPATROL_PURE=1`` (else it lets the normal finders
-    import the extension)."""
+    import the extension, or the .py where there is none)."""
 
     _warned = False
 
     def find_spec(self, name, path=None, target=None):
         if name not in COMPILED or _extension(name) is None:
             return None
-        src = source_path(name)
-        if os.environ.get(PURE_ENV) != "1":
-            if _built().get(name) == source_hash(src):
-                return None
-            if not StaleGuard._warned:
-                StaleGuard._warned = True
-                print(f"mjpatrol: the compiled {name} does not match its source; running "
-                      "the pure-Python code (rebuild with: pip install -e .)", file=sys.stderr)
-        return importlib.util.spec_from_file_location(name, src)
+        st = state(name)
+        if st == "compiled":
+            return None
+        if st == "stale" and not StaleGuard._warned:
+            StaleGuard._warned = True
+            print(f"mjpatrol: the compiled {name} does not match its source; running "
+                  "the pure-Python code (rebuild with: pip install -e .)", file=sys.stderr)
+        return importlib.util.spec_from_file_location(name, source_path(name))
 
 
 def install() -> None:

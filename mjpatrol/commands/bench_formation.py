@@ -29,6 +29,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
+import sys
 import time
 
 from .benchtime import best_times, load_average, row
@@ -81,12 +84,8 @@ def bare_motion(n: int, steps: int, dt: float = 0.1, tau: float = 0.182) -> None
 
 def kinematic_section(args: argparse.Namespace) -> bool:
     """Print the kinematic rows; True when every target passed."""
-    from ..formation.course import parse_course
-    from ..formation.shape import triangle
-    from ..sim.formation_kinematic import run_formation_kinematic
+    from .. import _speedups
 
-    f = triangle()
-    course = parse_course("turn:30")
     T = args.duration
     steps = int(round(T / 0.1))
     print(f"kinematic formation engine: triangle (3 robots), course turn:30, {T:g} s "
@@ -96,16 +95,13 @@ def kinematic_section(args: argparse.Namespace) -> bool:
     print(_row("bare motion of 3 unicycles (baseline)", f"{T / w_bare:.0f}x", "1.00x", "-",
                None))
     ok = True
-    from .. import _speedups
-
     state = _speedups.status()
     n_c = sum(v == "compiled" for v in state.values())
     print(f"compiled speedups (mjpatrol/_speedups.py): {n_c} of {len(state)} modules compiled"
           + ("" if n_c == len(state) else
              f"; pure Python: {', '.join(k for k, v in state.items() if v != 'compiled')}"))
     for ctl in ("visual", "communication", "multiplexing", "fusing", "adaptive"):
-        w, c = best_times(lambda ctl=ctl: run_formation_kinematic(f, course, ctl, T, noise=20.0,
-                                                              seed=0), args.repeat)
+        w, c = kinematic_times(ctl, T, args.repeat)
         target = ctl == "visual"
         passed = T / c >= KINEMATIC_TARGET if target else None
         print(_row(f"{ctl}: 3 robots + camera, wall", f"{T / w:.0f}x",
@@ -125,35 +121,29 @@ def kinematic_section(args: argparse.Namespace) -> bool:
     return ok
 
 
-_PURE_TIMER = """
-import sys, time
-from mjpatrol.formation.course import parse_course
-from mjpatrol.formation.shape import triangle
-from mjpatrol.sim.formation_kinematic import run_formation_kinematic
-from mjpatrol import _speedups
-assert not any(v == "compiled" for v in _speedups.status().values())
-ctl, T, repeat = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
-f, course = triangle(), parse_course("turn:30")
-wall = cpu = float("inf")
-for _ in range(repeat):
-    t0, c0 = time.perf_counter(), time.process_time()
-    run_formation_kinematic(f, course, ctl, T, noise=20.0, seed=0)
-    wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
-print(wall, cpu)
-"""
+def kinematic_times(ctl: str, T: float, repeat: int) -> tuple[float, float]:
+    """Best (wall, CPU) seconds of the bench's kinematic run: the triangle on turn:30,
+    noise 20 %, seed 0, ``T`` s, controller ``ctl``."""
+    from ..formation.course import parse_course
+    from ..formation.shape import triangle
+    from ..sim.formation_kinematic import run_formation_kinematic
+
+    f, course = triangle(), parse_course("turn:30")
+    return best_times(lambda: run_formation_kinematic(f, course, ctl, T, noise=20.0, seed=0),
+                      repeat)
 
 
 def pure_python_times(ctl: str, T: float, repeat: int) -> tuple[float, float]:
-    """Best (wall, CPU) seconds of the kinematic run in a fresh interpreter with
-    ``MJPATROL_PURE=1`` (the compiled modules' .py sources)."""
-    import os
-    import subprocess
-    import sys
-
+    """:func:`kinematic_times` in a fresh interpreter with ``MJPATROL_PURE=1`` (the
+    compiled modules' .py sources)."""
     from .. import _speedups
 
+    code = ("import sys; from mjpatrol import _speedups; "
+            "from mjpatrol.commands.bench_formation import kinematic_times; "
+            "assert not _speedups.in_use(); "
+            "print(*kinematic_times(sys.argv[1], float(sys.argv[2]), int(sys.argv[3])))")
     env = dict(os.environ, **{_speedups.PURE_ENV: "1"})
-    out = subprocess.run([sys.executable, "-c", _PURE_TIMER, ctl, repr(T), str(repeat)],
+    out = subprocess.run([sys.executable, "-c", code, ctl, repr(T), str(repeat)],
                          env=env, capture_output=True, text=True, check=True)
     wall, cpu = out.stdout.split()
     return float(wall), float(cpu)

@@ -32,16 +32,15 @@ from __future__ import annotations
 import functools
 import math
 from array import array
+from dataclasses import dataclass, field
 
 import cython
+import numpy as np
 
 if cython.compiled:  # libm itself, as math's own (the same numbers for finite input)
     from cython.cimports.libc.math import atan, atan2, cos, sin, sqrt
 else:
     from math import atan, atan2, cos, sin, sqrt
-from dataclasses import dataclass, field
-
-import numpy as np
 
 from ..fence.bus import Bus
 from ..formation.course import Circle, Course, ray_cast
