@@ -45,7 +45,6 @@ import numpy as np
 from gymnasium import spaces
 
 from mjpatrol.core.errors import UserError
-from mjpatrol.formation.control.comm import Broadcasting
 from mjpatrol.formation.control.names import CONTROLLERS
 from mjpatrol.formation.courses import course_names, footprint, load_course
 from mjpatrol.formation.interface import DEFAULT_LIMITS, IR_RANGES, ODOM, Command, Observation
@@ -269,11 +268,7 @@ class FormationRun:
     def _wrap(self, robot: int, controller: Any) -> Any:
         if robot not in self.agents:
             return controller
-        agent = _Agent(robot, self)
-        if isinstance(controller, Broadcasting):  # an anchor broadcasts on
-            controller.inner = agent
-            return controller
-        return agent
+        return _Agent(robot, self)  # build_team wraps it to broadcast, as every robot
 
     def _take(self, tick: Tick) -> tuple[dict[int, dict[str, np.ndarray]], dict[int, float]]:
         self.k, self.t = tick.k, tick.t

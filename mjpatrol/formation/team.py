@@ -2,9 +2,11 @@
 
 :func:`build_team` returns one controller per robot id (index = id): the leader's
 :class:`~mjpatrol.formation.control.leader.LeaderController`, each follower's controller from
-:func:`~mjpatrol.formation.control.followers.make_follower`, and every anchor wrapped in
-:class:`~mjpatrol.formation.control.comm.Broadcasting` (the leader, and a follower that another
-follower keeps its place to). Both engines call ``team[i].step(t, obs_i)`` identically.
+:func:`~mjpatrol.formation.control.followers.make_follower`, and every robot wrapped in
+:class:`~mjpatrol.formation.control.comm.Broadcasting`, outermost: it sends its own odometry.
+An anchor's broadcast drives its followers (§9.2.1); a follower's lets its teammates predict
+where it walks, a step-around's sidestep included, so that their IR avoidance can tell it
+from an obstacle (issue 22). Both engines call ``team[i].step(t, obs_i)`` identically.
 """
 
 from __future__ import annotations
@@ -45,9 +47,9 @@ def build_team(
     team[formation.leader] = LeaderController(route, params.get("limits", DEFAULT_LIMITS))
     for s in formation.slots:
         team[s.robot] = make_follower(controller, s, poses[s.robot], **params)
-    for a in formation.anchors():
-        team[a] = Broadcasting(team[a], Broadcaster(bus.port(a), broadcast_period))
     if wrap_follower is not None:
         for s in formation.slots:
             team[s.robot] = wrap_follower(s.robot, team[s.robot])
-    return team
+    # outermost, so that a follower sends the odometry it has, not the pose a step-around
+    # shows its inner controller (shifted by the offset)
+    return [Broadcasting(c, Broadcaster(bus.port(r), broadcast_period)) for r, c in enumerate(team)]

@@ -77,6 +77,7 @@ OBSTACLE_METRICS = (
     "swerve_max",
     "swerve_planned",
     "avoid_on_robot",
+    "avoid_on_robot_fallen",
 )
 PRECISION_METRICS = (
     "mean_abs_error",
@@ -302,16 +303,24 @@ def _diagnostics(doc: dict) -> dict[str, float | None]:
     }
 
 
-def avoid_on_robot(trial: Trial) -> int:
+def avoid_on_robot(trial: Trial) -> tuple[int, int]:
     """Step-arounds triggered by an IR return off a robot rather than an obstacle (ground
-    truth of the triggering reading: issue 22, must be 0)."""
+    truth of the triggering reading: issue 22, must be 0), as (by an upright robot, by a
+    robot lying fallen). A fallen robot is not scored as in formation, so what it "steps
+    around" is counted apart (its rangers look along the floor or at the sky)."""
     dt = trial.log.dt
+    fallen = trial.log.fallen
     off_robot = {(round(t / dt), r, ranger) for t, r, ranger, _ in trial.log.ir_on_robot}
-    return sum(
-        (round(t / dt), robot, ranger) in off_robot
-        for robot, w in trial.wrapped.items()
-        for t, ranger in w.triggers
-    )
+    upright = lying = 0
+    for robot, w in trial.wrapped.items():
+        for t, ranger in w.triggers:
+            k = round(t / dt)
+            if (k, robot, ranger) in off_robot:
+                if fallen is not None and fallen[robot, min(k, fallen.shape[1] - 1)]:
+                    lying += 1
+                else:
+                    upright += 1
+    return upright, lying
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -412,7 +421,9 @@ def obstacle_trial(
         "swerve_max": float(np.abs(trial.true[trial.leader, :, 1]).max()),
         # the largest sideways shift of its line that the leader planned (its own belief)
         "swerve_planned": doc["leader"]["swerve_max"],
-        "avoid_on_robot": avoid_on_robot(trial),
+        **dict(
+            zip(("avoid_on_robot", "avoid_on_robot_fallen"), avoid_on_robot(trial), strict=True)
+        ),
     }
 
 

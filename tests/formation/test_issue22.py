@@ -307,3 +307,70 @@ def test_the_motion_test_waits_until_a_teammate_has_walked_off_its_footprint():
     assert st.static(need + 0.02, 1.08, 0.3, [v])  # 0.08 m from the first: static
     # 0.16 m from the first return, 0.08 m from the one found still: the same surface
     assert st.static(need + 0.03, 1.16, 0.3, [v])
+
+
+# -- every robot broadcasts; the other follower is predicted from its own broadcast -------
+def test_every_robot_broadcasts_the_odometry_it_has_not_the_pose_a_step_around_shows():
+    """A follower's broadcast is its own odometry pose, though its step-around shifts the
+    pose its inner controller sees by the offset (the broadcast wraps outermost)."""
+    from mjpatrol.core.bus import Bus
+    from mjpatrol.formation.control.avoid import AvoidingController
+    from mjpatrol.formation.team import build_team
+
+    bus = Bus(TRI.n)
+    route = parse_route("straight", 0.15)
+    team = build_team(
+        TRI, route, "communication", bus, wrap_follower=lambda r, c: AvoidingController(c, 1)
+    )
+    step_around = team[1].inner.avoid
+    step_around.state, step_around.side, step_around.y_hi = "avoid", 1, 0.1  # offset 0.4 m
+    assert step_around.offset() > 0.3
+    pose = (0.3, 0.36, 0.05)
+    team[1].step(0.0, Observation(0.0, pose, twist=(0.15, 0.0)))
+    sent = [m for _, _, m in bus.due(0.0)]
+    assert {m.sender for m in sent} == {1} and sent[0].payload[:3] == pose
+
+
+def _walk_beside(mates: tuple[Message, ...], dt=0.1, v=0.15, t_end=10.0):
+    """A left follower walking +x at ``v``; its anchor broadcasts 1.2 m to the left (no
+    prediction covers the follower's line), a body keeps 0.5 m ahead on its line; the
+    extra broadcasts ``mates(t, x)``. Returns the wrapper."""
+    from mjpatrol.formation.control.avoid import AvoidingController
+
+    w = AvoidingController(make_follower("communication", TRI.slot_of(1), (0.0, 0.0, 0.0)), 1)
+    t = 0.0
+    while t < t_end:
+        x = v * t
+        msgs = (Message(0, ODOM, 0, math.nan, t, (x + 0.52, 1.2, 0.0, v, 0.0)), *mates(t, x))
+        ir = (math.inf, 0.5 - 0.16, math.inf)
+        w.step(t, Observation(t, (x, 0.0, 0.0), twist=(v, 0.0), ir=ir, messages=msgs))
+        t = round(t + dt, 9)
+    return w
+
+
+def test_a_return_on_the_other_followers_broadcast_pose_is_that_follower():
+    """The other follower off its slot, just ahead on this follower's line (after its own
+    step-around, say): without its broadcast the return is an obstacle; with it, the
+    return lies on its predicted body and triggers nothing."""
+    assert len(_walk_beside(lambda t, x: ()).triggers) == 1
+    other = _walk_beside(
+        lambda t, x: (Message(2, ODOM, 0, math.nan, t, (x + 0.5, 0.0, 0.0, 0.15, 0.0)),)
+    )
+    assert other.triggers == [] and other.ignored > 0
+
+
+def test_a_step_around_started_by_a_fallen_robot_is_counted_apart():
+    from types import SimpleNamespace
+
+    from mjpatrol.scenarios.ch9 import avoid_on_robot
+
+    fallen = np.zeros((3, 100), dtype=bool)
+    fallen[2, 50:] = True
+    log = SimpleNamespace(dt=0.1, fallen=fallen, ir_on_robot=[(2.0, 1, 0, 2), (6.0, 2, 1, 1)])
+    wrapped = {
+        1: SimpleNamespace(triggers=[(2.0, 0), (3.0, 0)]),
+        2: SimpleNamespace(triggers=[(6.0, 1)]),
+    }
+    # robot 1's first trigger came off robot 2 (upright), its second off an obstacle;
+    # robot 2 lay fallen when its trigger came off robot 1
+    assert avoid_on_robot(SimpleNamespace(log=log, wrapped=wrapped)) == (1, 1)

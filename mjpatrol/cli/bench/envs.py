@@ -193,17 +193,11 @@ class _Fixed:
 
 
 def _fixed_for(robots: list[int]) -> Callable[[int, object], object]:
-    """``wrap_follower`` putting :class:`_Fixed` in the place of ``robots`` (an anchor
-    broadcasts on, as in the environments)."""
-    from mjpatrol.formation.control.comm import Broadcasting
+    """``wrap_follower`` putting :class:`_Fixed` in the place of ``robots`` (it
+    broadcasts, as every robot: build_team wraps it)."""
 
     def wrap(robot: int, controller: object) -> object:
-        if robot not in robots:
-            return controller
-        if isinstance(controller, Broadcasting):
-            controller.inner = _Fixed()
-            return controller
-        return _Fixed()
+        return _Fixed() if robot in robots else controller
 
     return wrap
 

@@ -355,11 +355,17 @@ class AvoidingController:
             out.append(Mate(p, margin, radius, (v * math.cos(p[2]), v * math.sin(p[2]))))
         if mates is not None:
             corr = getattr(getattr(self.inner, "comm", None), "correction", (0.0, 0.0, 0.0))
-            for r, p in mates.others_by_robot(t, corr):  # never seen: open loop since 0
+            # every other teammate where its own broadcast puts it (every robot sends its
+            # odometry, a step-around's sidestep included): never seen, so the margin is
+            # open loop since 0; the stated uncertainty is that of a follower placed by
+            # its slot (base + allowance), not the two odometries' drift since 0, which
+            # grows past the spacing of the formation (1.5 m at 20 s) and would make every
+            # obstacle in a follower's path wait for the motion test
+            for r, p in mates.others_by_robot(t, corr):
                 vr = mates.speed(r) or 0.0
-                radius = min(top_u, base + drift * t)
+                margin = min(top, m0 + rate * t)
                 vel = (vr * math.cos(p[2]), vr * math.sin(p[2]))
-                out.append(Mate(p, min(top, m0 + rate * t), radius, vel))
+                out.append(Mate(p, margin, max(margin, base + allowance), vel))
         return out
 
     def _static(self, t: float, wx: float, wy: float, mates: list[Mate]) -> bool | None:
