@@ -42,7 +42,11 @@
         <geom type="capsule" contype="0" conaffinity="0" group="2" density="0" material="shell"/>
       </default>
       <default class="collision">
-        <geom group="3" friction="1.0 0.02 0.002" solref="0.005 1"/>
+        <!-- hard plastic shell (torso, neck, head, legs): 0.35, the middle of the
+             static friction against itself of PC/ABS (0.2) and polycarbonate (0.52),
+             Shackelford, Materials Science and Engineering Handbook, CRC 2001, Table 399;
+             a contact takes the larger of its two geoms' friction (MuJoCo's default) -->
+        <geom group="3" friction="0.35 0.02 0.002" solref="0.005 1"/>
         <default class="foot">
           <geom type="sphere" size="0.012" friction="1.2 0.02 0.002" priority="1"
                 condim="3" solimp="0.9 0.95 0.001"/>

@@ -30,6 +30,12 @@ OBSTACLE_GROUP = 1
 OBSTACLE_PREFIX = "obstacle_"
 #: mj_ray geomgroup mask for IR rangers: floor/walls (0), obstacles (1), collision (3).
 IR_GEOMGROUP = np.array([1, 1, 0, 1, 0, 0], dtype=np.uint8)
+#: Sliding friction of an obstacle's surface: a hard, smooth one (painted wood, plastic),
+#: the same 0.35 as the AIBO's plastic shell (assets/aibo/aibo.xml, where the source is
+#: given). A contact takes the larger of its two geoms' friction, so a shell or leg
+#: sliding along an obstacle meets 0.35; MuJoCo's default of 1 (rubber on concrete) let a
+#: head that touched a pole grip it and tip the walking robot over (issue 22).
+OBSTACLE_FRICTION = (0.35, 0.02, 0.002)
 
 
 def add_obstacle(
@@ -65,6 +71,7 @@ def add_obstacle(
         group=OBSTACLE_GROUP,
         contype=3,
         conaffinity=3,
+        friction=OBSTACLE_FRICTION,
     )
 
 

@@ -91,7 +91,7 @@ def test_physics_run_wraps_followers_and_names_the_obstacle_a_head_ray_hits():
         obstacles=_engine_shapes(C.ObstacleCourse("t", 3.0, (box,))),
     )
     trial = _run(course, "communication", 4.0, 0.0, 1, 8.0, True, "mujoco")
-    assert type(trial.log.team[2]).__name__ == "AvoidingController"
+    assert type(trial.log.team[2].inner).__name__ == "AvoidingController"  # inside its broadcast
     hits = {(r, j) for _, r, j, sensor in trial.ir_hits}
     assert (2, 0) in hits
 
@@ -105,3 +105,28 @@ def test_every_obstacle_colour_is_far_from_every_patch_colour():
     for rgba in (C.OBSTACLE_RGBA, F.OBSTACLE_RGBA):
         _, s, _ = colorsys.rgb_to_hsv(*rgba[:3])
         assert s < 0.25 and all(p[1] > 0.6 for p in patches)
+
+
+def test_a_shell_sliding_on_an_obstacle_meets_hard_plastic_friction_and_a_foot_rubber():
+    """The stated contact materials (issue 22): the AIBO's hard plastic shell and legs
+    0.35 (the source is in assets/aibo/aibo.xml), obstacles 0.35, the feet's rubber pads
+    1.2; a contact takes the larger (MuJoCo's default, or the higher priority's). With
+    MuJoCo's default of 1 a head that touched a pole gripped it and tipped the robot."""
+    root = make_arena()
+    O.add_obstacles(root, [C.Obstacle("x", "cylinder", 1.0, 0.0, (0.08,))])
+    attach(root, Aibo(name="right"), x=0.0, y=0.0)
+    m, _ = _compile(root)
+    (ob,) = O.obstacle_ids(m)
+    pair = {}
+    for g, _robot in O.robot_geoms(m, ["right"]).items():
+        if m.geom_contype[g] & m.geom_conaffinity[ob] or m.geom_contype[ob] & m.geom_conaffinity[g]:
+            if m.geom_priority[g] != m.geom_priority[ob]:
+                mu = m.geom_friction[max((g, ob), key=lambda i: m.geom_priority[i]), 0]
+            else:
+                mu = max(m.geom_friction[g, 0], m.geom_friction[ob, 0])
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+            pair[name.split("/")[-1]] = float(mu)
+    feet = {k for k in pair if k.endswith("_foot")}
+    assert len(feet) == 4 and {"head_collision", "torso_collision"} <= set(pair)
+    assert all(pair[k] == pytest.approx(1.2) for k in feet)
+    assert all(v == pytest.approx(0.35) for k, v in pair.items() if k not in feet)
