@@ -206,6 +206,7 @@ def build_units(
             broadcast_period,
             leader_pose=pose,
             wrap_follower=avoid_wrapper(f, {}) if unit.obstacles else None,
+            broadcast="all" if unit.obstacles else "anchors",  # the step-arounds listen
             limits=limits,
             switch=SwitchParams(timeout=timeout),
         )

@@ -205,6 +205,7 @@ def _run(
             scene=scene,
             switch=_switch_params(timeout),
             wrap_follower=wrap,
+            broadcast="all" if avoid else "anchors",  # the step-arounds listen
             video=video,
             progress=progress,
             odometry=odometry,
@@ -220,6 +221,7 @@ def _run(
             seed=seed,
             switch=_switch_params(timeout),
             wrap_follower=wrap,
+            broadcast="all" if avoid else "anchors",  # the step-arounds listen
             odometry=odometry,
             variation=draws,
         )

@@ -311,17 +311,18 @@ def test_the_motion_test_waits_until_a_teammate_has_walked_off_its_footprint():
 
 # -- every robot broadcasts; the other follower is predicted from its own broadcast -------
 def test_every_robot_broadcasts_the_odometry_it_has_not_the_pose_a_step_around_shows():
-    """A follower's broadcast is its own odometry pose, though its step-around shifts the
-    pose its inner controller sees by the offset (the broadcast wraps outermost)."""
+    """With ``broadcast="all"`` (the obstacle runs; by default only anchors talk) a
+    follower's broadcast is its own odometry pose, though its step-around shifts the pose
+    its inner controller sees by the offset (the broadcast wraps outermost)."""
     from mjpatrol.core.bus import Bus
     from mjpatrol.formation.control.avoid import AvoidingController
     from mjpatrol.formation.team import build_team
 
     bus = Bus(TRI.n)
     route = parse_route("straight", 0.15)
-    team = build_team(
-        TRI, route, "communication", bus, wrap_follower=lambda r, c: AvoidingController(c, 1)
-    )
+    wrap = lambda r, c: AvoidingController(c, 1)  # noqa: E731
+    assert not hasattr(build_team(TRI, route, "communication", Bus(TRI.n))[1], "broadcaster")
+    team = build_team(TRI, route, "communication", bus, wrap_follower=wrap, broadcast="all")
     step_around = team[1].inner.avoid
     step_around.state, step_around.side, step_around.y_hi = "avoid", 1, 0.1  # offset 0.4 m
     assert step_around.offset() > 0.3
