@@ -190,6 +190,7 @@ def _run(
         wrapped[robot] = w
         return w
 
+    talk = "all" if avoid else "anchors"  # who broadcasts: the step-arounds listen
     if engine == "mujoco":
         from mjpatrol.engines.mujoco.formation import run_formation  # MuJoCo on demand
 
@@ -205,7 +206,7 @@ def _run(
             scene=scene,
             switch=_switch_params(timeout),
             wrap_follower=wrap,
-            broadcast="all" if avoid else "anchors",  # the step-arounds listen
+            broadcast=talk,
             video=video,
             progress=progress,
             odometry=odometry,
@@ -221,7 +222,7 @@ def _run(
             seed=seed,
             switch=_switch_params(timeout),
             wrap_follower=wrap,
-            broadcast="all" if avoid else "anchors",  # the step-arounds listen
+            broadcast=talk,
             odometry=odometry,
             variation=draws,
         )
@@ -404,6 +405,7 @@ def obstacle_trial(
             )
         )
     doc = _summary(trial, engine, run_seed)
+    on_robot, on_robot_fallen = avoid_on_robot(trial)
     detail_keys = {"followers": doc["followers"], "leader": doc["leader"]} if detail else {}
     if detail and trial.draws is not None:
         detail_keys["variation"] = trial.draws.to_json()
@@ -423,9 +425,8 @@ def obstacle_trial(
         "swerve_max": float(np.abs(trial.true[trial.leader, :, 1]).max()),
         # the largest sideways shift of its line that the leader planned (its own belief)
         "swerve_planned": doc["leader"]["swerve_max"],
-        **dict(
-            zip(("avoid_on_robot", "avoid_on_robot_fallen"), avoid_on_robot(trial), strict=True)
-        ),
+        "avoid_on_robot": on_robot,
+        "avoid_on_robot_fallen": on_robot_fallen,
     }
 
 
