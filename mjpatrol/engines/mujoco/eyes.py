@@ -170,11 +170,11 @@ def patch_colour(
         d.qpos[h.head_qpos[1]] = (bearing + math.pi) % (2 * math.pi) - math.pi
         mujoco.mj_forward(m, d)
         r = camera.renderer
-        r.update_scene(d, camera=h.camera, scene_option=camera.option)
+        camera.update_scene(d, h)
         frames.append(r.render().copy())
         r.enable_segmentation_rendering()
         try:
-            r.update_scene(d, camera=h.camera, scene_option=camera.option)
+            camera.update_scene(d, h)
             seg = r.render()
         finally:
             r.disable_segmentation_rendering()

@@ -14,6 +14,8 @@ straight down on a region, :meth:`SceneRenderer.follow_camera` tracks one robot.
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +43,55 @@ QUALITY = {
 }
 
 
+#: Half side (m) of the square an infinite plane is drawn as (:class:`FinitePlanes`): an odd
+#: number of metres keeps the floor's checker where MuJoCo draws it on the infinite plane
+#: (tests/engines/mujoco/test_render.py compares the frames), and beyond zfar (50 model
+#: extents, 62 m in the formation scenes) from any point within 140 m of the plane's origin.
+PLANE_HALF = 201.0
+#: Spacing (m) of the grid the square is drawn with: lighting is interpolated between its
+#: vertices, and with directional lights only the specular term varies, by at most a level.
+PLANE_SPACING = 10.0
+
+
+class FinitePlanes:
+    """Draws a model's infinite planes as finite squares, for speed.
+
+    MuJoCo bakes an infinite plane into the GL context as a grid of 200 x 200 quads
+    (render_context.c, ``makePlane``: ``mjMAXPLANEGRID`` in each infinite dimension,
+    whatever the plane's grid spacing), 80,000 triangles drawn at every frame. On Mesa's
+    CPU rasterizer that was 80 % of a 208x160 head-camera frame (3.6 of 4.4 ms). A finite
+    plane of :data:`PLANE_HALF` m drawn with :data:`PLANE_SPACING` m quads is 1,600 quads
+    and the same picture.
+
+    Only drawing sees the finite size: it is set while the GL context bakes the plane
+    (:meth:`baking`) and while a frame's scene is built (:meth:`drawing`, around
+    ``update_scene``), and put back after, so physics and IR rays (``mj_ray`` clips a
+    finite plane) keep the infinite floor; ``stat.extent`` (and with it the camera's
+    near and far clip) is computed once at compile time and does not change.
+    """
+
+    def __init__(self, model, half: float = PLANE_HALF, spacing: float = PLANE_SPACING) -> None:
+        self.model = model
+        infinite = (model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE) & (
+            model.geom_size[:, :2].min(axis=1) <= 0
+        )
+        self.ids = np.flatnonzero(infinite)
+        self.finite = np.tile([half, half, spacing], (len(self.ids), 1))
+
+    @contextmanager
+    def drawing(self) -> Iterator[None]:
+        """The infinite planes are finite inside the block."""
+        size = self.model.geom_size
+        saved = size[self.ids].copy()
+        size[self.ids] = self.finite
+        try:
+            yield
+        finally:
+            size[self.ids] = saved
+
+    baking = drawing  # the same swap, around mujoco.Renderer(...)
+
+
 class SceneRenderer:
     """A reusable offscreen renderer for one compiled model.
 
@@ -60,8 +111,10 @@ class SceneRenderer:
         self._mj = mujoco
         saved = model.vis.quality.offsamples
         model.vis.quality.offsamples = q.offsamples  # read when the GL buffers are made
+        self.planes = FinitePlanes(model)
         try:
-            self.renderer = mujoco.Renderer(model, height=height, width=width)
+            with self.planes.baking():
+                self.renderer = mujoco.Renderer(model, height=height, width=width)
         except Exception as err:  # noqa: BLE001 - turn GL setup failures into one line
             raise UserError(
                 f"offscreen rendering failed ({err})",
@@ -115,7 +168,8 @@ class SceneRenderer:
 
     def render(self, data, camera) -> np.ndarray:
         """(height, width, 3) uint8 RGB frame of ``data`` seen by ``camera``."""
-        self.renderer.update_scene(data, camera=camera, scene_option=self.option)
+        with self.planes.drawing():
+            self.renderer.update_scene(data, camera=camera, scene_option=self.option)
         return self.renderer.render()
 
     def close(self) -> None:

@@ -90,3 +90,57 @@ def test_llvmpipe_rasterizes_in_the_calling_thread_by_default():
     assert kept == "2"  # a user's choice wins
     if "llvmpipe" in renderer:  # it took effect: no rasterizer thread pool was started
         assert new_threads < two, (new_threads, two)
+
+
+class _NoPlanes:
+    """A FinitePlanes that leaves every plane as the model has it (the reference)."""
+
+    def __init__(self, model) -> None:
+        from contextlib import nullcontext
+
+        self.baking = self.drawing = nullcontext
+
+
+def _head_frames(cam, scene):
+    """Frames of both followers' head cameras at five pans and a slight downward tilt."""
+    import mujoco
+
+    m, d = scene.model, scene.data
+    saved = d.qpos.copy()
+    frames = []
+    for pan in (-0.6, -0.3, 0.0, 0.3, 0.6):
+        for h in scene.handles[1:]:
+            d.qpos[h.head_qpos[1]], d.qpos[h.head_qpos[2]] = pan, 0.2
+            mujoco.mj_forward(m, d)
+            frames.append(cam.render(h, copy=True))
+    d.qpos[:] = saved
+    mujoco.mj_forward(m, d)
+    return frames
+
+
+def test_the_floor_drawn_finite_is_the_infinite_floors_picture(monkeypatch):
+    """Head-camera frames with the infinite floor drawn as a finite square
+    (render.FinitePlanes) equal the frames MuJoCo draws of the infinite plane: at most one
+    grey level apart, on at most 0.5 % of the pixels, and the model keeps its infinite
+    plane for physics and IR."""
+    from mjpatrol.engines.mujoco.robots.aibo import camera as camera_module
+    from mjpatrol.engines.mujoco.scenes.formation import build_formation_scene
+    from mjpatrol.formation.shape import triangle
+
+    scene = build_formation_scene(triangle())
+    size_before = scene.model.geom_size.copy()
+    fast = camera_module.HeadCamera(scene.physics)
+    new = _head_frames(fast, scene)
+    monkeypatch.setattr(camera_module, "FinitePlanes", _NoPlanes)
+    ref_cam = camera_module.HeadCamera(scene.physics)
+    ref = _head_frames(ref_cam, scene)
+    fast.close()
+    ref_cam.close()
+    diff = np.stack([np.abs(a.astype(int) - b.astype(int)).max(axis=2) for a, b in zip(new, ref)])
+    assert diff.max() <= 1
+    assert (diff > 0).mean() <= 0.005
+    # the frames are not blank: the floor's checker and the anchors are in them
+    assert np.stack(ref).std() > 20
+    assert np.array_equal(scene.model.geom_size, size_before)
+    floor = scene.model.geom("floor").id
+    assert scene.model.geom_size[floor][:2].max() == 0.0  # still infinite

@@ -24,6 +24,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mjpatrol.core.errors import UserError  # noqa: E402
+from mjpatrol.engines.mujoco.render import FinitePlanes  # noqa: E402
 from mjpatrol.engines.mujoco.robots.aibo.entity import AiboHandles  # noqa: E402
 from mjpatrol.vision.camera import HeadKinematics, Intrinsics, Link  # noqa: E402
 
@@ -86,8 +87,10 @@ class HeadCamera:
             # coarser capsules/spheres (baked into the context's display lists): the
             # robots' shells are drawn with fewer triangles; the patches are boxes
             q.numslices, q.numstacks = SENSOR_SLICES, SENSOR_STACKS
+        self.planes = FinitePlanes(model)  # the floor drawn finite: 4.4 -> 0.9 ms a frame
         try:
-            self.renderer = mujoco.Renderer(model, height, width)
+            with self.planes.baking():
+                self.renderer = mujoco.Renderer(model, height, width)
         except ValueError as err:  # too large for the offscreen buffer
             fix = "render smaller or raise <visual><global offwidth/offheight>"
             raise UserError(str(err).splitlines()[0], fix) from err
@@ -108,11 +111,15 @@ class HeadCamera:
         """(width, height) of the frames."""
         return self._out.shape[1], self._out.shape[0]
 
+    def update_scene(self, data, robot: AiboHandles) -> None:
+        """Build the renderer's scene of ``data`` seen by ``robot``'s head camera (any
+        render mode: colour or segmentation)."""
+        with self.planes.drawing():
+            self.renderer.update_scene(data, camera=robot.camera, scene_option=self.option)
+
     def render(self, robot: AiboHandles, copy: bool = True) -> np.ndarray:
         """The robot's head-camera image, RGB (convert with cv2.COLOR_RGB2HSV)."""
-        self.renderer.update_scene(
-            self.physics.data.ptr, camera=robot.camera, scene_option=self.option
-        )
+        self.update_scene(self.physics.data.ptr, robot)
         img = self.renderer.render(out=self._out)
         return img.copy() if copy else img
 

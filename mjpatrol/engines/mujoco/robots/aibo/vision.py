@@ -35,7 +35,7 @@ def patch_mask(cam: HeadCamera, follower: AiboHandles, geom: int) -> np.ndarray:
     r = cam.renderer
     r.enable_segmentation_rendering()
     try:
-        r.update_scene(cam.physics.data.ptr, camera=follower.camera, scene_option=cam.option)
+        cam.update_scene(cam.physics.data.ptr, follower)
         seg = r.render()
     finally:
         r.disable_segmentation_rendering()
