@@ -65,6 +65,17 @@ def test_the_leader_never_swerves_into_an_obstacle_on_the_slalom_in_physics():
     assert m["swerve_planned"] < 0.3  # the gap, not the outside (>= 0.57 m)
 
 
+@pytest.mark.parametrize("controller", ["visual", "communication", "multiplexing", "fusing"])
+def test_no_step_around_is_triggered_by_a_teammate_on_the_sim_course_in_physics(controller):
+    """Issue 22: on the Fig. 9.5 course no step-around is started by an upright teammate
+    (``avoid_on_robot``, judged from ground truth), here in physics at 20 % noise, seeds
+    0 and 1 of each controller. Not yet true of every seed: 2 of the 100 runs of
+    ``ch9_sim_course_physics`` have one (docs/formations-physics.md, Fig. 9.5)."""
+    for seed in (0, 1):
+        m = obstacle_trial("sim_course", controller, 20.0, seed, engine="mujoco")
+        assert m["avoid_on_robot"] == 0, (controller, seed)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_inside_follower_recovers_after_the_90_degree_turn_in_physics(seed):
     """The seed's course at 0 % noise: the leader turns 90° left in place, its rear patch
