@@ -11,7 +11,13 @@ import pytest
 from mjpatrol.core.bus import Message
 from mjpatrol.engines.kinematic.formation import CameraParams, run_formation_kinematic
 from mjpatrol.formation.control.followers import VisualFollower, make_follower
-from mjpatrol.formation.control.leader import HitCluster, choose_offset, obstacle_extent
+from mjpatrol.formation.control.leader import (
+    MAX_WALK_ANGLE,
+    HitCluster,
+    choose_offset,
+    committed_side,
+    obstacle_extent,
+)
 from mjpatrol.formation.control.lpsi import VisualController
 from mjpatrol.formation.control.predict import Teammates, near_body
 from mjpatrol.formation.interface import ODOM, Observation
@@ -86,6 +92,28 @@ def test_choose_offset_goes_round_the_outside_when_the_gap_is_too_narrow():
     assert all(off - hi >= 0.27 - 1e-9 or lo - off >= 0.27 - 1e-9 for lo, hi in blocked)
     # and keeps its side (no dithering) when the two ways round cost the same
     assert choose_offset(blocked, 0.27, 0.16, previous=-0.3) == pytest.approx(-0.47)
+
+
+def test_the_leader_keeps_its_side_of_an_obstacle_it_is_passing():
+    """The physics case (communication, seed 3 of the slalom, 44.5 s): an obstacle at
+    lateral 0.01..0.15 m, 0.3 m ahead, the leader already 0.25 m left of the line on its
+    way round the left (offset 0.45). The hits grew the extent by 2 cm and the right
+    (-0.26 m, +0.15 switch cost) became 1 cm cheaper than the left (0.42 m): the old
+    choice flipped sides and the leader turned into the obstacle."""
+    blocked, c, mc = [(0.01, 0.15)], 0.27, 0.16
+    assert choose_offset(blocked, c, mc, previous=0.45) == pytest.approx(-0.26)  # the flip
+    ext = (6.39, 6.53, 0.01, 0.15)
+    side = committed_side(0.25, 6.09, ext, c)
+    assert side == 1
+    off = choose_offset(blocked, c, mc, previous=0.45, sides=[side])
+    assert off == pytest.approx(0.42) and off - 0.15 >= c - 1e-9  # left, with clearance
+    # far enough ahead to cross at the steepest walk: free again
+    need = (0.15 - 0.01 + 2 * c) / math.tan(MAX_WALK_ANGLE)
+    assert committed_side(0.25, 6.39 - need - 0.01, ext, c) == 0
+    assert committed_side(0.25, 6.39 - need + 0.01, ext, c) == 1
+    # on the right of it: committed right; inside its span: free
+    assert committed_side(-0.2, 6.09, ext, c) == -1
+    assert committed_side(0.08, 6.09, ext, c) == 0
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -149,6 +149,7 @@ def choose_offset(
     min_clearance: float,
     previous: float = 0.0,
     switch_cost: float = 0.15,
+    sides: list[int] | None = None,
 ) -> float:
     """The lateral offset of the line that passes the obstacles' lateral extents
     ``blocked`` [(lo, hi)] (issue 22): every free point keeps ``clearance`` from every
@@ -157,7 +158,12 @@ def choose_offset(
     Of these, the one nearest the line (|offset| smallest, an offset on the other side of
     the line than ``previous`` costing ``switch_cost`` m more: no dithering between two
     equal ways round); going round the outside of a group of obstacles is then a
-    deliberate choice, never a swerve into one."""
+    deliberate choice, never a swerve into one.
+
+    ``sides`` (one per extent, optional): +1 where the robot is already committed to
+    passing that obstacle on its left (offset ≥ hi), −1 on its right (offset ≤ lo), 0
+    free (:func:`committed_side`). Offsets that break a commitment are dropped while
+    any other remains."""
     if not blocked:
         return 0.0
     ivs = sorted(blocked)
@@ -175,7 +181,47 @@ def choose_offset(
             cands.append(min(max(0.0, a + clearance), b - clearance))
         else:  # narrow but passable: its middle
             cands.append(0.5 * (a + b))
+    if sides:
+        kept = [
+            y
+            for y in cands
+            if all(
+                (y >= hi) if sd > 0 else (y <= lo)
+                for (lo, hi), sd in zip(blocked, sides, strict=True)
+                if sd
+            )
+        ]
+        cands = kept or cands
     return min(cands, key=lambda y: abs(y) + (switch_cost if y * previous < 0.0 else 0.0))
+
+
+#: Largest heading error (rad) to the pursuit point at which the leader still walks; beyond
+#: it turns in place first. So its steepest walk across its line is this angle.
+MAX_WALK_ANGLE = 0.8
+
+
+def committed_side(
+    lat: float, along: float, extent: tuple[float, float, float, float], clearance: float
+) -> int:
+    """Which side of an obstacle the robot, at lateral ``lat`` and ``along`` on its line,
+    is committed to: +1 left, −1 right, 0 free. ``extent``: the obstacle's (along lo,
+    along hi, lateral lo, lateral hi).
+
+    Crossing to the obstacle's other side means crossing its lateral span plus the
+    clearance on both sides, at most at :data:`MAX_WALK_ANGLE` to the line: that needs
+    (hi − lo + 2·clearance) / tan(MAX_WALK_ANGLE) of the line ahead of the obstacle's near
+    edge. Nearer than that, a plan on the other side would walk into the obstacle (issue
+    22: "never swerves into an obstacle"), so the side the robot is on stays chosen. A
+    robot inside the obstacle's lateral span is free: neither side keeps it clear."""
+    a_lo, _, l_lo, l_hi = extent
+    need = (l_hi - l_lo + 2.0 * clearance) / math.tan(MAX_WALK_ANGLE)
+    if a_lo - along >= need:
+        return 0
+    if lat >= l_hi:
+        return 1
+    if lat <= l_lo:
+        return -1
+    return 0
 
 
 TURN_TOLERANCE = math.radians(1.0)  # rad: a turn in place ends inside this band
@@ -280,16 +326,22 @@ class LeaderController:
         ox, oy, _ = self._line
         c, s = self._line_cs
         along = c * (x - ox) + s * (y - oy)
-        # the obstacles (fitted to two hits or more) along the robot's stretch of the line
-        blocked = []
+        lat = -s * (x - ox) + c * (y - oy)
+        # the obstacles (fitted to two hits or more) along the robot's stretch of the line,
+        # and the side of each that the robot is already committed to
+        blocked, sides = [], []
         for cl in self.clusters:
             if len(cl.pts) < 2:
                 continue
-            a_lo, a_hi, l_lo, l_hi = obstacle_extent(cl, (ox, oy, c, s), self.depth, robot=(x, y))
+            ext = obstacle_extent(cl, (ox, oy, c, s), self.depth, robot=(x, y))
+            a_lo, a_hi, l_lo, l_hi = ext
             if a_hi >= along - 0.3 and a_lo <= along + self.window:
                 blocked.append((l_lo, l_hi))
+                sides.append(committed_side(lat, along, ext, self.clearance))
         if blocked:
-            self.offset = choose_offset(blocked, self.clearance, self.min_clearance, self.offset)
+            self.offset = choose_offset(
+                blocked, self.clearance, self.min_clearance, self.offset, sides=sides
+            )
             self.swerve_max = max(self.swerve_max, abs(self.offset))
         else:
             self.offset = 0.0
@@ -298,7 +350,7 @@ class LeaderController:
         dx, dy = tx - x, ty - y
         alpha = wrap(atan2(dy, dx) - th)
         v = self.route.speed
-        if abs(alpha) > 0.8:  # far off the line: turn toward it first
+        if abs(alpha) > MAX_WALK_ANGLE:  # far off the line: turn toward it first
             return 0.0, math.copysign(self.route.turn_rate, alpha)
         dist = max(hypot(dx, dy), 1e-3)
         return v * cos(alpha), 2.0 * v * sin(alpha) / dist
