@@ -59,7 +59,7 @@ class FinitePlanes:
     MuJoCo bakes an infinite plane into the GL context as a grid of 200 x 200 quads
     (render_context.c, ``makePlane``: ``mjMAXPLANEGRID`` in each infinite dimension,
     whatever the plane's grid spacing), 80,000 triangles drawn at every frame. On Mesa's
-    CPU rasterizer that was 80 % of a 208x160 head-camera frame (3.6 of 4.4 ms). A finite
+    CPU rasterizer that was most of a 208x160 head-camera frame (3.3 of 3.8 ms). A finite
     plane of :data:`PLANE_HALF` m drawn with :data:`PLANE_SPACING` m quads is 1,600 quads
     and the same picture.
 

@@ -87,7 +87,7 @@ class HeadCamera:
             # coarser capsules/spheres (baked into the context's display lists): the
             # robots' shells are drawn with fewer triangles; the patches are boxes
             q.numslices, q.numstacks = SENSOR_SLICES, SENSOR_STACKS
-        self.planes = FinitePlanes(model)  # the floor drawn finite: 4.4 -> 0.9 ms a frame
+        self.planes = FinitePlanes(model)  # the floor drawn finite: 3.8 -> 0.9 ms a frame
         try:
             with self.planes.baking():
                 self.renderer = mujoco.Renderer(model, height, width)
