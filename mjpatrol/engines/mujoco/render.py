@@ -76,18 +76,18 @@ class FinitePlanes:
             model.geom_size[:, :2].min(axis=1) <= 0
         )
         self.ids = np.flatnonzero(infinite)
+        self.infinite = model.geom_size[self.ids].copy()  # what physics and IR keep
         self.finite = np.tile([half, half, spacing], (len(self.ids), 1))
 
     @contextmanager
     def drawing(self) -> Iterator[None]:
         """The infinite planes are finite inside the block."""
         size = self.model.geom_size
-        saved = size[self.ids].copy()
         size[self.ids] = self.finite
         try:
             yield
         finally:
-            size[self.ids] = saved
+            size[self.ids] = self.infinite
 
     baking = drawing  # the same swap, around mujoco.Renderer(...)
 

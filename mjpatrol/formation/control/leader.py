@@ -198,6 +198,7 @@ def choose_offset(
 #: Largest heading error (rad) to the pursuit point at which the leader still walks; beyond
 #: it turns in place first. So its steepest walk across its line is this angle.
 MAX_WALK_ANGLE = 0.8
+_WALK_SLOPE = math.tan(MAX_WALK_ANGLE)  # lateral metres per metre along at that angle
 
 
 def committed_side(
@@ -214,7 +215,7 @@ def committed_side(
     22: "never swerves into an obstacle"), so the side the robot is on stays chosen. A
     robot inside the obstacle's lateral span is free: neither side keeps it clear."""
     a_lo, _, l_lo, l_hi = extent
-    need = (l_hi - l_lo + 2.0 * clearance) / math.tan(MAX_WALK_ANGLE)
+    need = (l_hi - l_lo + 2.0 * clearance) / _WALK_SLOPE
     if a_lo - along >= need:
         return 0
     if lat >= l_hi:
