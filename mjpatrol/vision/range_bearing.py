@@ -34,6 +34,11 @@ from mjpatrol.vision.camera import Intrinsics, level_rotation
 from mjpatrol.vision.detector import Blob
 from mjpatrol.vision.estimate import PatchEstimate
 
+#: How far (×) beyond the pinhole bound f H / h (h the blob's height in pixels) a range
+#: may lie and still be trusted: the bound's own slack (the blob's moment height, one
+#: pixel of quantisation at the far end) is well inside a factor of 2.
+RANGE_CONSISTENCY = 2.0
+
 
 @dataclass(frozen=True)
 class PatchGeometry:
@@ -122,12 +127,19 @@ def estimate_patch(
     rel_heading = _relative_heading(p_left - p_right, p - c[:2], patch.width)
     range_std = rng * noise.extent_std / max(blob.height, 1.0)
     bearing_std = math.hypot(noise.centroid_std / intr.f, noise.pose_std)
-    if blob.cut:
+    # A patch of height H at horizontal distance d spans at most about f H / d pixels
+    # (less when seen from above), so a blob h pixels high is nearer than f H / h. A
+    # range far beyond that (RANGE_CONSISTENCY times) comes from levelled rays that do
+    # not span the patch's height (an attitude estimate far off: a robot on its side),
+    # and cannot be trusted.
+    consistent = rng <= RANGE_CONSISTENCY * intr.f * patch.height / max(blob.height, 1.0)
+    valid = not blob.cut and consistent
+    if not valid:
         centre = rot @ intr.ray(blob.x, blob.y)
         bearing = math.atan2(c[1] + rng * centre[1], c[0] + rng * centre[0])
         range_std = max(range_std, 0.5 * rng)
     return PatchEstimate(
-        t, rng, bearing, range_std, bearing_std, not blob.cut, None if blob.cut else rel_heading
+        t, rng, bearing, range_std, bearing_std, valid, rel_heading if valid else None
     )
 
 

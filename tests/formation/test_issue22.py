@@ -20,7 +20,7 @@ from mjpatrol.formation.control.leader import (
 )
 from mjpatrol.formation.control.lpsi import VisualController
 from mjpatrol.formation.control.predict import Teammates, near_body
-from mjpatrol.formation.interface import ODOM, Observation
+from mjpatrol.formation.interface import ODOM, PLACE, Observation
 from mjpatrol.formation.metrics import formation_summary, path_progress, route_path
 from mjpatrol.formation.route import parse_route
 from mjpatrol.formation.shape import PATCH_X, triangle
@@ -386,6 +386,59 @@ def test_a_return_on_the_other_followers_broadcast_pose_is_that_follower():
         lambda t, x: (Message(2, ODOM, 0, math.nan, t, (x + 0.5, 0.0, 0.0, 0.15, 0.0)),)
     )
     assert other.triggers == [] and other.ignored > 0
+
+
+def test_a_place_puts_the_other_follower_about_the_anchor_not_in_its_odometry_frame():
+    """The other follower just ahead on this follower's line, but its odometry frame has
+    turned from this one's (its broadcast pose lies 1.5 m to the right): the broadcast
+    alone makes the return an obstacle. Its place about the anchor, which both see, puts
+    it where it is. A place over VISUAL_HOLD s old, or about another anchor, is not
+    used."""
+    from mjpatrol.formation.control.predict import VISUAL_HOLD
+
+    def other(place_age=0.0, anchor=0):
+        def msgs(t, x):
+            odom = Message(2, ODOM, 0, math.nan, t, (x + 0.5, -1.5, 0.0, 0.15, 0.0))
+            # this follower's anchor estimate is (x + 0.52, 1.2): the body 0.5 ahead is
+            # at (-0.02, -1.2) in the anchor's frame
+            place = Message(2, PLACE, 0, math.nan, t - place_age, (anchor, -0.02, -1.2, 0.0))
+            return (odom, place) if t >= place_age else (odom,)
+
+        return msgs
+
+    alone = _walk_beside(lambda t, x: other()(t, x)[:1])
+    assert len(alone.triggers) == 1
+    placed = _walk_beside(other())
+    assert placed.triggers == [] and placed.ignored > 0
+    assert len(_walk_beside(other(place_age=VISUAL_HOLD + 0.5)).triggers) == 1
+    assert len(_walk_beside(other(anchor=1)).triggers) == 1
+
+
+def test_a_follower_that_sees_its_anchor_broadcasts_its_place_about_it():
+    """``broadcast="all"``: with its odometry, a visual follower with a fresh patch sends
+    its pose in the anchor's frame (PLACE); its odometry pose is the anchor estimate
+    composed with it. A communication follower never sees the anchor: 2 s in, its open
+    loop is too old to place it, and it sends none."""
+    from mjpatrol.core.bus import Bus
+    from mjpatrol.core.geometry import compose
+    from mjpatrol.formation.control.avoid import AvoidingController
+    from mjpatrol.formation.team import build_team
+
+    route = parse_route("straight", 0.15)
+    wrap = lambda r, c: AvoidingController(c, 1)  # noqa: E731
+    for controller, sends in (("visual", True), ("communication", False)):
+        bus = Bus(TRI.n)
+        team = build_team(TRI, route, controller, bus, wrap_follower=wrap, broadcast="all")
+        pose = TRI.ideal_poses((0.0, 0.0, 0.0))[1]
+        patch = PatchEstimate(2.0, 0.6, -0.5, 0.01, 0.01, True, None)
+        team[1].step(2.0, Observation(2.0, pose, twist=(0.0, 0.0), patch=patch))
+        sent = {m.kind: m for _, _, m in bus.due(2.0)}
+        assert (PLACE in sent) == sends, controller
+        if sends:
+            anchor, *place = sent[PLACE].payload
+            (est, age), *_ = team[1].inner.anchor_estimates(2.0)
+            assert anchor == 0 and age == 0.0
+            assert compose(est, tuple(place)) == pytest.approx(pose)
 
 
 def test_a_step_around_started_by_a_fallen_robot_is_counted_apart():

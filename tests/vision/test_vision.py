@@ -306,3 +306,23 @@ def test_a_sliver_cut_by_the_frame_corner_is_a_cut_blob_not_a_crash():
     blobs = find_blobs(img, COLOUR, DetectorParams(open_mask=False))
     assert len(blobs) == 1 and blobs[0].cut and blobs[0].area == sub.sum()
     assert blobs[0].corners == ((150, 115), (160, 115), (160, 120), (150, 120))
+
+
+@pytest.mark.parametrize("roll", [math.pi / 2, -math.pi / 2, 1.2])
+def test_a_range_the_blob_height_cannot_give_is_not_trusted(roll):
+    """A follower whose attitude estimate is far off (a robot on its side) levels the
+    corner rays wrongly: their elevations no longer span the patch's height and the range
+    came out at up to 1,000 m, reported valid (physics Fig. 9.5, fusing). A blob h px
+    high is nearer than f H / h, so such a range is invalid; the true attitude gives the
+    true range."""
+    rot, pos = _camera_looking_forward(0.1, 0.21)
+    centre = np.array([0.8, 0.05, 0.135])
+    img, _ = _draw_patch(NATIVE, rot, pos, centre, 0.0)
+    blob = detect_patch(img, COLOUR, DetectorParams(aspect_range=(0.2, 1.5)))
+    assert blob is not None and not blob.cut
+    right = estimate_patch(blob, 0.0, NATIVE, rot, pos)
+    assert right.range_valid and abs(right.range - math.hypot(0.8, 0.05)) < 0.05
+    wrong = estimate_patch(blob, 0.0, NATIVE, rot, pos, roll=roll)
+    bound = 2.0 * NATIVE.f * PatchGeometry().height / blob.height
+    assert wrong.range > bound  # what the wrong attitude makes of it
+    assert not wrong.range_valid and wrong.rel_heading is None
