@@ -234,6 +234,48 @@ def test_search_turns_the_body_toward_the_predicted_anchor():
     assert cmd.pan < -1.0  # and looks there
 
 
+def _search_for(anchor_heading: float, seconds: float, dt: float = 0.1) -> list:
+    """Follower 1 searching from its ideal start with no patch in any frame, the anchor
+    broadcasting that it stands in its ideal place, heading ``anchor_heading``; the head
+    reports the pan it was last sent to. The commands, step by step."""
+    f, start = _searching_follower()
+    anchor = (0.0, 0.0, anchor_heading)
+    cmds, pan, t = [], 0.0, 0.0
+    while t < seconds:
+        msg = Message(0, ODOM, 0, math.nan, t, (*anchor, 0.0, 0.0))
+        cmd = f.step(t, Observation(t, start, messages=(msg,), pan=pan))
+        cmds.append((t, cmd))
+        pan, t = cmd.pan, round(t + dt, 9)
+    return cmds
+
+
+def test_a_prediction_in_view_but_never_seen_makes_the_search_turn_once_round():
+    """The anchor is predicted right in front, its patch facing the camera, and nothing is
+    seen: after ``search_patience`` (4 s) of that the prediction is taken as wrong, and
+    the follower turns in place once round (0.6 rad/s for 2π / 0.6 s), sweeping wide,
+    then searches at the prediction again."""
+    cmds = _search_for(0.0, 20.0)
+    spin = [t for t, c in cmds if c.v == 0.0 and abs(abs(c.omega) - 0.6) < 1e-9]
+    assert spin, "no spin"
+    # patience: 4 s with the prediction in view; the ±0.6 rad sweep about it takes the
+    # prediction out of the view (±0.45 rad of the pan) part of the time
+    assert 4.0 <= spin[0] <= 6.0
+    assert spin[-1] - spin[0] == pytest.approx(2 * math.pi / 0.6, abs=0.15)
+    turned = sum(c.omega * 0.1 for t, c in cmds if spin[0] <= t <= spin[-1])
+    assert abs(turned) == pytest.approx(2 * math.pi, abs=0.1)
+    assert max(abs(c.pan) for t, c in cmds if spin[0] <= t <= spin[-1]) > 1.2  # wide
+    after = [c for t, c in cmds if t > spin[-1] + 0.05]
+    assert after and all(abs(abs(c.omega) - 0.6) > 1e-6 for c in after)  # searching again
+
+
+def test_a_prediction_the_camera_could_not_see_never_makes_it_turn_round():
+    """The anchor predicted in front but facing the follower (its rear patch turned away:
+    the inside follower after the leader's 90° turn, or worse): not seeing it says
+    nothing against the prediction, so no spin."""
+    cmds = _search_for(math.pi, 20.0)
+    assert not [t for t, c in cmds if c.v == 0.0 and abs(abs(c.omega) - 0.6) < 1e-9]
+
+
 def test_the_fix_shifts_the_broadcast_patch_onto_the_patch_vision_saw():
     """The anchor just turned 90° in place: vision saw its patch where it is, but holds
     the heading from before the turn. The shift compares patch with patch (the

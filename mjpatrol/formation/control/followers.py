@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import math
 
-from mjpatrol.core.geometry import Pose, compose, from_frame, inverse, to_frame
+from mjpatrol.core.geometry import Pose, compose, from_frame, inverse, to_frame, wrap
 from mjpatrol.formation.control.combine import AdaptiveParams, SwitchingController, SwitchParams
 from mjpatrol.formation.control.comm import CommController, CommParams
 from mjpatrol.formation.control.lpsi import VisualController, VisualParams
 from mjpatrol.formation.control.names import CONTROLLERS
 from mjpatrol.formation.control.predict import Teammates
 from mjpatrol.formation.interface import DEFAULT_LIMITS, Command, Limits, Observation
-from mjpatrol.formation.shape import Slot
+from mjpatrol.formation.shape import PATCH_X, Slot
 from mjpatrol.locomotion.head import scan_pattern
 
 
@@ -31,7 +31,16 @@ class VisualFollower:
     Teammates`); the follower walks to the slot that prediction gives (turning toward it
     first), and once there turns the body toward the anchor's predicted bearing; the head
     sweeps ±``search_amplitude`` around that bearing all along, until the patch is seen
-    again. With nothing to predict from, it stands and sweeps ±``scan_amplitude``."""
+    again. With nothing to predict from, it stands and sweeps ±``scan_amplitude``.
+
+    A prediction can be wrong (own odometry far off after a collision or a stalled turn).
+    Once the predicted patch has been where the camera would see it (within
+    ``view_range``, ``view_half_angle`` of the head's pan, its face toward the camera
+    within ``view_facing``) for ``search_patience`` s in all, with nothing seen, the
+    follower takes the prediction as wrong: it turns in place once round at
+    ``spin_rate`` × the top turn rate, the head sweeping ±``scan_amplitude``, then
+    searches at the prediction again (issue 22: at 40 % noise, visual followers searched
+    18 s and more toward a leader 1-4 m behind them)."""
 
     uses_camera = True  # every mode reads the patch (see SwitchingController.uses_camera)
 
@@ -44,10 +53,20 @@ class VisualFollower:
         turn_gain: float = 1.5,
         start_pose: Pose | None = None,
         arrive: float = 0.15,
+        search_patience: float = 4.0,
+        spin_rate: float = 0.5,
+        view_range: float = 2.0,
+        view_half_angle: float = 0.45,
+        view_facing: float = math.radians(75.0),
     ) -> None:
         self.visual = visual
         self.amp, self.period = scan_amplitude, scan_period
         self.search_amp, self.turn_gain, self.arrive = search_amplitude, turn_gain, arrive
+        self.patience, self.spin_rate = search_patience, spin_rate
+        self.view = (view_range, view_half_angle, math.cos(view_facing))
+        self._unseen = 0.0  # s in this search the prediction said "in view", unseen
+        self._spin: tuple[float, float] | None = None  # (start, direction) of a spin
+        self._t_last: float | None = None
         slot = visual.slot
         # before any message or frame the anchor is where the formation started it
         prior = None if start_pose is None else compose(start_pose, inverse((slot.x, slot.y, 0.0)))
@@ -99,6 +118,8 @@ class VisualFollower:
         )
 
     def step(self, t: float, obs: Observation) -> Command:
+        dt = t - self._t_last if self._t_last is not None else 0.0
+        self._t_last = t
         if obs.messages:
             self.mates.receive(obs.messages)
         patch, pred = obs.patch, None
@@ -128,7 +149,7 @@ class VisualFollower:
                 return cmd
             self._lost(t)
             pred = self.predicted(t, obs)
-        return self._search(t, obs, pred)
+        return self._search(t, obs, pred, dt)
 
     def _lost(self, t: float) -> None:
         """The patch is lost: keep the anchor where the track last placed it (the fix
@@ -138,15 +159,42 @@ class VisualFollower:
             self.mates.see(self._t_visual, (p[0], p[1]), p[2], (0.0, 0.0, 0.0))
         self.losses.append((t, "visual"))
         self.mode, self._t_mode = "search", t
+        self._unseen, self._spin = 0.0, None
         self.switches.append((t, "search"))
 
-    def _search(self, t: float, obs: Observation, pred: tuple[float, float] | None) -> Command:
+    def _in_view(self, t: float, obs: Observation, anchor: Pose, rng: float, bearing: float):
+        """Would the camera see the anchor's patch where it is predicted: in range, near
+        the head's pan, facing the camera?"""
+        view_range, half_angle, cos_facing = self.view
+        if rng > view_range or abs(wrap(bearing - obs.pan)) > half_angle:
+            return False
+        px, py = from_frame(anchor, PATCH_X, 0.0)
+        dx, dy = obs.pose[0] - px, obs.pose[1] - py  # patch -> follower
+        # the patch faces back along the anchor's heading
+        back = -(dx * math.cos(anchor[2]) + dy * math.sin(anchor[2]))
+        return back >= cos_facing * math.hypot(dx, dy)
+
+    def _search(
+        self, t: float, obs: Observation, pred: tuple[float, float] | None, dt: float
+    ) -> Command:
         u = t - self._t_mode
         anchor = self.mates.anchor_centre(t)
         if pred is None or anchor is None:  # nothing to turn toward: stand and sweep wide
             return Command(0.0, 0.0, scan_pattern(u, self.amp, self.period), "scan", "search")
-        bearing, _ = pred
-        lim, slot = self.visual.limits, self.visual.slot
+        bearing, rng = pred
+        lim = self.visual.limits
+        if self._spin is None and self._in_view(t, obs, anchor, rng, bearing):
+            self._unseen += dt
+            if self._unseen >= self.patience:  # the prediction is wrong: look all round
+                self._spin = (t, 1.0 if bearing >= 0.0 else -1.0)
+        if self._spin is not None:
+            start, direction = self._spin
+            w = self.spin_rate * lim.w_max
+            if t - start < 2.0 * math.pi / w:
+                pan = scan_pattern(t - start, self.amp, self.period)
+                return Command(0.0, direction * w, pan, "scan", "search")
+            self._spin, self._unseen = None, 0.0  # once round: the prediction again
+        slot = self.visual.slot
         # the slot where the predicted anchor puts it: walk there, then face the anchor
         sx, sy = to_frame(obs.pose, *from_frame(anchor, slot.x, slot.y))
         dist, toward = math.hypot(sx, sy), math.atan2(sy, sx)
