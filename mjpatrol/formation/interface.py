@@ -26,9 +26,6 @@ from mjpatrol.core.geometry import Pose
 from mjpatrol.vision.estimate import PatchEstimate
 
 ODOM = "odom"  # message kind: payload (x, y, θ, v, ω) of the sender's odometry at ``sent``
-#: message kind: payload (anchor, x, y, θ), the sender's pose in its anchor's body frame
-#: at ``sent`` as its own fresh visual fix of the anchor places it (a follower's, issue 22)
-PLACE = "place"
 
 
 @dataclass(slots=True)

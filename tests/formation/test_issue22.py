@@ -20,7 +20,7 @@ from mjpatrol.formation.control.leader import (
 )
 from mjpatrol.formation.control.lpsi import VisualController
 from mjpatrol.formation.control.predict import Teammates, near_body
-from mjpatrol.formation.interface import ODOM, PLACE, Observation
+from mjpatrol.formation.interface import ODOM, Observation
 from mjpatrol.formation.metrics import formation_summary, path_progress, route_path
 from mjpatrol.formation.route import parse_route
 from mjpatrol.formation.shape import PATCH_X, triangle
@@ -234,16 +234,18 @@ def test_search_turns_the_body_toward_the_predicted_anchor():
     assert cmd.pan < -1.0  # and looks there
 
 
-def _search_for(anchor_heading: float, seconds: float, dt: float = 0.1) -> list:
+def _search_for(
+    anchor_heading: float, seconds: float, dt: float = 0.1, ir: tuple[float, ...] = ()
+) -> list:
     """Follower 1 searching from its ideal start with no patch in any frame, the anchor
     broadcasting that it stands in its ideal place, heading ``anchor_heading``; the head
-    reports the pan it was last sent to. The commands, step by step."""
+    reports the pan it was last sent to, the IR ``ir``. The commands, step by step."""
     f, start = _searching_follower()
     anchor = (0.0, 0.0, anchor_heading)
     cmds, pan, t = [], 0.0, 0.0
     while t < seconds:
         msg = Message(0, ODOM, 0, math.nan, t, (*anchor, 0.0, 0.0))
-        cmd = f.step(t, Observation(t, start, messages=(msg,), pan=pan))
+        cmd = f.step(t, Observation(t, start, messages=(msg,), pan=pan, ir=ir))
         cmds.append((t, cmd))
         pan, t = cmd.pan, round(t + dt, 9)
     return cmds
@@ -274,6 +276,16 @@ def test_a_prediction_the_camera_could_not_see_never_makes_it_turn_round():
     nothing against the prediction, so no spin."""
     cmds = _search_for(math.pi, 20.0)
     assert not [t for t, c in cmds if c.v == 0.0 and abs(abs(c.omega) - 0.6) < 1e-9]
+
+
+def test_a_teammate_between_camera_and_prediction_never_makes_it_turn_round():
+    """The head's IR meets something 0.2 m out, nearer than the predicted patch (0.5 m):
+    a body stands between (in physics, the other follower pressed against this one, which
+    then spun into it and both fell), so not seeing the patch is no evidence; with the
+    IR clear beyond the patch the spin comes as before."""
+    spin = lambda cmds: [t for t, c in cmds if c.v == 0.0 and abs(abs(c.omega) - 0.6) < 1e-9]  # noqa: E731
+    assert not spin(_search_for(0.0, 20.0, ir=(0.2, 0.2, math.inf)))
+    assert spin(_search_for(0.0, 20.0, ir=(math.inf, 1.2, math.inf)))
 
 
 def test_the_fix_shifts_the_broadcast_patch_onto_the_patch_vision_saw():
@@ -428,59 +440,6 @@ def test_a_return_on_the_other_followers_broadcast_pose_is_that_follower():
         lambda t, x: (Message(2, ODOM, 0, math.nan, t, (x + 0.5, 0.0, 0.0, 0.15, 0.0)),)
     )
     assert other.triggers == [] and other.ignored > 0
-
-
-def test_a_place_puts_the_other_follower_about_the_anchor_not_in_its_odometry_frame():
-    """The other follower just ahead on this follower's line, but its odometry frame has
-    turned from this one's (its broadcast pose lies 1.5 m to the right): the broadcast
-    alone makes the return an obstacle. Its place about the anchor, which both see, puts
-    it where it is. A place over VISUAL_HOLD s old, or about another anchor, is not
-    used."""
-    from mjpatrol.formation.control.predict import VISUAL_HOLD
-
-    def other(place_age=0.0, anchor=0):
-        def msgs(t, x):
-            odom = Message(2, ODOM, 0, math.nan, t, (x + 0.5, -1.5, 0.0, 0.15, 0.0))
-            # this follower's anchor estimate is (x + 0.52, 1.2): the body 0.5 ahead is
-            # at (-0.02, -1.2) in the anchor's frame
-            place = Message(2, PLACE, 0, math.nan, t - place_age, (anchor, -0.02, -1.2, 0.0))
-            return (odom, place) if t >= place_age else (odom,)
-
-        return msgs
-
-    alone = _walk_beside(lambda t, x: other()(t, x)[:1])
-    assert len(alone.triggers) == 1
-    placed = _walk_beside(other())
-    assert placed.triggers == [] and placed.ignored > 0
-    assert len(_walk_beside(other(place_age=VISUAL_HOLD + 0.5)).triggers) == 1
-    assert len(_walk_beside(other(anchor=1)).triggers) == 1
-
-
-def test_a_follower_that_sees_its_anchor_broadcasts_its_place_about_it():
-    """``broadcast="all"``: with its odometry, a visual follower with a fresh patch sends
-    its pose in the anchor's frame (PLACE); its odometry pose is the anchor estimate
-    composed with it. A communication follower never sees the anchor: 2 s in, its open
-    loop is too old to place it, and it sends none."""
-    from mjpatrol.core.bus import Bus
-    from mjpatrol.core.geometry import compose
-    from mjpatrol.formation.control.avoid import AvoidingController
-    from mjpatrol.formation.team import build_team
-
-    route = parse_route("straight", 0.15)
-    wrap = lambda r, c: AvoidingController(c, 1)  # noqa: E731
-    for controller, sends in (("visual", True), ("communication", False)):
-        bus = Bus(TRI.n)
-        team = build_team(TRI, route, controller, bus, wrap_follower=wrap, broadcast="all")
-        pose = TRI.ideal_poses((0.0, 0.0, 0.0))[1]
-        patch = PatchEstimate(2.0, 0.6, -0.5, 0.01, 0.01, True, None)
-        team[1].step(2.0, Observation(2.0, pose, twist=(0.0, 0.0), patch=patch))
-        sent = {m.kind: m for _, _, m in bus.due(2.0)}
-        assert (PLACE in sent) == sends, controller
-        if sends:
-            anchor, *place = sent[PLACE].payload
-            (est, age), *_ = team[1].inner.anchor_estimates(2.0)
-            assert anchor == 0 and age == 0.0
-            assert compose(est, tuple(place)) == pytest.approx(pose)
 
 
 def test_a_step_around_started_by_a_fallen_robot_is_counted_apart():

@@ -38,7 +38,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from mjpatrol.core.geometry import Pose, compose, from_frame, inverse
+from mjpatrol.core.geometry import Pose, compose, from_frame
 from mjpatrol.formation.control.predict import HEAD_REACH, Teammates, near_body
 from mjpatrol.formation.courses import BODY_RADIUS
 from mjpatrol.formation.interface import (
@@ -163,9 +163,6 @@ UNCERTAIN_BASE = 0.35
 UNCERTAIN_DRIFT = 0.06
 FORMATION_ALLOWANCE = 0.30
 UNCERTAIN_MAX = 1.5
-#: The oldest visual fix of the anchor (s) from which a follower broadcasts its place in
-#: the anchor's frame (:meth:`AvoidingController.own_place`).
-PLACE_FIX_AGE = 1.0
 
 
 @dataclass(frozen=True)
@@ -333,8 +330,7 @@ class AvoidingController:
         heading (the anchor's for the followers of the same anchor, who walk with it), else
         ``speed`` (own: a teammate in formation walks with the follower)."""
         est = getattr(self.inner, "anchor_estimates", None)
-        anchor = est(t) if est is not None else []
-        aged = [(p, age, 0.0) for p, age in anchor]
+        aged = [(p, age, 0.0) for p, age in (est(t) if est is not None else [])]
         # the other followers where the formation puts them about the predicted anchor
         # (their own formation error is what the allowance is for)
         base, drift, allowance, top_u = self.uncertain
@@ -359,37 +355,18 @@ class AvoidingController:
             out.append(Mate(p, margin, radius, (v * math.cos(p[2]), v * math.sin(p[2]))))
         if mates is not None:
             corr = getattr(getattr(self.inner, "comm", None), "correction", (0.0, 0.0, 0.0))
-            # the anchor as this follower sees it now: its freshest estimate
-            anchor_now = min(anchor, key=lambda e: e[1])[0] if anchor else None
             # every other teammate where its own broadcast puts it (every robot sends its
-            # odometry, a step-around's sidestep included; a follower that sees the same
-            # anchor also its place about it, which is used instead: Teammates.placed):
-            # never seen, so the margin is open loop since 0; the stated uncertainty is
-            # that of a follower placed by its slot (base + allowance), not the two
-            # odometries' drift since 0, which grows past the spacing of the formation
-            # (1.5 m at 20 s) and would make every obstacle in a follower's path wait for
-            # the motion test
+            # odometry, a step-around's sidestep included): never seen, so the margin is
+            # open loop since 0; the stated uncertainty is that of a follower placed by
+            # its slot (base + allowance), not the two odometries' drift since 0, which
+            # grows past the spacing of the formation (1.5 m at 20 s) and would make every
+            # obstacle in a follower's path wait for the motion test
             for r, p in mates.others_by_robot(t, corr):
-                if anchor_now is not None:
-                    p = mates.placed(r, t, anchor_now) or p
                 vr = mates.speed(r) or 0.0
                 margin = min(top, m0 + rate * t)
                 vel = (vr * math.cos(p[2]), vr * math.sin(p[2]))
                 out.append(Mate(p, margin, max(margin, base + allowance), vel))
         return out
-
-    def own_place(self, t: float, pose: Pose) -> tuple[int, Pose] | None:
-        """(anchor, own pose in the anchor's body frame) from odometry ``pose`` and the
-        inner controller's freshest estimate of the anchor, if vision fixed it at most
-        :data:`PLACE_FIX_AGE` s ago; else None. What this follower broadcasts for its
-        teammates' step-arounds (:class:`~mjpatrol.formation.control.comm.Broadcasting`)."""
-        est = getattr(self.inner, "anchor_estimates", None)
-        if self.mates is None or est is None:
-            return None
-        fresh = [(age, p) for p, age in est(t) if age <= PLACE_FIX_AGE]
-        if not fresh:
-            return None
-        return self.mates.anchor, compose(inverse(min(fresh)[1]), pose)
 
     def _static(self, t: float, wx: float, wy: float, mates: list[Mate]) -> bool | None:
         """Is a return at (wx, wy) (odometry frame) an obstacle? None: it lies on a

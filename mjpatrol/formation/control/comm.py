@@ -27,7 +27,6 @@ from mjpatrol.core.geometry import Pose, compose, from_frame, inverse, project, 
 from mjpatrol.formation.interface import (
     DEFAULT_LIMITS,
     ODOM,
-    PLACE,
     Command,
     Controller,
     Limits,
@@ -45,8 +44,7 @@ class Broadcaster:
         self.port, self.period = port, float(period)
         self._next = 0.0
 
-    def maybe_send(self, t: float, obs: Observation) -> bool:
-        """Send the odometry if one is due at ``t``; True when it was sent."""
+    def maybe_send(self, t: float, obs: Observation) -> None:
         if t + 1e-9 >= self._next:
             x, y, th = obs.pose
             v, w = obs.twist
@@ -56,19 +54,10 @@ class Broadcaster:
             self.port.send(t, ODOM, payload=(x, y, th, v, w))
             while self._next <= t + 1e-9:
                 self._next += self.period
-            return True
-        return False
 
 
 class Broadcasting:
-    """Wraps any controller: step it, then broadcast (anchors of a formation do this).
-
-    With each odometry message, a controller that can place itself in its anchor's frame
-    (a method ``own_place(t, pose) -> (anchor, pose) | None``, the step-around's
-    :meth:`~mjpatrol.formation.control.avoid.AvoidingController.own_place`) also sends
-    that place (:data:`~mjpatrol.formation.interface.PLACE`): a teammate that sees the
-    same anchor puts the sender there about its own view of the anchor, with no odometry
-    frame between them (issue 22)."""
+    """Wraps any controller: step it, then broadcast (anchors of a formation do this)."""
 
     def __init__(self, inner: Controller, broadcaster: Broadcaster) -> None:
         self.inner, self.broadcaster = inner, broadcaster
@@ -79,12 +68,7 @@ class Broadcasting:
 
     def step(self, t: float, obs: Observation) -> Command:
         cmd = self.inner.step(t, obs)
-        if self.broadcaster.maybe_send(t, obs):
-            own_place = getattr(self.inner, "own_place", None)
-            placed = own_place(t, obs.pose) if own_place is not None else None
-            if placed is not None:
-                anchor, (x, y, th) = placed
-                self.broadcaster.port.send(t, PLACE, payload=(anchor, x, y, th))
+        self.broadcaster.maybe_send(t, obs)
         return cmd
 
     def __getattr__(self, name):

@@ -18,9 +18,19 @@ from mjpatrol.formation.control.comm import CommController, CommParams
 from mjpatrol.formation.control.lpsi import VisualController, VisualParams
 from mjpatrol.formation.control.names import CONTROLLERS
 from mjpatrol.formation.control.predict import Teammates
-from mjpatrol.formation.interface import DEFAULT_LIMITS, Command, Limits, Observation
+from mjpatrol.formation.interface import (
+    DEFAULT_LIMITS,
+    IR_HEAD_X,
+    Command,
+    Limits,
+    Observation,
+)
 from mjpatrol.formation.shape import PATCH_X, Slot
 from mjpatrol.locomotion.head import scan_pattern
+
+#: How much nearer (m) than the predicted patch an IR return along the head must be to
+#: stand between the camera and the patch (the patch's own range noise is smaller).
+BLOCK_MARGIN = 0.10
 
 
 class VisualFollower:
@@ -36,7 +46,8 @@ class VisualFollower:
     A prediction can be wrong (own odometry far off after a collision or a stalled turn).
     Once the predicted patch has been where the camera would see it (within
     ``view_range``, ``view_half_angle`` of the head's pan, its face toward the camera
-    within ``view_facing``) for ``search_patience`` s in all, with nothing seen, the
+    within ``view_facing``, nothing nearer on the head's IR) for ``search_patience`` s in
+    all, with nothing seen, the
     follower takes the prediction as wrong: it turns in place once round at
     ``spin_rate`` × the top turn rate, the head sweeping ±``scan_amplitude``, then
     searches at the prediction again (issue 22: at 40 % noise, visual followers searched
@@ -167,6 +178,12 @@ class VisualFollower:
         the head's pan, facing the camera?"""
         view_range, half_angle, cos_facing = self.view
         if rng > view_range or abs(wrap(bearing - obs.pan)) > half_angle:
+            return False
+        # the head's IR looks where the camera does: a return nearer than the predicted
+        # patch is something standing in between (a teammate), and not seeing the patch
+        # past it says nothing against the prediction
+        ir = obs.ir  # (near, far, chest), or () without IR
+        if len(ir) >= 2 and min(ir[0], ir[1]) + IR_HEAD_X < rng - BLOCK_MARGIN:
             return False
         px, py = from_frame(anchor, PATCH_X, 0.0)
         dx, dy = obs.pose[0] - px, obs.pose[1] - py  # patch -> follower

@@ -11,10 +11,7 @@ inverse(correction) ⊕ q in its odometry frame. The visual estimate is in the o
 frame already (the patch track). When both exist, the prediction is the broadcast
 projected to now, shifted by the difference (visual − broadcast) measured at the last
 visual estimate (:meth:`Teammates.see`): the broadcast carries the anchor's motion since,
-the visual fix removes the drift between the two odometries' positions up to then. A
-teammate that broadcasts its place in the anchor's frame (measured by its own visual fix)
-is put there about this follower's estimate of the anchor (:meth:`Teammates.placed`):
-the two odometries' frames, which turn apart with the heading drift, never meet. Pure:
+the visual fix removes the drift between the two odometries' positions up to then. Pure:
 no ground truth anywhere.
 """
 
@@ -24,15 +21,14 @@ import math
 
 from mjpatrol.core.bus import Message
 from mjpatrol.core.geometry import Pose, compose, from_frame, inverse, project
-from mjpatrol.formation.interface import ODOM, PLACE
+from mjpatrol.formation.interface import ODOM
 from mjpatrol.formation.shape import PATCH_X
 
 #: How far (m) ahead of its centre a robot's body reaches (head and nose): the body axis
 #: runs from the rear patch (``PATCH_X``) to here.
 HEAD_REACH = 0.20
 #: How long (s) a visual estimate of the anchor's patch is trusted alone (without a
-#: broadcast to carry it forward); also how long a teammate's broadcast place in the
-#: anchor's frame (:meth:`Teammates.placed`) is used.
+#: broadcast to carry it forward).
 VISUAL_HOLD = 2.0
 
 
@@ -49,8 +45,6 @@ class Teammates:
         self.me, self.anchor = me, anchor
         self.prior = prior  # the anchor's pose before anything was heard or seen
         self.msgs: dict[int, tuple[float, float, float, float, float, float]] = {}
-        #: the newest place of every sender that broadcasts one: (sent, anchor, x, y, θ)
-        self.places: dict[int, tuple[float, int, float, float, float]] = {}
         self.fix: tuple[float, float, float, float] | None = None  # t, x, y, θ (odometry)
         #: the shift (own odometry frame) taking the broadcast position to the visual
         #: estimate at the last fix (a translation), or None before one
@@ -58,30 +52,12 @@ class Teammates:
 
     def receive(self, messages: tuple[Message, ...]) -> None:
         for m in messages:
-            if m.sender == self.me:
+            if m.kind != ODOM or m.sender == self.me:
                 continue
-            if m.kind == ODOM:
-                old = self.msgs.get(m.sender)
-                if old is None or m.sent > old[0]:
-                    x, y, th, v, w = m.payload
-                    self.msgs[m.sender] = (m.sent, x, y, th, v, w)
-            elif m.kind == PLACE:
-                old_place = self.places.get(m.sender)
-                if old_place is None or m.sent > old_place[0]:
-                    anchor, x, y, th = m.payload
-                    self.places[m.sender] = (m.sent, int(anchor), x, y, th)
-
-    def placed(self, robot: int, t: float, anchor_pose: Pose) -> Pose | None:
-        """``robot``'s pose (own odometry frame) where its newest broadcast place puts it
-        about ``anchor_pose`` (this follower's estimate of the anchor now), or None: no
-        place heard in the last :data:`VISUAL_HOLD` s, or one about another anchor. The
-        place is taken as held since it was sent (a teammate in formation keeps its place
-        about the anchor). No odometry frame is crossed: both followers measured their
-        poses against the same anchor, each with its own camera."""
-        place = self.places.get(robot)
-        if place is None or place[1] != self.anchor or t - place[0] > VISUAL_HOLD:
-            return None
-        return compose(anchor_pose, place[2:])
+            old = self.msgs.get(m.sender)
+            if old is None or m.sent > old[0]:
+                x, y, th, v, w = m.payload
+                self.msgs[m.sender] = (m.sent, x, y, th, v, w)
 
     def broadcast_pose(self, robot: int, t: float, correction: Pose) -> Pose | None:
         """``robot``'s broadcast pose projected to ``t``, in own odometry frame."""
