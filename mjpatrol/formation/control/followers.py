@@ -47,11 +47,11 @@ class VisualFollower:
     Once the predicted patch has been where the camera would see it (within
     ``view_range``, ``view_half_angle`` of the head's pan, its face toward the camera
     within ``view_facing``, nothing nearer on the head's IR) for ``search_patience`` s in
-    all, with nothing seen, the
-    follower takes the prediction as wrong: it turns in place once round at
-    ``spin_rate`` × the top turn rate, the head sweeping ±``scan_amplitude``, then
-    searches at the prediction again (issue 22: at 40 % noise, visual followers searched
-    18 s and more toward a leader 1-4 m behind them)."""
+    all, with nothing seen, the follower takes the prediction as wrong: it turns in place
+    once round at ``spin_rate`` × the top turn rate, the head sweeping ±``scan_amplitude``,
+    then searches at the prediction again (issue 22: at 40 % noise, visual followers
+    searched 18 s and more toward a leader 1-4 m behind them; docs/formations.md,
+    "Search")."""
 
     uses_camera = True  # every mode reads the patch (see SwitchingController.uses_camera)
 
@@ -173,7 +173,7 @@ class VisualFollower:
         self._unseen, self._spin = 0.0, None
         self.switches.append((t, "search"))
 
-    def _in_view(self, t: float, obs: Observation, anchor: Pose, rng: float, bearing: float):
+    def _in_view(self, obs: Observation, anchor: Pose, rng: float, bearing: float) -> bool:
         """Would the camera see the anchor's patch where it is predicted: in range, near
         the head's pan, facing the camera?"""
         view_range, half_angle, cos_facing = self.view
@@ -200,7 +200,7 @@ class VisualFollower:
             return Command(0.0, 0.0, scan_pattern(u, self.amp, self.period), "scan", "search")
         bearing, rng = pred
         lim = self.visual.limits
-        if self._spin is None and self._in_view(t, obs, anchor, rng, bearing):
+        if self._spin is None and self._in_view(obs, anchor, rng, bearing):
             self._unseen += dt
             if self._unseen >= self.patience:  # the prediction is wrong: look all round
                 self._spin = (t, 1.0 if bearing >= 0.0 else -1.0)
