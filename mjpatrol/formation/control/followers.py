@@ -77,7 +77,7 @@ class VisualFollower:
         self.view = (view_range, view_half_angle, math.cos(view_facing))
         self._unseen = 0.0  # s in this search the prediction said "in view", unseen
         self._spin: tuple[float, float] | None = None  # (start, direction) of a spin
-        self._t_last: float | None = None
+        self._t_search: float | None = None  # the previous step's time, while searching
         slot = visual.slot
         # before any message or frame the anchor is where the formation started it
         prior = None if start_pose is None else compose(start_pose, inverse((slot.x, slot.y, 0.0)))
@@ -129,8 +129,6 @@ class VisualFollower:
         )
 
     def step(self, t: float, obs: Observation) -> Command:
-        dt = t - self._t_last if self._t_last is not None else 0.0
-        self._t_last = t
         if obs.messages:
             self.mates.receive(obs.messages)
         patch, pred = obs.patch, None
@@ -160,7 +158,7 @@ class VisualFollower:
                 return cmd
             self._lost(t)
             pred = self.predicted(t, obs)
-        return self._search(t, obs, pred, dt)
+        return self._search(t, obs, pred)
 
     def _lost(self, t: float) -> None:
         """The patch is lost: keep the anchor where the track last placed it (the fix
@@ -171,6 +169,7 @@ class VisualFollower:
         self.losses.append((t, "visual"))
         self.mode, self._t_mode = "search", t
         self._unseen, self._spin = 0.0, None
+        self._t_search = self._t_visual  # the step before this one
         self.switches.append((t, "search"))
 
     def _in_view(self, obs: Observation, anchor: Pose, rng: float, bearing: float) -> bool:
@@ -191,9 +190,9 @@ class VisualFollower:
         back = -(dx * math.cos(anchor[2]) + dy * math.sin(anchor[2]))
         return back >= cos_facing * math.hypot(dx, dy)
 
-    def _search(
-        self, t: float, obs: Observation, pred: tuple[float, float] | None, dt: float
-    ) -> Command:
+    def _search(self, t: float, obs: Observation, pred: tuple[float, float] | None) -> Command:
+        dt = t - self._t_search if self._t_search is not None else 0.0
+        self._t_search = t
         u = t - self._t_mode
         anchor = self.mates.anchor_centre(t)
         if pred is None or anchor is None:  # nothing to turn toward: stand and sweep wide
