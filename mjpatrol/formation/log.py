@@ -9,7 +9,6 @@ for control.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -98,6 +97,36 @@ class GroundTruth:
         self.fallen.append(tuple(fallen))
 
 
+#: rows a :class:`_Block` holds as Python tuples before it turns them into an array
+BLOCK_ROWS = 512
+
+
+class _Block:
+    """Rows of ``width`` floats appended step by step, turned into an array every
+    :data:`BLOCK_ROWS` rows while they are fresh: converting a whole run's tuples at its
+    end costs several times more, since by then they lie scattered over the heap."""
+
+    def __init__(self, width: int) -> None:
+        self.width = width
+        self.rows: list[Sequence[float]] = []
+        self.blocks: list[np.ndarray] = []
+
+    def extend(self, rows: Sequence[Sequence[float]]) -> None:
+        self.rows.extend(rows)
+        if len(self.rows) >= BLOCK_ROWS:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self.rows:
+            self.blocks.append(np.array(self.rows, dtype=float).reshape(-1, self.width))
+            self.rows = []
+
+    def array(self) -> np.ndarray:
+        """Every row so far, as one (rows, width) array."""
+        self._flush()
+        return np.concatenate(self.blocks) if self.blocks else np.zeros((0, self.width))
+
+
 class LogRecorder:
     """Fills a :class:`FormationLog` for ``n`` robots over ``steps`` control steps, step
     by step: :meth:`poses` at every step (steps + 1 of them, the last one's included),
@@ -105,11 +134,11 @@ class LogRecorder:
 
     def __init__(self, n: int, steps: int) -> None:
         self.n, self.steps = n, steps
-        # step by step, robot by robot: poses, and (v, ω, mode, head, seen)
-        self._true: list[Pose] = []
-        self._odom: list[Pose] = []
-        self._rows: list[tuple[float, float, str, str, bool]] = []
-        self._cameras: list[Sequence[int]] = []  # per step: the robots that took a frame
+        # step by step, robot by robot: poses; (v, ω, seen, wanted); the labels
+        self._true, self._odom = _Block(3), _Block(3)
+        self._rows = _Block(4)
+        self._modes: list[str] = []
+        self._heads: list[str] = []
         self.truth = GroundTruth.of_team(n)
 
     def poses(self, true: Sequence[Pose], odom: Sequence[Pose]) -> None:
@@ -128,9 +157,12 @@ class LogRecorder:
         observation had a patch, and whether its controller wanted a frame (``cameras``)."""
         if len(commands) != len(observations):
             raise ValueError(f"{len(commands)} commands for {len(observations)} observations")
-        for (v, w, cmd), obs in zip(commands, observations):
-            self._rows.append((v, w, cmd.mode, cmd.head, obs.patch is not None))
-        self._cameras.append(cameras)
+        rows = []
+        for i, ((v, w, cmd), obs) in enumerate(zip(commands, observations)):
+            rows.append((v, w, obs.patch is not None, i in cameras))
+            self._modes.append(cmd.mode)
+            self._heads.append(cmd.head)
+        self._rows.extend(rows)
 
     def finish(
         self,
@@ -143,48 +175,38 @@ class LogRecorder:
     ) -> FormationLog:
         n, steps = self.n, self.steps
         N = steps + 1
-        # the rows' columns, step by step, robot by robot
-        v, w, mode, head, patch = zip(*self._rows) if self._rows else ((),) * 5
-        cmd = np.zeros((n, N, 2))
-        cmd[:, :steps, 0] = np.array(v).reshape(steps, n).T
-        cmd[:, :steps, 1] = np.array(w).reshape(steps, n).T
-        seen = np.zeros((n, N), dtype=bool)
-        seen[:, :steps] = np.array(patch, dtype=bool).reshape(steps, n).T
-        wanted = np.zeros((n, N), dtype=bool)
-        # every (robot, step) whose controller wanted a frame, set at once
-        frame_steps = [k for k, cams in enumerate(self._cameras) for _ in cams]
-        wanted[list(itertools.chain.from_iterable(self._cameras)), frame_steps] = True
+        # (robot, step, (v, ω, seen, wanted)), the last step's row all zeros
+        rows = np.zeros((n, N, 4))
+        rows[:, :steps] = _robot_major(self._rows.array(), n)
         fallen = None
         if self.truth.fallen is not None:
             fallen = np.array(self.truth.fallen, dtype=bool).reshape(-1, n).T[:, :N]
-        modes: list[list[str | None]] = [[*mode[i::n], None] for i in range(n)]
-        heads: list[list[str | None]] = [[*head[i::n], None] for i in range(n)]
+        modes: list[list[str | None]] = [[*self._modes[i::n], None] for i in range(n)]
+        heads: list[list[str | None]] = [[*self._heads[i::n], None] for i in range(n)]
         return FormationLog(
             formation=formation,
             course=route,  # the log's field keeps the public word (JSON "course")
             controller=controller,
             dt=dt,
             t=np.arange(N) * dt,
-            true=_robot_major(self._true, n, 3),
-            odom=_robot_major(self._odom, n, 3),
-            cmd=cmd,
+            true=_robot_major(self._true.array(), n),
+            odom=_robot_major(self._odom.array(), n),
+            cmd=np.ascontiguousarray(rows[:, :, :2]),
             modes=modes,
             heads=heads,
-            seen=seen,
+            seen=rows[:, :, 2] != 0.0,
             team=team,
             leg_ends=list(team[formation.leader].leg_ends),
             obstacle_seen=self.truth.obstacle_seen,
             contacts=self.truth.contacts,
             messages=(bus.sent, bus.dropped),
             ir_hits=self.truth.ir_hits,
-            wanted=wanted,
+            wanted=rows[:, :, 3] != 0.0,
             fallen=fallen,
             ir_on_robot=self.truth.ir_on_robot,
         )
 
 
-def _robot_major(rows: Sequence[Sequence[float]], n: int, width: int) -> np.ndarray:
-    """Step-major rows (step by step, robot by robot, ``width`` numbers each) as an
-    (n, steps, width) array."""
-    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=float, count=len(rows) * width)
-    return np.ascontiguousarray(flat.reshape(-1, n, width).transpose(1, 0, 2))
+def _robot_major(rows: np.ndarray, n: int) -> np.ndarray:
+    """Step-major rows (step by step, robot by robot) as an (n, steps, width) array."""
+    return np.ascontiguousarray(rows.reshape(-1, n, rows.shape[1]).transpose(1, 0, 2))
