@@ -29,7 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from mjpatrol.cli.output import CAPTURE, capture_json, check_json_path, emit_json
 from mjpatrol.core.errors import UserError
+from mjpatrol.core.plugins import register
 
 if TYPE_CHECKING:
     from mjpatrol.core.geometry import Pose
@@ -315,8 +317,6 @@ def _argv(func: str, parser: argparse.ArgumentParser, kwargs: Mapping[str, Any])
             if value:
                 argv.append(flag)
         elif not _plain(value):  # an object (a Policy, a controller class): by its label
-            from mjpatrol.core.plugins import register
-
             argv.append(f"{flag}={register(value)}")
         elif isinstance(action, argparse._AppendAction):
             items = [value] if isinstance(value, str) else list(value)
@@ -337,8 +337,6 @@ def _call(
     func: str, module_name: str, prog: str, kwargs: dict[str, Any], result: type[Result]
 ) -> Any:
     """Run command ``module_name`` with ``kwargs`` as its flags; its JSON and summary."""
-    from mjpatrol.cli.output import CAPTURE, capture_json, check_json_path, emit_json
-
     json_path = kwargs.pop("json", None)
     module, parser = _command_parser(module_name, prog)
     args = parser.parse_args(_argv(func, parser, kwargs))

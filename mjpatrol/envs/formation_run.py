@@ -45,6 +45,8 @@ import numpy as np
 from gymnasium import spaces
 
 from mjpatrol.core.errors import UserError
+from mjpatrol.engines.kinematic.formation import formation_kinematic_steps
+from mjpatrol.formation.control.combine import AdaptiveParams, SwitchParams
 from mjpatrol.formation.control.names import CONTROLLERS
 from mjpatrol.formation.courses import course_names, footprint, load_course
 from mjpatrol.formation.interface import DEFAULT_LIMITS, IR_RANGES, ODOM, Command, Observation
@@ -255,8 +257,6 @@ class FormationRun:
         f, route = self.formation, self.course.route
         run_for = (self.steps + 1) * DT  # the last observation is sensed at step `steps`
         if self.engine == "kinematic":
-            from mjpatrol.engines.kinematic.formation import formation_kinematic_steps
-
             return formation_kinematic_steps(f, route, self.controller, run_for, **common)
         from mjpatrol.engines.mujoco.formation import formation_steps
         from mjpatrol.engines.mujoco.scenes.formation import build_formation_scene
@@ -309,8 +309,6 @@ class FormationRun:
 
 def _switching() -> dict[str, Any]:
     """The scripted followers' parameters, as ``simulate formation``'s defaults."""
-    from mjpatrol.formation.control.combine import AdaptiveParams, SwitchParams
-
     return {"switch": SwitchParams(tolerance=0.05, timeout=8.0), "adaptive": AdaptiveParams()}
 
 

@@ -23,7 +23,7 @@ from mjpatrol.area.reorganize import respace_waits
 from mjpatrol.core.errors import UserError
 from mjpatrol.graph.exchange import EPS, Partner, walk_exchanges
 from mjpatrol.graph.executor import Policy
-from mjpatrol.graph.io import PatrolGraph
+from mjpatrol.graph.io import PatrolGraph, read_msp_routes
 from mjpatrol.graph.tsp import Tour, expand_walk, improve, metric_closure, solve_tsp
 
 
@@ -1040,7 +1040,6 @@ class MSPRoutes(_WalkFollower):
         self, graph: PatrolGraph, starts: np.ndarray, speed: float, rng: np.random.Generator
     ) -> None:
         super().reset(graph, starts, speed, rng)
-        from mjpatrol.graph.io import read_msp_routes
 
         routes = read_msp_routes(graph, self.k)
         pred = metric_closure(graph).pred

@@ -56,7 +56,7 @@ from mjpatrol.formation.judging import undetected_fraction as frac
 from mjpatrol.formation.metrics import formation_summary
 from mjpatrol.formation.route import Route, parse_route
 from mjpatrol.formation.shape import triangle
-from mjpatrol.runner.registry import scenario
+from mjpatrol.runner.registry import get, scenario
 
 SPEED = 0.15  # m/s: the leader's walking speed (formation.course default)
 
@@ -608,8 +608,6 @@ def _mean_of(*xs: float | None) -> float | None:
 def _register_varied() -> None:
     """``formation.ch9_*_varied``: each Chapter 9 scenario with the ``variation``
     parameter (default "real"), the same function (see the module docstring)."""
-    from mjpatrol.runner.registry import get
-
     for name in ("formation.ch9_obstacles", "formation.ch9_precision", "formation.ch9_timeout"):
         base = get(name)
         scenario(

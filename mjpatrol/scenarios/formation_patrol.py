@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mjpatrol.area.grid import crop_map, load_map
+from mjpatrol.area.plan import plan_area
 from mjpatrol.area.types import AreaMap
 from mjpatrol.core import metrics
 from mjpatrol.core.bus import Bus
@@ -945,8 +946,6 @@ def area_patrol(
     ``duration`` (default: warm-up + ``laps`` walk periods over the units) and ``warmup``
     (default: one walk period over the units) in seconds. ``video`` (physics): a
     follow-camera video of unit 0; ``progress``: a bar on stderr."""
-    from mjpatrol.area.plan import plan_area
-
     check_speed(speed)
     _check_video(video, engine)
     f = formation if formation is not None else triangle()

@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 
 from mjpatrol.core.paths import MAPS_DIR
-from mjpatrol.core.plugins import is_plugin
+from mjpatrol.core.plugins import is_plugin, load_class
 from mjpatrol.engines.kinematic.graph import Prepared, random_starts, simulate
+from mjpatrol.graph.executor import Policy
 from mjpatrol.graph.io import load_map_graph
 from mjpatrol.graph.strategies import ALL_STRATEGIES, resolve_strategy
 from mjpatrol.runner.registry import scenario
@@ -70,10 +71,6 @@ METRICS = (
 def validate(params: dict[str, Any]) -> None:
     """A spec's strategy, checked when the spec is loaded (before any run): a built-in
     name in any case, ``stp-b``, or a plug-in (``FILE.py:Class``, a Policy subclass)."""
-    from mjpatrol.core.plugins import is_plugin, load_class
-    from mjpatrol.graph.executor import Policy
-    from mjpatrol.graph.strategies import resolve_strategy
-
     name = params["strategy"]
     if is_plugin(name):
         load_class(name, "strategy", base=Policy, base_name="mjpatrol.Policy")

@@ -215,16 +215,9 @@ def run_fence(
     """
     params = params or PhysicsParams()
     spec = spec or fence_spec_for(layout)
-    duration = float(horizon)
-    if duration <= 0:
-        raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
-    if not 0.0 < layout.speed <= MAX_SPEED:
-        raise UserError(
-            f"cruise speed {layout.speed:g} m/s is beyond the RV-400-like "
-            f"robot's motors ({MAX_SPEED:g} m/s at most)",
-            f"give --speed <= {MAX_SPEED:g} with --engine mujoco",
-        )
     machines = list(robots)
+    vary = variation if variation is not None and variation.model != "none" else None
+    duration = _checked_duration(horizon, layout, vary, len(machines))
     bus = bus if bus is not None else Bus(len(machines))
     inj = sorted(injections, key=lambda e: e[0])
     deaths = _check_team(machines, deaths)
@@ -235,12 +228,6 @@ def run_fence(
     )
     rng = np.random.default_rng(seed)
     starts = [(m.initial_position, m.initial_heading) for m in machines]
-    vary = variation if variation is not None and variation.model != "none" else None
-    if vary is not None and vary.n != len(machines):
-        raise UserError(
-            f"variation drawn for {vary.n} robots, the run has {len(machines)}",
-            "draw the variation for this team",
-        )
     scene = _fence_scene(scene, spec, starts, vary)
     scene.compiled.reset()
     world = World(scene.compiled, params.control_dt, capacity=int(duration / params.control_dt) + 8)
@@ -282,6 +269,26 @@ def run_fence(
     if vary is not None:
         run.variation = vary.to_json()
     return run
+
+
+def _checked_duration(horizon: float, layout: FenceLayout, vary: Draws | None, n: int) -> float:
+    """The run's duration in s, once the horizon, the cruise speed and the variation's
+    team size have been checked (a bad one: a :class:`UserError`)."""
+    duration = float(horizon)
+    if duration <= 0:
+        raise UserError(f"duration must be positive, got {duration}", "give --duration > 0")
+    if not 0.0 < layout.speed <= MAX_SPEED:
+        raise UserError(
+            f"cruise speed {layout.speed:g} m/s is beyond the RV-400-like "
+            f"robot's motors ({MAX_SPEED:g} m/s at most)",
+            f"give --speed <= {MAX_SPEED:g} with --engine mujoco",
+        )
+    if vary is not None and vary.n != n:
+        raise UserError(
+            f"variation drawn for {vary.n} robots, the run has {n}",
+            "draw the variation for this team",
+        )
+    return duration
 
 
 def _fence_scene(

@@ -10,6 +10,8 @@ import sys
 import time
 from typing import TextIO
 
+from tqdm import tqdm
+
 #: A run without video shows its progress once it has taken this long (wall seconds).
 QUIET_S = 10.0
 #: CPU time a rendered frame adds on Mesa's CPU rasterizer: "fast" 640 x 360 formation
@@ -63,8 +65,6 @@ class Progress:
             return
         if self.tty:
             if self.bar is None:
-                from tqdm import tqdm
-
                 self.bar = tqdm(
                     total=round(self.total),
                     desc=self.label,

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from mjpatrol.core.errors import UserError
+from mjpatrol.engines.mujoco.progress import Progress, video_cost_note
 
 # Importing this module imports the package first, whose __init__ sets MUJOCO_GL=egl and
 # LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread: faster for small frames).
@@ -256,8 +257,6 @@ class RunMonitor:
                 self.renderer, camera(self.renderer), fps=fps, speedup=speedup
             )
         if progress:  # a bar on a terminal, else a line per 10 % (engines/mujoco/video.py)
-            from mjpatrol.engines.mujoco.progress import Progress, video_cost_note
-
             if video:
                 frames = round(duration / speedup * fps)
                 print(video_cost_note(frames, fps), file=sys.stderr, flush=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from mjpatrol.core.geometry import Pose, compose, from_frame, inverse, to_frame, wrap
+from mjpatrol.core.plugins import plugin_class
 from mjpatrol.formation.control.combine import AdaptiveParams, SwitchingController, SwitchParams
 from mjpatrol.formation.control.comm import CommController, CommParams
 from mjpatrol.formation.control.lpsi import VisualController, VisualParams
@@ -269,8 +270,6 @@ def make_follower(
     ``start_pose``: the follower's ideal start pose, where its odometry frame begins.
     ``kind`` may also be a plug-in (``FILE.py:Class``, ``module:Class``, or a class from
     Python: docs/api.md), built as ``Class(slot=, start_pose=, limits=)``."""
-    from mjpatrol.core.plugins import plugin_class
-
     plugin = plugin_class(kind, "--controller")
     if plugin is not None:
         return plugin[1](slot=slot, start_pose=start_pose, limits=limits)
