@@ -292,15 +292,20 @@ class CameraNoise:
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.rng = rng
-        self.first = 0  # the step of rows[0]
-        self.rows: list[list[float]] = []  # step by step: its three normals
+        self.first = 0  # the step of the block's first three numbers
+        self.end = 0  # the step after the block's last
+        # the block, flat: one list of floats, not one list a step (a third faster to
+        # draw, and nothing for the garbage collector to walk)
+        self.block: list[float] = []
 
     def normals(self, k: int) -> list[float]:
         """Step k's three normals (range, bearing, relative heading)."""
-        while k >= self.first + len(self.rows):  # steps only go forward
-            self.first += len(self.rows)
-            self.rows = self.rng.standard_normal((NOISE_BLOCK, 3)).tolist()
-        return self.rows[k - self.first]
+        while k >= self.end:  # steps only go forward
+            self.first = self.end
+            self.end += NOISE_BLOCK
+            self.block = self.rng.standard_normal(3 * NOISE_BLOCK).tolist()
+        j = 3 * (k - self.first)
+        return self.block[j : j + 3]
 
 
 class SyntheticCamera:
