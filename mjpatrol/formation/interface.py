@@ -9,7 +9,10 @@ speed limit).
 
 A follower controller also answers ``uses_camera`` (True when its next step reads
 ``obs.patch``); the engine renders its head frame and runs vision only then, and hands
-``patch=None`` otherwise (a controller without the attribute counts as True).
+``patch=None`` otherwise (a controller without the attribute counts as True). It may
+also answer ``looks_at_spot`` (True: it reads ``obs.spot``, so at every step where one of
+its head IR rangers has a return the engine takes a frame, without the patch vision when
+the camera is off for the patch).
 
 Controllers never see ground truth; they may broadcast through the
 :class:`~mjpatrol.core.bus.Port` they were built with, and receive what the engine hands
@@ -37,7 +40,10 @@ class Observation:
     (m/s, rad/s) as odometry measures them. ``patch``: this frame's estimate of the
     anchor's patch, or None when it was not seen. ``messages``: bus messages delivered
     since the previous step. ``ir``: IR ranges (m; ``inf`` when nothing is in range) in
-    the order (near, far, chest). ``pan``: measured head pan (rad, + left).
+    the order (near, far, chest). ``pan``: measured head pan (rad, + left). ``spot``:
+    for a step with a head-camera frame, per head ranger (near, far), whether the frame
+    shows a teammate where that ranger's return came off (:mod:`mjpatrol.vision.spot`),
+    None for a ranger without a valid return; empty without a frame.
     """
 
     t: float
@@ -47,6 +53,7 @@ class Observation:
     messages: tuple[Message, ...] = ()
     ir: tuple[float, ...] = ()
     pan: float = 0.0
+    spot: tuple[bool | None, ...] = ()
 
 
 @dataclass(slots=True)

@@ -8,7 +8,9 @@ MuJoCo quadrupeds. Each control step k at t = k·dt:
    robot's true and odometry pose;
 2. the world senses: one :class:`~mjpatrol.formation.interface.Observation` per robot,
    with a head-camera frame only for the followers whose controller reads it
-   (``uses_camera``, True where a controller lacks it: camera on demand);
+   (``uses_camera``, True where a controller lacks it: camera on demand), and, for
+   those that look at their IR spot (``looks_at_spot``), at every step where a head
+   IR ranger has a return;
 3. each controller steps on its own observation; its command, saturated by the gait's
    :class:`~mjpatrol.formation.interface.Limits`, goes to the log and to the world;
 4. the world advances by dt.
@@ -53,10 +55,16 @@ class World(Protocol):
         ...
 
     def sense(
-        self, k: int, t: float, messages: Sequence[tuple[Message, ...]], cameras: Sequence[int]
+        self,
+        k: int,
+        t: float,
+        messages: Sequence[tuple[Message, ...]],
+        cameras: Sequence[int],
+        looks: Sequence[int] = (),
     ) -> list[Observation]:
         """Every robot's observation at step ``k`` (time t), with the ``messages``
-        delivered to it; frames only for the robots in ``cameras``."""
+        delivered to it; frames only for the robots in ``cameras`` (patch vision and
+        ``spot``) and for those in ``looks`` whose head IR has a return (``spot``)."""
         ...
 
     def actuate(self, commands: Sequence[Actuation]) -> None:
@@ -89,6 +97,14 @@ def deliver(bus: Bus, n: int, t: float) -> list[tuple[Message, ...]]:
 def cameras_on(world: World, team: Sequence[Controller]) -> list[int]:
     """The robots with a camera whose controller reads the next frame (camera on demand)."""
     return [i for i in world.cameras if getattr(team[i], "uses_camera", True)]
+
+
+def looks_on(world: World, team: Sequence[Controller], cameras: Sequence[int]) -> list[int]:
+    """The robots with a camera, off for the patch this step, whose controller looks at
+    its IR spot (``looks_at_spot``)."""
+    return [
+        i for i in world.cameras if i not in cameras and getattr(team[i], "looks_at_spot", False)
+    ]
 
 
 def step_team(
@@ -174,7 +190,8 @@ def loop_steps(
         if k == steps:
             break
         cameras = cameras_on(world, team)
-        observations = world.sense(k, t, messages, cameras)
+        looks = looks_on(world, team, cameras)
+        observations = world.sense(k, t, messages, cameras, looks)
         yield Tick(k, t, tuple(true), observations)  # the world's poses: a copy
         if timing is not None:
             start = clock()

@@ -26,6 +26,16 @@ bearing σ constant. Frame k's three normals are numbers 3k, 3k + 1, 3k + 2 of t
 follower's own stream (drawn in blocks of :data:`NOISE_BLOCK` steps) whether or not a
 frame is taken or sees the patch, so frame k's noise depends only on (seed, robot, k),
 not on which frames came before.
+
+Looking at the IR spot (docs/formations.md, "Looking at the IR spot"): a frame, taken
+for the patch or for the look (``looks_at_spot``, while a head ranger has a return),
+reports per head ranger with a valid
+return whether it shows a teammate there (``Observation.spot``). The kinematic camera has
+no pixels, so this is a stated model of the physics camera's judgement
+(:mod:`mjpatrol.vision.spot` on rendered frames): it shows a teammate with probability
+``CameraParams.spot_found`` where the head ray met a robot first and ``spot_false`` where
+it met an obstacle, measured on physics frames. Step k's draw is number k of the
+follower's own stream, taken or not.
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from math import atan, atan2, cos, hypot, sin, sqrt
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -112,6 +123,10 @@ class CameraParams:
     range_exponent: float = 1.6
     bearing_std: float = math.radians(0.087)
     rel_heading_std: float | None = None
+    #: the look at the IR spot: P(shows a teammate) where the head ray met a robot, and
+    #: where it met an obstacle (the physics camera's rates: docs/formations.md)
+    spot_found: float = 0.97
+    spot_false: float = 0.03
 
     def __post_init__(self) -> None:
         # bad noise settings fail here, once, rather than in the first frame's estimate
@@ -120,6 +135,8 @@ class CameraParams:
             raise ValueError("camera noise deviations must be finite and >= 0")
         if not math.isfinite(self.range_exponent):
             raise ValueError("camera range_exponent must be finite")
+        if not (0.0 <= self.spot_found <= 1.0 and 0.0 <= self.spot_false <= 1.0):
+            raise ValueError("camera spot_found and spot_false must be probabilities")
 
 
 def head_substeps(
@@ -286,12 +303,14 @@ class Unicycle:
 
 
 class CameraNoise:
-    """One follower's camera noise: the three standard normals of control step k
-    (range, bearing, relative heading) are numbers 3k, 3k + 1, 3k + 2 of its own stream
-    (drawn :data:`NOISE_BLOCK` steps at a time), whether or not a frame is taken."""
+    """One follower's camera noise: the ``per_step`` standard normals of control step k
+    (by default three: range, bearing, relative heading) are numbers per_step·k onwards
+    of its own stream (drawn :data:`NOISE_BLOCK` steps at a time), whether or not a frame
+    is taken."""
 
-    def __init__(self, rng: np.random.Generator) -> None:
+    def __init__(self, rng: np.random.Generator, per_step: int = 3) -> None:
         self.rng = rng
+        self.per_step = per_step
         self.first = 0  # the step of the block's first three numbers
         self.end = 0  # the step after the block's last
         # the block, flat: one list of floats, not one list a step (a third faster to
@@ -299,13 +318,42 @@ class CameraNoise:
         self.block: list[float] = []
 
     def normals(self, k: int) -> list[float]:
-        """Step k's three normals (range, bearing, relative heading)."""
+        """Step k's normals (range, bearing, relative heading by default)."""
+        n = self.per_step
         while k >= self.end:  # steps only go forward
             self.first = self.end
             self.end += NOISE_BLOCK
-            self.block = self.rng.standard_normal(3 * NOISE_BLOCK).tolist()
-        j = 3 * (k - self.first)
-        return self.block[j : j + 3]
+            self.block = self.rng.standard_normal(n * NOISE_BLOCK).tolist()
+        j = n * (k - self.first)
+        return self.block[j : j + n]
+
+
+def spot_noise(camera_seed: np.random.SeedSequence) -> CameraNoise:
+    """A follower's stream for its looks at the IR spot: child 0 of its camera noise's
+    seed (made without spawning, so calling twice gives the same stream), so the
+    camera's own numbers stay what they were."""
+    child = np.random.SeedSequence(camera_seed.entropy, spawn_key=(*camera_seed.spawn_key, 0))
+    return CameraNoise(np.random.default_rng(child), per_step=1)
+
+
+class SpotModel:
+    """The followers' looks at their IR spot (:class:`CameraParams` ``spot_found``,
+    ``spot_false``): step k's judgement for a follower is its own stream's normal k
+    below the quantile of the probability that applies."""
+
+    def __init__(self, params: CameraParams, noise: dict[int, CameraNoise]) -> None:
+        # by whether the ray met a robot: a standard normal below it has that probability
+        self.quantile = tuple(
+            INF if p >= 1.0 else (-INF if p <= 0.0 else NormalDist().inv_cdf(p))
+            for p in (params.spot_false, params.spot_found)
+        )
+        self.noise = noise
+
+    def judge(self, k: int, robot: int, ranges: Sequence[float], met_robot: bool) -> tuple:
+        """(near, far) judgements of ``robot``'s frame at step k: None for a ranger
+        without a valid return; one ray, so one judgement for both."""
+        seen = self.noise[robot].normals(k)[0] < self.quantile[met_robot]
+        return tuple(None if r == INF else seen for r in ranges[:2])
 
 
 class SyntheticCamera:
@@ -399,6 +447,9 @@ class IrRangers:
         self.chest_idx = [j for j, o in enumerate(obstacles) if o.height >= IR_CHEST_Z]
         self.head_obs = tuple(obstacles[j] for j in self.head_idx)
         self.chest_obs = tuple(obstacles[j] for j in self.chest_idx)
+        #: per robot, whether its head ray met a robot first at the last sense (ground
+        #: truth, for the camera model's look at the IR spot)
+        self.head_met_robot: dict[int, bool] = {}
 
     def _cast(
         self, robot: int, x: float, y: float, heading: float, shapes, poses: Sequence[Pose]
@@ -431,6 +482,7 @@ class IrRangers:
             d if lo <= d < hi else INF
             for d, (lo, hi) in zip((d_head, d_head, d_chest), IR_RANGES, strict=True)
         )
+        self.head_met_robot[robot] = r_head >= 0
         for ranger, rng in ((0, near), (1, far)):
             if rng < INF and r_head >= 0:
                 self.truth.saw_robot(t, robot, ranger, r_head)
@@ -452,14 +504,19 @@ class KinematicWorld:
     robots, their cameras and IR. ``true`` and ``odom``: every robot's true and odometry
     pose (renewed by each step's motion)."""
 
+    #: cast IR at every step even without obstacles (several units see each other)
+    ir_always = False
+
     def __init__(
         self,
         robots: list[Unicycle],
         camera: SyntheticCamera,
         rangers: IrRangers,
         step: MotionStep,
+        spots: SpotModel,
     ) -> None:
         self.robots, self.camera, self.rangers, self.step = robots, camera, rangers, step
+        self.spots = spots
         self.cameras = sorted(camera.followers)
         self.true = [r.true for r in robots]
         self.odom = [r.odom for r in robots]
@@ -469,17 +526,30 @@ class KinematicWorld:
         return self.true, self.odom
 
     def sense(
-        self, k: int, t: float, messages: Sequence[tuple[Message, ...]], cameras: Sequence[int]
+        self,
+        k: int,
+        t: float,
+        messages: Sequence[tuple[Message, ...]],
+        cameras: Sequence[int],
+        looks: Sequence[int] = (),
     ) -> list[Observation]:
         patches: list[PatchEstimate | None] = [None] * len(self.robots)
+        framed = [False] * len(self.robots)
         for i in cameras:
             patches[i] = self.camera.frame(k, t, i, self.true, self.robots[i].pan)
-        ir = self.rangers.sense if self.rangers.obstacles else None
+            framed[i] = True
+        for i in looks:
+            framed[i] = True
+        rangers = self.rangers
+        ir = rangers.sense if rangers.obstacles or self.ir_always else None
         observations = []
         for i, r in enumerate(self.robots):
             ranges = NO_IR if ir is None else ir(t, i, self.true, r.pan)
+            spot: tuple = ()
+            if framed[i] and (ranges[0] < INF or ranges[1] < INF):
+                spot = self.spots.judge(k, i, ranges, rangers.head_met_robot[i])
             observations.append(
-                Observation(t, r.odom, (r.v, r.w), patches[i], messages[i], ranges, r.pan)
+                Observation(t, r.odom, (r.v, r.w), patches[i], messages[i], ranges, r.pan, spot)
             )
         return observations
 
@@ -568,6 +638,7 @@ def formation_kinematic_steps(
         robots.append(Unicycle(true, (x, y, th), initial_speed, nz, ideal))
     anchor = {sl.robot: sl.anchor for sl in formation.slots}
     cam_noise = {i: CameraNoise(np.random.default_rng(kids[n + i])) for i in anchor}
+    spots = SpotModel(camera, {i: spot_noise(kids[n + i]) for i in anchor})
     if vary is not None:
         scales = vary.values("camera_noise")
         cam_noise = {i: ScaledCameraNoise(c, scales[i]) for i, c in cam_noise.items()}
@@ -579,6 +650,7 @@ def formation_kinematic_steps(
         SyntheticCamera(camera, n, anchor, cam_noise, motion.radius, obstacles),
         IrRangers(obstacles, motion.radius, log.truth),
         MotionStep.of(motion, dt),
+        spots,
     )
     yield from loop_steps(world, team, bus, limits, steps, dt, log)
     return log.finish(formation, route, controller, dt, team, bus)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mjpatrol.core.bus import Bus, Message
+from mjpatrol.core.bus import Bus
 from mjpatrol.engines.kinematic.formation import (
     CameraNoise,
     CameraParams,
@@ -33,13 +33,15 @@ from mjpatrol.engines.kinematic.formation import (
     KinematicWorld,
     MotionParams,
     MotionStep,
+    SpotModel,
     SyntheticCamera,
     Unicycle,
     kinematic_odometry,
+    spot_noise,
 )
 from mjpatrol.formation.courses import footprint
 from mjpatrol.formation.fence_leader import FenceLeader
-from mjpatrol.formation.interface import DEFAULT_LIMITS, Observation
+from mjpatrol.formation.interface import DEFAULT_LIMITS
 from mjpatrol.formation.log import LogRecorder
 from mjpatrol.formation.loop import run_loop
 from mjpatrol.formation.unit_world import (
@@ -130,6 +132,7 @@ def build_fence_world(
     ut = build_units(units, controller, steps, speed, timeout, latency, fence)
     robots: list[Unicycle] = []
     cam_noise: dict[int, CameraNoise] = {}
+    spot_streams: dict[int, CameraNoise] = {}
     shapes: list[Any] = []
     for u, unit in enumerate(units):
         f, off, kids = unit.formation, ut.offsets[u], ut.kids[u]
@@ -139,6 +142,7 @@ def build_fence_world(
             robots.append(Unicycle((x, y, th), (x, y, th), 0.0, nz, ideal))
         for s in f.slots:
             cam_noise[off + s.robot] = CameraNoise(np.random.default_rng(kids[f.n + s.robot]))
+            spot_streams[off + s.robot] = spot_noise(kids[f.n + s.robot])
         shapes.extend(footprint(obstacle_to_fence(ob, unit.plan)) for ob in unit.obstacles)
     obstacles = tuple(shapes)
     world = _SharedWorld(
@@ -146,6 +150,7 @@ def build_fence_world(
         SyntheticCamera(camera, len(robots), ut.anchor, cam_noise, motion.radius, obstacles),
         IrRangers(obstacles, motion.radius, ut.truth),  # type: ignore[arg-type]
         MotionStep.of(motion, dt),
+        SpotModel(camera, spot_streams),
     )
     return FenceWorld(world, ut, fence, steps)
 
@@ -155,14 +160,4 @@ class _SharedWorld(KinematicWorld):
     obstacles or none (the lone-unit engine skips IR on a course without obstacles),
     so that it sees the other robots of every unit."""
 
-    def sense(
-        self, k: int, t: float, messages: Sequence[tuple[Message, ...]], cameras: Sequence[int]
-    ) -> list[Observation]:
-        patches = {i: self.camera.frame(k, t, i, self.true, self.robots[i].pan) for i in cameras}
-        out = []
-        for i, r in enumerate(self.robots):
-            ranges = self.rangers.sense(t, i, self.true, r.pan)
-            out.append(
-                Observation(t, r.odom, (r.v, r.w), patches.get(i), messages[i], ranges, r.pan)
-            )
-        return out
+    ir_always = True

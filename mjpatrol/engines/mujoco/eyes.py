@@ -27,11 +27,16 @@ import mujoco
 import numpy as np
 
 from mjpatrol.core.errors import UserError
-from mjpatrol.engines.mujoco.robots.aibo.camera import HeadCamera
+from mjpatrol.engines.mujoco.robots.aibo.camera import (
+    HeadCamera,
+    camera_intrinsics,
+    ir_spot_mounts,
+)
 from mjpatrol.engines.mujoco.robots.aibo.vision import VisionSensor, patch_geom
 from mjpatrol.engines.mujoco.scenes.formation import FormationScene
 from mjpatrol.vision.detector import PatchColour, calibrate_patch_colour
 from mjpatrol.vision.estimate import PatchEstimate
+from mjpatrol.vision.spot import shows_teammate, spot_pixel
 from mjpatrol.vision.tracker import PatchTracker
 
 
@@ -81,6 +86,12 @@ class FollowerEyes:
             for i in self.anchor
         }
         self.trackers = {i: PatchTracker() for i in self.anchor}
+        # the look at the IR spot: each follower's intrinsics and head rangers' mounts
+        self.intrinsics = {
+            i: camera_intrinsics(scene.physics, scene.handles[i], *size) for i in self.anchor
+        }
+        self.mounts = {i: ir_spot_mounts(scene.physics, scene.handles[i]) for i in self.anchor}
+        self.fresh: set[int] = set()  # followers with a frame of this step
         self.on: dict[int, bool] = {}  # camera on at the last look, per follower
         self.frames = 0
         self.last_frame: dict[int, np.ndarray] = {}
@@ -109,6 +120,7 @@ class FollowerEyes:
         over it."""
         scene, out = self.scene, {}
         d = scene.data
+        self.fresh.clear()
         for i, sensor in self.sensors.items():
             if robots is not None and i not in robots:
                 self.on[i] = False
@@ -131,6 +143,7 @@ class FollowerEyes:
             if est is not None:
                 out[i] = self.trackers[i].update(est)
             self.last_frame[i] = frame
+            self.fresh.add(i)
             self.last_blob[i] = sensor.last_blob
             self.blob_log.append((t, i, sensor.last_blob))
             self.frames += 1
@@ -139,12 +152,35 @@ class FollowerEyes:
         return out
 
     def view(self, robot: int) -> np.ndarray:
-        """A frame of ``robot``'s head camera for the video only (its camera is off):
-        stored as its last frame, no detection."""
+        """A frame of ``robot``'s head camera without patch vision (its camera is off for
+        the patch): for the video, or to look at its IR spot. Stored as its last frame."""
+        t0 = time.perf_counter()
         frame = self.camera.render(self.scene.handles[robot], copy=True)
+        self.timing.render += time.perf_counter() - t0
         self.last_frame[robot] = frame
         self.last_blob[robot] = None
         return frame
+
+    def glance(self, robots: Sequence[int]) -> None:
+        """This step's frames of the followers in ``robots`` that look at their IR spot
+        only (after :meth:`look`, which renders the others)."""
+        for i in robots:
+            if i not in self.fresh:
+                self.view(i)
+                self.fresh.add(i)
+                self.frames += 1
+
+    def spot(self, robot: int, ranges: Sequence[float]) -> tuple[bool | None, ...]:
+        """Does ``robot``'s frame of this step show a teammate at each head ranger's spot
+        (near, far) of ``ranges``? None for a ranger without a return; () without a frame
+        (:mod:`mjpatrol.vision.spot`)."""
+        if robot not in self.fresh or not any(math.isfinite(r) for r in ranges[:2]):
+            return ()
+        frame, cam = self.last_frame[robot], self.intrinsics[robot]
+        return tuple(
+            shows_teammate(frame, *spot_pixel(r, right, down, cam)) if math.isfinite(r) else None
+            for r, (right, down) in zip(ranges[:2], self.mounts[robot], strict=True)
+        )
 
     def close(self) -> None:
         """Nothing to release: the camera belongs to the scene (``scene.close()``)."""

@@ -153,10 +153,22 @@ class PhysicsWorld:
         return true, odom
 
     def sense(
-        self, k: int, t: float, messages: Sequence[tuple[Message, ...]], cameras: Sequence[int]
+        self,
+        k: int,
+        t: float,
+        messages: Sequence[tuple[Message, ...]],
+        cameras: Sequence[int],
+        looks: Sequence[int] = (),
     ) -> list[Observation]:
         # timed by the eyes (render, vision); range from the accelerometers' tilt
-        patches = self.eyes.look(t, cameras, [drv.attitude for drv in self.drivers])
+        eyes = self.eyes
+        patches = eyes.look(t, cameras, [drv.attitude for drv in self.drivers])
+        start = time.perf_counter()
+        ir = [self._ir(t, i, h) for i, h in enumerate(self.scene.handles)]
+        self.timing.control += time.perf_counter() - start
+        # a look at the IR spot where a head ranger has a return (rendering leaves the
+        # physics as it is, so the IR read first is this step's)
+        eyes.glance([i for i in looks if ir[i][0] < math.inf or ir[i][1] < math.inf])
         start = time.perf_counter()
         d = self.scene.data
         observations = []
@@ -166,6 +178,7 @@ class PhysicsWorld:
             turned = wrap(pose[2] - self.prev_yaw[i])
             twist = (v if math.isfinite(v) else 0.0, turned / self.dt if k else 0.0)
             self.prev_yaw[i] = pose[2]
+            ranges = ir[i]
             observations.append(
                 Observation(
                     t,
@@ -173,8 +186,9 @@ class PhysicsWorld:
                     twist,
                     patches.get(i),
                     messages[i],
-                    self._ir(t, i, h),
+                    ranges,
                     float(d.qpos[h.head_qpos[1]]),
+                    eyes.spot(i, ranges),
                 )
             )
         self.timing.control += time.perf_counter() - start

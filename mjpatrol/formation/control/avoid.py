@@ -115,6 +115,12 @@ class StepAround:
             self.side = out if shift_in > shift_out - cfg.outward_bias else -out
         return True
 
+    def in_path(self, hit_x: float, hit_y: float) -> bool:
+        """Would a hit at (hit_x, hit_y) (body frame) start a step-around now?"""
+        cfg = self.config
+        corridor = cfg.body_radius + cfg.clearance + cfg.half_width
+        return self.state == "follow" and 0.0 < hit_x < cfg.lookahead and abs(hit_y) < corridor
+
     def offset(self) -> float:
         """The lateral slot offset now (m, + left in the frame of the first detection)."""
         if self.state != "avoid":
@@ -243,6 +249,12 @@ def _slot_of(ctl: Any) -> Any:
 
 #: IR order in ``Observation.ir`` (near, far, chest) and whether each turns with the head.
 IR_PANNED = (True, True, False)
+#: Frames that must show no teammate at an in-path return before a step-around starts
+#: (the look at the IR spot: :mod:`mjpatrol.vision.spot`), with no frame showing one there
+#: in between and none of them LOOK_MEMORY s older than the next: one wrong look (a
+#: teammate's body that shows no neutral shell at the spot) cannot start it alone.
+LOOKS_TO_START = 2
+LOOK_MEMORY = 2.5
 
 
 class AvoidingController:
@@ -267,9 +279,16 @@ class AvoidingController:
     Such returns are counted in :attr:`ignored`. A return farther off but within a
     teammate's stated uncertainty (the ``uncertain_*`` and ``formation_allowance``
     parameters) counts only once the motion test (:class:`StaticTest`) finds it still;
-    until then it is counted in :attr:`moving`. Each step-around that starts is recorded
-    in :attr:`triggers` as (t, ranger index) for the judge, who alone knows what the ray
-    hit. docs/formations.md, "Teammates and the step-around", gives the rule and why.
+    until then it is counted in :attr:`moving`. Last, the follower looks: the head camera
+    looks where the head rangers do, and a frame that shows a teammate at a return's
+    spot (``obs.spot``; the engine takes a frame whenever a head ranger has a return:
+    ``looks_at_spot``) makes it a teammate (counted in :attr:`seen`). A step-around
+    starts only after ``looks_to_start`` frames showed no teammate at an in-path return,
+    none showing one in between and each within :data:`LOOK_MEMORY` s of the last. A
+    step without a frame (an engine without looks) starts it as before. Each step-around
+    that starts is recorded in :attr:`triggers` as
+    (t, ranger index) for the judge, who alone knows what the ray hit.
+    docs/formations.md, "Teammates and the step-around", gives the rule and why.
 
     By default only the head rangers count (``use_chest=False``): the seed's followers
     sense obstacles with the head, which visual tracking keeps busy (§9.2.1), and the
@@ -293,6 +312,7 @@ class AvoidingController:
         formation_allowance: float = FORMATION_ALLOWANCE,
         uncertain_max: float = UNCERTAIN_MAX,
         static_test: StaticTestConfig | None = None,
+        looks_to_start: int = LOOKS_TO_START,
     ) -> None:
         self.inner = inner
         self.avoid = StepAround(config or StepAroundConfig(), side_hint=side_hint)
@@ -306,6 +326,10 @@ class AvoidingController:
         self.detections = 0  # hits that were in the path
         self.ignored = 0  # returns that lay on a teammate as predicted
         self.moving = 0  # returns near a teammate that the motion test did not find static
+        self.seen = 0  # returns where the camera showed a teammate
+        self.looks_to_start = looks_to_start
+        self.clear = 0  # frames in a row that showed no teammate at an in-path return
+        self.clear_t = -math.inf  # the last of them
         self.triggers: list[tuple[float, int]] = []  # (t, ranger) of each step-around's start
         slot = _slot_of(inner)
         self.mates = Teammates(slot.robot, slot.anchor) if slot is not None else None
@@ -313,6 +337,9 @@ class AvoidingController:
     @property
     def uses_camera(self) -> bool:  # the step-around shifts the patch, never needs one
         return getattr(self.inner, "uses_camera", True)
+
+    #: a frame whenever a head ranger has a return, to look at its spot (``obs.spot``)
+    looks_at_spot = True
 
     def __getattr__(self, name):  # the inner controller's other attributes (mode, ...)
         if "inner" not in self.__dict__:  # not set yet (copy, unpickling): no recursion
@@ -368,21 +395,25 @@ class AvoidingController:
                 out.append(Mate(p, margin, max(margin, base + allowance), vel))
         return out
 
-    def _static(self, t: float, wx: float, wy: float, mates: list[Mate]) -> bool | None:
-        """Is a return at (wx, wy) (odometry frame) an obstacle? None: it lies on a
-        teammate as predicted; True: it lies near no teammate's stated uncertainty, or the
-        motion test finds it static; False: it may be a teammate and has not (yet) been
-        seen to stand still."""
+    def _static(
+        self, t: float, wx: float, wy: float, mates: list[Mate]
+    ) -> tuple[bool | None, bool]:
+        """Is a return at (wx, wy) (odometry frame) an obstacle, and may it be a teammate
+        by prediction? None: it lies on a teammate as predicted; True: it lies near no
+        teammate's stated uncertainty, or the motion test finds it static; False: it may
+        be a teammate and has not (yet) been seen to stand still."""
         if any(near_body(wx, wy, m.pose, m.margin) for m in mates):
-            return None
+            return None, True
         near = [m.velocity for m in mates if near_body(wx, wy, m.pose, m.radius)]
-        return not near or self.still.static(t, wx, wy, near)
+        return (not near or self.still.static(t, wx, wy, near)), bool(near)
 
     def step(self, t: float, obs: Observation) -> Command:
         pose = obs.pose
         if self.mates is not None:
             self.mates.receive(obs.messages)
         mates: list[Mate] | None = None
+        spot = obs.spot
+        looked = False  # this step's frame showed no teammate at an in-path return
         for i, (rng, panned, (lo, hi), use) in enumerate(
             zip(obs.ir, IR_PANNED, IR_RANGES, self.use)
         ):
@@ -396,14 +427,28 @@ class AvoidingController:
                 v = twist[0] if twist and math.isfinite(twist[0]) else 0.0
                 mates = self._teammates(t, v)
             wx, wy = from_frame(pose, hx, hy)
-            static = self._static(t, wx, wy, mates)
+            static, _ = self._static(t, wx, wy, mates)
             if static is None:  # taken for a teammate: no evidence of a still surface
                 self.ignored += 1
+                continue
+            seen = spot[i] if panned and i < len(spot) else None
+            if seen:  # the camera shows a teammate there: not a still surface either
+                self.seen += 1
+                if self.avoid.in_path(hx, hy):
+                    self.clear = 0
                 continue
             self.still.add(t, wx, wy)
             if not static:
                 self.moving += 1
                 continue
+            if spot and panned and self.avoid.in_path(hx, hy):
+                if not looked:
+                    looked = True
+                    if t - self.clear_t > LOOK_MEMORY:
+                        self.clear = 0
+                    self.clear, self.clear_t = self.clear + 1, t
+                if self.clear < self.looks_to_start:
+                    continue
             before = self.avoid.state
             if self.avoid.observe(pose, hx, hy):
                 self.detections += 1

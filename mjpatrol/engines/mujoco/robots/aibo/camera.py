@@ -25,8 +25,8 @@ import numpy as np  # noqa: E402
 
 from mjpatrol.core.errors import UserError  # noqa: E402
 from mjpatrol.engines.mujoco.render import FinitePlanes  # noqa: E402
-from mjpatrol.engines.mujoco.robots.aibo.entity import AiboHandles  # noqa: E402
-from mjpatrol.vision.camera import HeadKinematics, Intrinsics, Link  # noqa: E402
+from mjpatrol.engines.mujoco.robots.aibo.entity import IR_SENSORS, AiboHandles  # noqa: E402
+from mjpatrol.vision.camera import HeadKinematics, Intrinsics, Link, quat_to_mat  # noqa: E402
 
 NATIVE_SIZE = (208, 160)  # ERS-7 camera, width × height
 SENSOR_SIZE = NATIVE_SIZE  # issue 22: the sensor renders at the ERS-7's own size
@@ -64,6 +64,25 @@ def head_kinematics(physics, robot: AiboHandles) -> HeadKinematics:
 def camera_intrinsics(physics, robot: AiboHandles, width: int, height: int) -> Intrinsics:
     """Intrinsics of ``robot``'s head camera rendered at ``width`` × ``height``."""
     return Intrinsics(width, height, math.radians(float(physics.model.ptr.cam_fovy[robot.camera])))
+
+
+def ir_spot_mounts(physics, robot: AiboHandles) -> tuple[tuple[float, float], ...]:
+    """Where the head rangers (near, far) sit beside ``robot``'s head camera: (right, down)
+    offsets (m) from its optical centre in the camera's frame, read from the model (the
+    robot's own geometry, for :func:`mjpatrol.vision.spot.spot_pixel`). Each must sit on
+    the camera's body and look along its axis."""
+    m = physics.model.ptr
+    cam = robot.camera
+    rot = quat_to_mat(m.cam_quat[cam])  # camera frame in the body: x right, y up, looks -z
+    out = []
+    for name in IR_SENSORS:
+        site = robot.ir_site[name]
+        axis = rot.T @ quat_to_mat(m.site_quat[site])[:, 2]
+        if int(m.site_bodyid[site]) != int(m.cam_bodyid[cam]) or axis[2] > -0.999:
+            raise ValueError(f"{name} must sit on the camera's body and look along its axis")
+        x, y, _ = rot.T @ (m.site_pos[site] - m.cam_pos[cam])
+        out.append((float(x), float(-y)))
+    return tuple(out)
 
 
 class HeadCamera:
