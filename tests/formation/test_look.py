@@ -10,31 +10,41 @@ import numpy as np
 import pytest
 
 from mjpatrol.engines.kinematic.formation import CameraParams, SpotModel, spot_noise
-from mjpatrol.formation.control.avoid import LOOK_MEMORY, LOOKS_TO_START, AvoidingController
+from mjpatrol.formation.control.avoid import (
+    LOOK_MEMORY,
+    LOOK_TOL,
+    LOOKS_TO_START,
+    AvoidingController,
+)
 from mjpatrol.formation.control.followers import make_follower
-from mjpatrol.formation.interface import Observation
+from mjpatrol.formation.interface import IR_HEAD_X, Observation
 from mjpatrol.formation.shape import triangle
 from mjpatrol.scenarios.ch9 import obstacle_trial
 
 INF = math.inf
 
 
-def _walk(spots, every=1, dt=0.1, v=0.15):
-    """A communication follower walking +x at ``v``, alone (no teammate known: every
-    in-path return passes the earlier gates), its far ranger meeting a surface 0.8 m ahead
-    every ``every`` steps; ``spots[j]`` is what its j-th frame shows there (True: a
-    teammate; False: no teammate; None: no frame). Returns the wrapper and the times of
-    the returns."""
+def _walk(spots, every=1, dt=0.1, v=0.05, side=None):
+    """A communication follower walking +x at ``v`` from x = 2.1 m, alone (no teammate
+    known: every in-path return passes the earlier gates), its far ranger meeting a pole
+    at x = 3 m on its line every ``every`` steps (``side(j)``: the pole's y instead, for
+    the j-th return); ``spots[j]`` is what its j-th frame shows there (True: a teammate;
+    False: no teammate; None: no frame). Returns the wrapper and the times of the
+    returns."""
     w = AvoidingController(make_follower("communication", triangle().slot_of(1), (0, 0, 0)), 1)
     times = []
     for j, seen in enumerate(spots):
         for step in range(every):
             t = round((j * every + step) * dt, 9)
-            x = v * t
+            x = 2.1 + v * t
             hit = step == 0
-            ir = (INF, 0.8 if hit else INF, INF)
+            y = 0.0 if side is None else side(j)
+            rng = math.hypot(3.0 - x - IR_HEAD_X, y)
+            pan = math.atan2(y, 3.0 - x - IR_HEAD_X)
+            ir = (INF, rng if hit else INF, INF)
             spot = () if seen is None or not hit else (None, seen)
-            w.step(t, Observation(t, (x, 0.0, 0.0), twist=(v, 0.0), ir=ir, spot=spot))
+            obs = Observation(t, (x, 0.0, 0.0), twist=(v, 0.0), ir=ir, pan=pan, spot=spot)
+            w.step(t, obs)
             if hit:
                 times.append(t)
     return w, times
@@ -63,6 +73,16 @@ def test_looks_too_far_apart_do_not_add_up():
     assert [t for t, _ in w.triggers] == [times[1]]
     w, _ = _walk([False] * 3, every=30)
     assert w.triggers == []
+
+
+def test_looks_at_two_surfaces_do_not_add_up():
+    # two returns 0.3 m apart across the path: two surfaces, one look each
+    assert LOOK_TOL < 0.3
+    w, _ = _walk([False] * 2, every=3, side=lambda j: 0.15 * (-1) ** j)
+    assert w.triggers == []
+    # a third look at the first surface confirms it
+    w, times = _walk([False] * 3, every=3, side=lambda j: 0.15 * (-1) ** j)
+    assert [t for t, _ in w.triggers] == [times[2]]
 
 
 def test_without_frames_the_step_around_starts_as_before():

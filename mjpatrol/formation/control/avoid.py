@@ -250,11 +250,16 @@ def _slot_of(ctl: Any) -> Any:
 #: IR order in ``Observation.ir`` (near, far, chest) and whether each turns with the head.
 IR_PANNED = (True, True, False)
 #: Frames that must show no teammate at an in-path return before a step-around starts
-#: (the look at the IR spot: :mod:`mjpatrol.vision.spot`), with no frame showing one there
-#: in between and none of them LOOK_MEMORY s older than the next: one wrong look (a
-#: teammate's body that shows no neutral shell at the spot) cannot start it alone.
+#: (the look at the IR spot: :mod:`mjpatrol.vision.spot`): this step's and earlier ones at
+#: returns within LOOK_TOL m of it (the same surface, in the follower's odometry frame)
+#: and at most LOOK_MEMORY s old, with no frame showing a teammate in the path since. One
+#: wrong look (a teammate's body that shows no neutral shell at the spot) cannot start
+#: it alone. The memory outlasts the scanning head's half period (2 s), so the scan's
+#: next pass over a pole confirms it; the tolerance is a pole's assumed half width each
+#: side (0.10 m, :class:`StepAroundConfig`) plus the odometry's drift over that time.
 LOOKS_TO_START = 2
 LOOK_MEMORY = 2.5
+LOOK_TOL = 0.25
 
 
 class AvoidingController:
@@ -283,9 +288,10 @@ class AvoidingController:
     looks where the head rangers do, and a frame that shows a teammate at a return's
     spot (``obs.spot``; the engine takes a frame whenever a head ranger has a return:
     ``looks_at_spot``) makes it a teammate (counted in :attr:`seen`). A step-around
-    starts only after ``looks_to_start`` frames showed no teammate at an in-path return,
-    none showing one in between and each within :data:`LOOK_MEMORY` s of the last. A
-    step without a frame (an engine without looks) starts it as before. Each step-around
+    starts only after ``looks_to_start`` frames, of different steps, showed no teammate
+    at in-path returns on the same surface (:data:`LOOK_TOL`, :data:`LOOK_MEMORY`), none
+    showing one in the path since. A step without a frame (an engine without looks)
+    starts it as before. Each step-around
     that starts is recorded in :attr:`triggers` as
     (t, ranger index) for the judge, who alone knows what the ray hit.
     docs/formations.md, "Teammates and the step-around", gives the rule and why.
@@ -328,8 +334,8 @@ class AvoidingController:
         self.moving = 0  # returns near a teammate that the motion test did not find static
         self.seen = 0  # returns where the camera showed a teammate
         self.looks_to_start = looks_to_start
-        self.clear = 0  # frames in a row that showed no teammate at an in-path return
-        self.clear_t = -math.inf  # the last of them
+        #: (t, x, y) of in-path returns (odometry frame) whose frame showed no teammate
+        self.clear: deque[tuple[float, float, float]] = deque()
         self.triggers: list[tuple[float, int]] = []  # (t, ranger) of each step-around's start
         slot = _slot_of(inner)
         self.mates = Teammates(slot.robot, slot.anchor) if slot is not None else None
@@ -413,7 +419,6 @@ class AvoidingController:
             self.mates.receive(obs.messages)
         mates: list[Mate] | None = None
         spot = obs.spot
-        looked = False  # this step's frame showed no teammate at an in-path return
         for i, (rng, panned, (lo, hi), use) in enumerate(
             zip(obs.ir, IR_PANNED, IR_RANGES, self.use)
         ):
@@ -435,19 +440,22 @@ class AvoidingController:
             if seen:  # the camera shows a teammate there: not a still surface either
                 self.seen += 1
                 if self.avoid.in_path(hx, hy):
-                    self.clear = 0
+                    self.clear.clear()
                 continue
             self.still.add(t, wx, wy)
             if not static:
                 self.moving += 1
                 continue
             if spot and panned and self.avoid.in_path(hx, hy):
-                if not looked:
-                    looked = True
-                    if t - self.clear_t > LOOK_MEMORY:
-                        self.clear = 0
-                    self.clear, self.clear_t = self.clear + 1, t
-                if self.clear < self.looks_to_start:
+                clear = self.clear
+                while clear and t - clear[0][0] > LOOK_MEMORY:
+                    clear.popleft()
+                tol2 = LOOK_TOL * LOOK_TOL
+                steps = {
+                    tq for tq, qx, qy in clear if tq < t and (wx - qx) ** 2 + (wy - qy) ** 2 < tol2
+                }
+                clear.append((t, wx, wy))
+                if len(steps) + 1 < self.looks_to_start:
                     continue
             before = self.avoid.state
             if self.avoid.observe(pose, hx, hy):

@@ -32,6 +32,9 @@ NATIVE_SIZE = (208, 160)  # ERS-7 camera, width × height
 SENSOR_SIZE = NATIVE_SIZE  # issue 22: the sensor renders at the ERS-7's own size
 FOVY_DEG = 45.2
 SENSOR_SLICES, SENSOR_STACKS = 12, 8  # MuJoCo default 28, 16: 4.9 -> 3.8 ms a frame
+#: the head camera's clip planes (m): nearer than the IR near ranger's 5 cm, farther than
+#: any course (the camera sees the patch up to 2 m)
+NEAR_CLIP, FAR_CLIP = 0.01, 50.0
 
 
 def horizontal_fov(fovy: float, width: int, height: int) -> float:
@@ -133,8 +136,18 @@ class HeadCamera:
     def update_scene(self, data, robot: AiboHandles) -> None:
         """Build the renderer's scene of ``data`` seen by ``robot``'s head camera (any
         render mode: colour or segmentation)."""
-        with self.planes.drawing():
-            self.renderer.update_scene(data, camera=robot.camera, scene_option=self.option)
+        m = self.physics.model.ptr
+        clip = m.vis.map
+        saved = (clip.znear, clip.zfar)
+        # the near clip plane at NEAR_CLIP, not MuJoCo's 1 % of the model's extent (7.7 cm
+        # on the Fig. 9.5 course: a teammate's shell that close was cut away, showing what
+        # lay behind it); the far plane at FAR_CLIP keeps the depth buffer's precision
+        clip.znear, clip.zfar = NEAR_CLIP / m.stat.extent, FAR_CLIP / m.stat.extent
+        try:
+            with self.planes.drawing():
+                self.renderer.update_scene(data, camera=robot.camera, scene_option=self.option)
+        finally:
+            clip.znear, clip.zfar = saved
 
     def render(self, robot: AiboHandles, copy: bool = True) -> np.ndarray:
         """The robot's head-camera image, RGB (convert with cv2.COLOR_RGB2HSV)."""
