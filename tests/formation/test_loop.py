@@ -41,7 +41,7 @@ class ScriptedWorld:
     def poses(self):
         return [(x, 0.0, 0.0) for x in self.x], [(x, 0.0, 0.1) for x in self.x]
 
-    def sense(self, k, t, messages, cameras):
+    def sense(self, k, t, messages, cameras, looks=()):
         self.calls.append(("sense", k, tuple(cameras)))
         patch = PatchEstimate(t, self.x[0] - self.x[1], 0.0, 0.01, 0.01, True)
         return [

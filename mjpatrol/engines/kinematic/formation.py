@@ -125,8 +125,8 @@ class CameraParams:
     rel_heading_std: float | None = None
     #: the look at the IR spot: P(shows a teammate) where the head ray met a robot, and
     #: where it met an obstacle (the physics camera's rates: docs/formations.md)
-    spot_found: float = 0.97
-    spot_false: float = 0.03
+    spot_found: float = 0.83
+    spot_false: float = 0.007
 
     def __post_init__(self) -> None:
         # bad noise settings fail here, once, rather than in the first frame's estimate

@@ -418,7 +418,7 @@ class AvoidingController:
         if self.mates is not None:
             self.mates.receive(obs.messages)
         mates: list[Mate] | None = None
-        spot = obs.spot
+        spot = getattr(obs, "spot", ())  # an observation without looks: ()
         for i, (rng, panned, (lo, hi), use) in enumerate(
             zip(obs.ir, IR_PANNED, IR_RANGES, self.use)
         ):
