@@ -10,12 +10,7 @@ import numpy as np
 import pytest
 
 from mjpatrol.engines.kinematic.formation import CameraParams, SpotModel, spot_noise
-from mjpatrol.formation.control.avoid import (
-    LOOK_MEMORY,
-    LOOK_TOL,
-    LOOKS_TO_START,
-    AvoidingController,
-)
+from mjpatrol.formation.control.avoid import AvoidingController, LookConfig
 from mjpatrol.formation.control.followers import make_follower
 from mjpatrol.formation.interface import IR_HEAD_X, Observation
 from mjpatrol.formation.shape import triangle
@@ -55,20 +50,31 @@ def test_a_return_the_camera_shows_as_a_teammate_never_starts_a_step_around():
     assert w.triggers == [] and w.seen == 30
 
 
+LOOK = LookConfig()
+
+
 def test_a_step_around_starts_on_the_second_look_that_shows_no_teammate():
-    assert LOOKS_TO_START == 2
+    assert LOOK.looks == 2
     w, times = _walk([False] * 5)
     assert [t for t, _ in w.triggers] == [times[1]]
 
 
-def test_a_look_that_shows_a_teammate_between_restarts_the_count():
-    w, times = _walk([False, True, False, True, False, False])
+def test_a_look_that_shows_a_teammate_outweighs_several_that_did_not():
+    # odds of an obstacle: x 5.84 per frame showing none, x 1/119 per frame showing a
+    # teammate; two clean frames (x 34) start a step-around, so after one frame showing a
+    # teammate it takes five: 5.84**5 / 119 = 57 >= 34 > 5.84**4 / 119 = 9.8
+    clear = (1 - LOOK.false) / (1 - LOOK.found)
+    mate = LOOK.false / LOOK.found
+    assert clear**5 * mate >= clear**2 > clear**4 * mate
+    w, _ = _walk([True] + [False] * 4)
+    assert w.triggers == []
+    w, times = _walk([True] + [False] * 5)
     assert [t for t, _ in w.triggers] == [times[5]]
 
 
 def test_looks_too_far_apart_do_not_add_up():
     # a scanning head passes the line ahead every 2 s: those looks add up; 3 s apart not
-    assert LOOK_MEMORY > 2.0
+    assert 2.0 < LOOK.memory < 3.0
     w, times = _walk([False] * 3, every=20)
     assert [t for t, _ in w.triggers] == [times[1]]
     w, _ = _walk([False] * 3, every=30)
@@ -77,7 +83,7 @@ def test_looks_too_far_apart_do_not_add_up():
 
 def test_looks_at_two_surfaces_do_not_add_up():
     # two returns 0.3 m apart across the path: two surfaces, one look each
-    assert LOOK_TOL < 0.3
+    assert LOOK.tol < 0.3
     w, _ = _walk([False] * 2, every=3, side=lambda j: 0.15 * (-1) ** j)
     assert w.triggers == []
     # a third look at the first surface confirms it

@@ -249,17 +249,59 @@ def _slot_of(ctl: Any) -> Any:
 
 #: IR order in ``Observation.ir`` (near, far, chest) and whether each turns with the head.
 IR_PANNED = (True, True, False)
-#: Frames that must show no teammate at an in-path return before a step-around starts
-#: (the look at the IR spot: :mod:`mjpatrol.vision.spot`): this step's and earlier ones at
-#: returns within LOOK_TOL m of it (the same surface, in the follower's odometry frame)
-#: and at most LOOK_MEMORY s old, with no frame showing a teammate in the path since. One
-#: wrong look (a teammate's body that shows no neutral shell at the spot) cannot start
-#: it alone. The memory outlasts the scanning head's half period (2 s), so the scan's
-#: next pass over a pole confirms it; the tolerance is a pole's assumed half width each
-#: side (0.10 m, :class:`StepAroundConfig`) plus the odometry's drift over that time.
-LOOKS_TO_START = 2
-LOOK_MEMORY = 2.5
-LOOK_TOL = 0.25
+
+
+@dataclass(frozen=True)
+class LookConfig:
+    """The follower's model of its look at the IR spot (:mod:`mjpatrol.vision.spot`), a
+    calibration of its own camera, not the world's noise: ``found``, the chance that a
+    frame shows a teammate where the ray met one, and ``false``, where it met an obstacle
+    (measured on physics frames: docs/formations.md, "Looking at the IR spot"). A
+    step-around starts once the looks at a surface weigh as much as ``looks`` frames
+    showing no teammate: each such frame multiplies the odds of an obstacle by
+    (1 - false) / (1 - found), each frame showing a teammate by false / found. Looks count
+    when they lie within ``tol`` m of the return (the same surface, in the follower's
+    odometry frame: a pole's assumed half width each side, 0.10 m, plus drift) and at most
+    ``memory`` s old: longer than the scanning head's half period (2 s), so the scan's
+    next pass over a pole adds its look."""
+
+    found: float = 0.83
+    false: float = 0.007
+    looks: int = 2
+    memory: float = 2.5
+    tol: float = 0.25
+
+
+@dataclass
+class LookEvidence:
+    """The looks at the returns of one follower and what they weigh: a sequential
+    probability-ratio test of "obstacle" against "teammate" per surface
+    (:class:`LookConfig`). One wrong look cannot start a step-around, and a teammate seen
+    at a surface outweighs several frames that missed it."""
+
+    config: LookConfig = LookConfig()
+    #: (t, x, y, shows a teammate) of the looks at returns (odometry frame)
+    looks: deque[tuple[float, float, float, bool]] = dataclasses.field(default_factory=deque)
+
+    def add(self, t: float, x: float, y: float, mate: bool) -> None:
+        """A look at a return at (x, y) at ``t``."""
+        self.looks.append((t, x, y, mate))
+        while self.looks and t - self.looks[0][0] > self.config.memory:
+            self.looks.popleft()
+
+    def obstacle(self, x: float, y: float) -> bool:
+        """Do the looks at the surface at (x, y) make it an obstacle? Per step, one look
+        (a teammate shown by any of its rangers wins)."""
+        cfg = self.config
+        clear = math.log((1.0 - cfg.false) / (1.0 - cfg.found))
+        mate = math.log(cfg.false / cfg.found)
+        tol2 = cfg.tol * cfg.tol
+        steps: dict[float, bool] = {}
+        for t, qx, qy, m in self.looks:
+            if (x - qx) ** 2 + (y - qy) ** 2 < tol2:
+                steps[t] = steps.get(t, False) or m
+        weight = sum(mate if m else clear for m in steps.values())
+        return weight >= cfg.looks * clear - 1e-9
 
 
 class AvoidingController:
@@ -288,10 +330,9 @@ class AvoidingController:
     looks where the head rangers do, and a frame that shows a teammate at a return's
     spot (``obs.spot``; the engine takes a frame whenever a head ranger has a return:
     ``looks_at_spot``) makes it a teammate (counted in :attr:`seen`). A step-around
-    starts only after ``looks_to_start`` frames, of different steps, showed no teammate
-    at in-path returns on the same surface (:data:`LOOK_TOL`, :data:`LOOK_MEMORY`), none
-    showing one in the path since. A step without a frame (an engine without looks)
-    starts it as before. Each step-around
+    starts only once the looks at returns on the same surface weigh as much as two frames
+    showing no teammate (:class:`LookEvidence`, ``look``). A step without a
+    frame (an engine without looks) starts it as before. Each step-around
     that starts is recorded in :attr:`triggers` as
     (t, ranger index) for the judge, who alone knows what the ray hit.
     docs/formations.md, "Teammates and the step-around", gives the rule and why.
@@ -318,7 +359,7 @@ class AvoidingController:
         formation_allowance: float = FORMATION_ALLOWANCE,
         uncertain_max: float = UNCERTAIN_MAX,
         static_test: StaticTestConfig | None = None,
-        looks_to_start: int = LOOKS_TO_START,
+        look: LookConfig | None = None,
     ) -> None:
         self.inner = inner
         self.avoid = StepAround(config or StepAroundConfig(), side_hint=side_hint)
@@ -333,9 +374,7 @@ class AvoidingController:
         self.ignored = 0  # returns that lay on a teammate as predicted
         self.moving = 0  # returns near a teammate that the motion test did not find static
         self.seen = 0  # returns where the camera showed a teammate
-        self.looks_to_start = looks_to_start
-        #: (t, x, y) of in-path returns (odometry frame) whose frame showed no teammate
-        self.clear: deque[tuple[float, float, float]] = deque()
+        self.looks = LookEvidence(look or LookConfig())
         self.triggers: list[tuple[float, int]] = []  # (t, ranger) of each step-around's start
         slot = _slot_of(inner)
         self.mates = Teammates(slot.robot, slot.anchor) if slot is not None else None
@@ -401,17 +440,15 @@ class AvoidingController:
                 out.append(Mate(p, margin, max(margin, base + allowance), vel))
         return out
 
-    def _static(
-        self, t: float, wx: float, wy: float, mates: list[Mate]
-    ) -> tuple[bool | None, bool]:
-        """Is a return at (wx, wy) (odometry frame) an obstacle, and may it be a teammate
-        by prediction? None: it lies on a teammate as predicted; True: it lies near no
-        teammate's stated uncertainty, or the motion test finds it static; False: it may
-        be a teammate and has not (yet) been seen to stand still."""
+    def _static(self, t: float, wx: float, wy: float, mates: list[Mate]) -> bool | None:
+        """Is a return at (wx, wy) (odometry frame) an obstacle? None: it lies on a
+        teammate as predicted; True: it lies near no teammate's stated uncertainty, or the
+        motion test finds it static; False: it may be a teammate and has not (yet) been
+        seen to stand still."""
         if any(near_body(wx, wy, m.pose, m.margin) for m in mates):
-            return None, True
+            return None
         near = [m.velocity for m in mates if near_body(wx, wy, m.pose, m.radius)]
-        return (not near or self.still.static(t, wx, wy, near)), bool(near)
+        return not near or self.still.static(t, wx, wy, near)
 
     def step(self, t: float, obs: Observation) -> Command:
         pose = obs.pose
@@ -432,31 +469,23 @@ class AvoidingController:
                 v = twist[0] if twist and math.isfinite(twist[0]) else 0.0
                 mates = self._teammates(t, v)
             wx, wy = from_frame(pose, hx, hy)
-            static, _ = self._static(t, wx, wy, mates)
+            static = self._static(t, wx, wy, mates)
             if static is None:  # taken for a teammate: no evidence of a still surface
                 self.ignored += 1
                 continue
             seen = spot[i] if panned and i < len(spot) else None
+            looked = bool(spot) and panned
+            if looked:  # every look weighs, in the path or not yet
+                self.looks.add(t, wx, wy, bool(seen))
             if seen:  # the camera shows a teammate there: not a still surface either
                 self.seen += 1
-                if self.avoid.in_path(hx, hy):
-                    self.clear.clear()
                 continue
             self.still.add(t, wx, wy)
             if not static:
                 self.moving += 1
                 continue
-            if spot and panned and self.avoid.in_path(hx, hy):
-                clear = self.clear
-                while clear and t - clear[0][0] > LOOK_MEMORY:
-                    clear.popleft()
-                tol2 = LOOK_TOL * LOOK_TOL
-                steps = {
-                    tq for tq, qx, qy in clear if tq < t and (wx - qx) ** 2 + (wy - qy) ** 2 < tol2
-                }
-                clear.append((t, wx, wy))
-                if len(steps) + 1 < self.looks_to_start:
-                    continue
+            if looked and self.avoid.in_path(hx, hy) and not self.looks.obstacle(wx, wy):
+                continue
             before = self.avoid.state
             if self.avoid.observe(pose, hx, hy):
                 self.detections += 1
