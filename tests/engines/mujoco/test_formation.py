@@ -180,3 +180,79 @@ def test_a_follower_whose_camera_was_off_restarts_its_tracker():
     back = eyes.look(d.time, robots=[1])
     assert eyes.frames == 3 and back[1] == PatchTracker().update(raw())
     scene.close()
+
+
+def test_a_look_at_the_ir_spot_tells_a_teammate_from_a_pole():
+    """The physics eyes' look (mjpatrol.vision.spot on a rendered frame): the far
+    ranger's return off the leader's shell shows a teammate, off a pole straight ahead
+    does not; the spot lies where the ranger's mount below the camera puts it."""
+    import math
+
+    import mujoco
+
+    from mjpatrol.engines.mujoco.eyes import FollowerEyes
+    from mjpatrol.engines.mujoco.formation import Timing
+    from mjpatrol.engines.mujoco.robots.aibo.camera import SENSOR_SIZE
+    from mjpatrol.engines.mujoco.scenes.formation import build_formation_scene
+    from mjpatrol.formation.route import Circle
+
+    tri = triangle()
+    s1 = tri.slot_of(1)
+    pole = Circle(s1.x + 0.75, s1.y, 0.05)  # 0.5 m ahead of follower 1's head IR
+    scene = build_formation_scene(tri, obstacles=[pole])
+    scene.reset()
+    eyes = FollowerEyes(scene, {1: 0, 2: 0}, SENSOR_SIZE, Timing())
+    near_mount, far_mount = eyes.mounts[1]
+    assert near_mount == pytest.approx((0.0, 0.014), abs=1e-6)
+    assert far_mount == pytest.approx((0.0, 0.008), abs=1e-6)
+    m, d, h = scene.model, scene.data, scene.handles[1]
+
+    def look(pan):
+        d.qpos[h.head_qpos[1]] = pan
+        mujoco.mj_forward(m, d)
+        far = h.ir(scene.physics, "ir_far")
+        eyes.look(d.time, robots=[])  # a new step: no frame yet
+        eyes.glance([1])
+        return far, eyes.spot(1, (math.inf, far, math.inf))
+
+    far, spot = look(0.0)
+    assert 0.45 < far < 0.6 and spot == (None, False)  # the pole, 0.7 m from the torso
+    x, y, yaw = h.pose2d(scene.physics)
+    far, spot = look(math.atan2(-y, -x) - yaw)  # at the leader's body centre
+    assert 0.3 < far < 0.7 and spot == (None, True)
+    assert eyes.spot(0, (math.inf, far, math.inf)) == ()  # the leader has no eyes here
+    scene.close()
+
+
+def test_the_head_camera_sees_a_surface_5_cm_in_front_of_it():
+    """MuJoCo's near clip plane, 1 % of the model's extent (7.7 cm on the Fig. 9.5
+    course), cut such a surface away; the head camera clips at 1 cm (NEAR_CLIP)."""
+    import cv2
+    import mujoco
+
+    from mjpatrol.engines.mujoco.robots.aibo.camera import NEAR_CLIP, HeadCamera
+    from mjpatrol.engines.mujoco.scenes.formation import build_formation_scene
+    from mjpatrol.formation.route import Circle
+
+    scene = build_formation_scene(triangle())
+    scene.reset()
+    h = scene.handles[1]
+    cam = scene.data.cam_xpos[h.camera].copy()
+    ahead = -scene.data.cam_xmat[h.camera].reshape(3, 3)[:, 2]  # a camera looks along -z
+    r = 0.05
+    centre = cam + (0.05 + r) * ahead  # the pole's surface 5 cm ahead of the camera
+    far = Circle(30.0, 30.0, 0.05)  # a pole far off, so the model's extent stays large
+    scene.close()
+    scene = build_formation_scene(triangle(), obstacles=[Circle(centre[0], centre[1], r), far])
+    scene.reset()
+    assert scene.model.vis.map.znear * scene.model.stat.extent > 0.06 > NEAR_CLIP
+    mujoco.mj_forward(scene.model, scene.data)
+    with HeadCamera(scene.physics) as camera:
+        frame = camera.render(scene.handles[1])
+    hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV)
+    h0, w0 = frame.shape[:2]
+    # the pole's grey-brown fills the frame's centre (saturation ~46, not the shell's ~9
+    # or the floor's)
+    centre_s = hsv[h0 // 2 - 5 : h0 // 2 + 5, w0 // 2 - 5 : w0 // 2 + 5, 1]
+    assert np.median(centre_s) > 30
+    scene.close()

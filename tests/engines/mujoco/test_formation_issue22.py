@@ -69,8 +69,9 @@ def test_the_leader_never_swerves_into_an_obstacle_on_the_slalom_in_physics():
 def test_no_step_around_is_triggered_by_a_teammate_on_the_sim_course_in_physics(controller):
     """Issue 22: on the Fig. 9.5 course no step-around is started by an upright teammate
     (``avoid_on_robot``, judged from ground truth), here in physics at 20 % noise, seeds
-    0 and 1 of each controller. Not yet true of every seed: 2 of the 100 runs of
-    ``ch9_sim_course_physics`` have one (docs/formations-physics.md, Fig. 9.5)."""
+    0 and 1 of each controller. With the look at the IR spot none of the 100 runs of
+    ``ch9_sim_course_physics`` has one (d442224, before it: 2; docs/formations-physics.md,
+    "With the look at the IR spot")."""
     for seed in (0, 1):
         m = obstacle_trial("sim_course", controller, 20.0, seed, engine="mujoco")
         assert m["avoid_on_robot"] == 0, (controller, seed)
