@@ -99,12 +99,10 @@ def cameras_on(world: World, team: Sequence[Controller]) -> list[int]:
     return [i for i in world.cameras if getattr(team[i], "uses_camera", True)]
 
 
-def looks_on(world: World, team: Sequence[Controller], cameras: Sequence[int]) -> list[int]:
-    """The robots with a camera, off for the patch this step, whose controller looks at
-    its IR spot (``looks_at_spot``)."""
-    return [
-        i for i in world.cameras if i not in cameras and getattr(team[i], "looks_at_spot", False)
-    ]
+def lookers(world: World, team: Sequence[Controller]) -> list[int]:
+    """The robots with a camera whose controller looks at its IR spot (``looks_at_spot``,
+    fixed for a run: read once)."""
+    return [i for i in world.cameras if getattr(team[i], "looks_at_spot", False)]
 
 
 def step_team(
@@ -176,6 +174,7 @@ def loop_steps(
     world has sensed and goes on (the team steps) when resumed. Wall time spent by the
     caller between a yield and the resumption is not in ``timing.control``."""
     n = len(team)
+    looking = lookers(world, team)
     clock = time.perf_counter
     start = 0.0
     for k in range(steps + 1):
@@ -190,7 +189,7 @@ def loop_steps(
         if k == steps:
             break
         cameras = cameras_on(world, team)
-        looks = looks_on(world, team, cameras)
+        looks = [i for i in looking if i not in cameras] if looking else looking
         observations = world.sense(k, t, messages, cameras, looks)
         yield Tick(k, t, tuple(true), observations)  # the world's poses: a copy
         if timing is not None:

@@ -534,19 +534,20 @@ class KinematicWorld:
         looks: Sequence[int] = (),
     ) -> list[Observation]:
         patches: list[PatchEstimate | None] = [None] * len(self.robots)
-        framed = [False] * len(self.robots)
         for i in cameras:
             patches[i] = self.camera.frame(k, t, i, self.true, self.robots[i].pan)
-            framed[i] = True
-        for i in looks:
-            framed[i] = True
         rangers = self.rangers
-        ir = rangers.sense if rangers.obstacles or self.ir_always else None
+        if not (rangers.obstacles or self.ir_always):  # no IR: nothing to look at either
+            return [
+                Observation(t, r.odom, (r.v, r.w), patches[i], messages[i], NO_IR, r.pan)
+                for i, r in enumerate(self.robots)
+            ]
+        framed = {*cameras, *looks}
         observations = []
         for i, r in enumerate(self.robots):
-            ranges = NO_IR if ir is None else ir(t, i, self.true, r.pan)
+            ranges = rangers.sense(t, i, self.true, r.pan)
             spot: tuple = ()
-            if framed[i] and (ranges[0] < INF or ranges[1] < INF):
+            if i in framed and (ranges[0] < INF or ranges[1] < INF):
                 spot = self.spots.judge(k, i, ranges, rangers.head_met_robot[i])
             observations.append(
                 Observation(t, r.odom, (r.v, r.w), patches[i], messages[i], ranges, r.pan, spot)

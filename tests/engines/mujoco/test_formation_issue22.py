@@ -77,6 +77,17 @@ def test_no_step_around_is_triggered_by_a_teammate_on_the_sim_course_in_physics(
         assert m["avoid_on_robot"] == 0, (controller, seed)
 
 
+@pytest.mark.parametrize(
+    "controller,seed", [("multiplexing", 7396118349241412305), ("fusing", 8730266785916671995)]
+)
+def test_the_physics_specs_teammate_triggered_step_arounds_are_gone(controller, seed):
+    """The two runs of ``ch9_sim_course_physics`` in which a teammate started a
+    step-around before the look at the IR spot (d442224 to 1f72eb6): the follower's own
+    estimates were too far off for any prediction of its teammate to be right."""
+    m = obstacle_trial("sim_course", controller, 20.0, seed, engine="mujoco")
+    assert m["avoid_on_robot"] == 0
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_inside_follower_recovers_after_the_90_degree_turn_in_physics(seed):
     """The seed's course at 0 % noise: the leader turns 90° left in place, its rear patch
