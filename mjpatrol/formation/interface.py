@@ -21,6 +21,7 @@ them in ``obs.messages``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -104,3 +105,9 @@ DEFAULT_LIMITS = Limits()
 IR_HEAD_X = 0.16
 IR_CHEST_X = 0.10
 IR_RANGES = ((0.05, 0.5), (0.2, 1.5), (0.1, 0.9))  # near, far, chest (docs/quadruped.md, ERS-7)
+
+
+def head_return(ir: tuple[float, ...]) -> bool:
+    """Does a head ranger (near or far) of ``ir`` (near, far, chest) have a return? Where
+    it does, a follower that looks at its IR spot gets a frame."""
+    return ir[0] < math.inf or ir[1] < math.inf

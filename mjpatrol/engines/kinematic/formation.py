@@ -62,6 +62,7 @@ from mjpatrol.formation.interface import (
     IR_RANGES,
     Limits,
     Observation,
+    head_return,
 )
 from mjpatrol.formation.late_start import late_start
 from mjpatrol.formation.log import FormationLog, GroundTruth, LogRecorder
@@ -547,7 +548,7 @@ class KinematicWorld:
         for i, r in enumerate(self.robots):
             ranges = rangers.sense(t, i, self.true, r.pan)
             spot: tuple = ()
-            if i in framed and (ranges[0] < INF or ranges[1] < INF):
+            if i in framed and head_return(ranges):
                 spot = self.spots.judge(k, i, ranges, rangers.head_met_robot[i])
             observations.append(
                 Observation(t, r.odom, (r.v, r.w), patches[i], messages[i], ranges, r.pan, spot)

@@ -34,6 +34,7 @@ from mjpatrol.engines.mujoco.robots.aibo.camera import (
 )
 from mjpatrol.engines.mujoco.robots.aibo.vision import VisionSensor, patch_geom
 from mjpatrol.engines.mujoco.scenes.formation import FormationScene
+from mjpatrol.formation.interface import head_return
 from mjpatrol.vision.detector import PatchColour, calibrate_patch_colour
 from mjpatrol.vision.estimate import PatchEstimate
 from mjpatrol.vision.spot import shows_teammate, spot_pixel
@@ -174,7 +175,7 @@ class FollowerEyes:
         """Does ``robot``'s frame of this step show a teammate at each head ranger's spot
         (near, far) of ``ranges``? None for a ranger without a return; () without a frame
         (:mod:`mjpatrol.vision.spot`)."""
-        if robot not in self.fresh or not any(math.isfinite(r) for r in ranges[:2]):
+        if robot not in self.fresh or not head_return(ranges):
             return ()
         frame, cam = self.last_frame[robot], self.intrinsics[robot]
         return tuple(

@@ -58,7 +58,7 @@ from mjpatrol.engines.mujoco.robots.aibo.ir import ChestRanger
 from mjpatrol.engines.mujoco.robots.aibo.variation import vary_formation_scene
 from mjpatrol.engines.mujoco.scenes.formation import FormationScene, build_formation_scene
 from mjpatrol.engines.mujoco.video import FormationVideo
-from mjpatrol.formation.interface import DEFAULT_LIMITS, Limits, Observation
+from mjpatrol.formation.interface import DEFAULT_LIMITS, Limits, Observation, head_return
 from mjpatrol.formation.late_start import late_start
 from mjpatrol.formation.log import FormationLog, GroundTruth, LogRecorder
 from mjpatrol.formation.loop import Actuation, Stepped, drained, loop_steps
@@ -168,7 +168,7 @@ class PhysicsWorld:
         self.timing.control += time.perf_counter() - start
         # a look at the IR spot where a head ranger has a return (rendering leaves the
         # physics as it is, so the IR read first is this step's)
-        eyes.glance([i for i in looks if ir[i][0] < math.inf or ir[i][1] < math.inf])
+        eyes.glance([i for i in looks if head_return(ir[i])])
         start = time.perf_counter()
         d = self.scene.data
         observations = []

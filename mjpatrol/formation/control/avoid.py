@@ -283,6 +283,12 @@ class LookEvidence:
     #: (t, x, y, shows a teammate) of the looks at returns (odometry frame)
     looks: deque[tuple[float, float, float, bool]] = dataclasses.field(default_factory=deque)
 
+    def __post_init__(self) -> None:
+        cfg = self.config
+        # log-odds of an obstacle a look adds: showing no teammate, showing one
+        self.clear = math.log((1.0 - cfg.false) / (1.0 - cfg.found))
+        self.mate = math.log(cfg.false / cfg.found)
+
     def add(self, t: float, x: float, y: float, mate: bool) -> None:
         """A look at a return at (x, y) at ``t``."""
         self.looks.append((t, x, y, mate))
@@ -293,15 +299,13 @@ class LookEvidence:
         """Do the looks at the surface at (x, y) make it an obstacle? Per step, one look
         (a teammate shown by any of its rangers wins)."""
         cfg = self.config
-        clear = math.log((1.0 - cfg.false) / (1.0 - cfg.found))
-        mate = math.log(cfg.false / cfg.found)
         tol2 = cfg.tol * cfg.tol
         steps: dict[float, bool] = {}
         for t, qx, qy, m in self.looks:
             if (x - qx) ** 2 + (y - qy) ** 2 < tol2:
                 steps[t] = steps.get(t, False) or m
-        weight = sum(mate if m else clear for m in steps.values())
-        return weight >= cfg.looks * clear - 1e-9
+        weight = sum(self.mate if m else self.clear for m in steps.values())
+        return weight >= cfg.looks * self.clear - 1e-9
 
 
 class AvoidingController:
